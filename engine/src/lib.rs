@@ -1,0 +1,1 @@
+//! granalign DEM engine.

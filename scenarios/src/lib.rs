@@ -1,0 +1,2 @@
+//! Scene files, presets, scenario builders and the command line.
+pub mod cli;
