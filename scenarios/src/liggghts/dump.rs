@@ -1,0 +1,1 @@
+//! Reader for LIGGGHTS `dump custom` files.

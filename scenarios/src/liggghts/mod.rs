@@ -1,0 +1,2 @@
+//! LIGGGHTS interop: reading its dumps and logs (and, later, writing decks).
+pub mod dump;
