@@ -1,0 +1,324 @@
+//! The `granalign model ...` subcommands. Mount [`ModelCommand`] in a clap parser:
+//!
+//! ```text
+//! #[derive(clap::Subcommand)]
+//! enum Command {
+//!     /// The kinematic model (Eq. 3)
+//!     #[command(subcommand)]
+//!     Model(granalign_model::cli::ModelCommand),
+//! }
+//! // ... Command::Model(m) => granalign_model::cli::run(&m).map_err(|e| e.to_string()),
+//! ```
+//!
+//! [`execute`] returns the text that [`run`] prints, so the commands can be tested without a
+//! process. Every bad input is an `Err` naming the field and the limit.
+
+use crate::error::ModelError;
+use crate::fit::{fit, parse_summary, FitOptions, FitResult, Measurement, Weighting};
+use crate::integrate::{check_orientation, integrate_const, Options};
+use crate::invariants::invariants;
+use crate::params::{paper_lambda, paper_psi, Params};
+use crate::steady::steady_shear;
+use crate::tensor::Tensor;
+use crate::transient::shear_reversal;
+use clap::Subcommand;
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// The model's subcommands.
+#[derive(Subcommand, Debug, Clone, PartialEq)]
+pub enum ModelCommand {
+    /// Steady state of simple shear (gamma_dot > 0): A, zeta, zeta1, alpha.
+    Steady {
+        /// Shape ratio r_g = (l-d)/(l+d), -1 < r_g < 1; sets lambda(r_g), psi(r_g).
+        #[arg(long, allow_negative_numbers = true)]
+        rg: f64,
+        /// Override lambda (|lambda| <= 1).
+        #[arg(long, allow_negative_numbers = true)]
+        lambda: Option<f64>,
+        /// Override psi (>= 0).
+        #[arg(long, allow_negative_numbers = true)]
+        psi: Option<f64>,
+        /// Print JSON {"rg","lambda","psi","A","zeta","zeta1","alpha_deg"}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Shear reversal from the steady state at t_hat = 0 (t_hat = t |gamma_dot|); CSV output.
+    Reversal {
+        #[arg(long, allow_negative_numbers = true)]
+        rg: f64,
+        /// Last t_hat.
+        #[arg(long, allow_negative_numbers = true)]
+        until: f64,
+        /// Output interval in t_hat.
+        #[arg(long, allow_negative_numbers = true)]
+        every: f64,
+        #[arg(long, allow_negative_numbers = true)]
+        lambda: Option<f64>,
+        #[arg(long, allow_negative_numbers = true)]
+        psi: Option<f64>,
+    },
+    /// Integrate from A = I/3 under a constant velocity gradient L (L_ij = dv_i/dx_j).
+    Run {
+        /// L11,L12,L13,L21,L22,L23,L31,L32,L33 (row-major, 1/time).
+        #[arg(long, allow_hyphen_values = true)]
+        grad: String,
+        #[arg(long, allow_negative_numbers = true)]
+        rg: f64,
+        /// End time (in the time unit of 1/L).
+        #[arg(long, allow_negative_numbers = true)]
+        until: f64,
+        #[arg(long, allow_negative_numbers = true)]
+        lambda: Option<f64>,
+        #[arg(long, allow_negative_numbers = true)]
+        psi: Option<f64>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Fit (lambda, psi) to a shear-cell summary (per leg and jointly).
+    Fit {
+        /// The summary JSON file.
+        summary: PathBuf,
+        #[arg(long)]
+        json: bool,
+        /// Weight the components by 1/se (chi-square) instead of the paper's plain Frobenius norm.
+        #[arg(long)]
+        weighted: bool,
+        /// Also compute parametric-bootstrap intervals with this many resamples.
+        #[arg(long)]
+        bootstrap: Option<usize>,
+        /// Seed of the bootstrap.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+}
+
+/// Runs a subcommand and prints its output to stdout.
+pub fn run(cmd: &ModelCommand) -> Result<(), ModelError> {
+    let out = execute(cmd)?;
+    print!("{out}");
+    Ok(())
+}
+
+/// Runs a subcommand and returns what [`run`] prints.
+pub fn execute(cmd: &ModelCommand) -> Result<String, ModelError> {
+    match cmd {
+        ModelCommand::Steady { rg, lambda, psi, json } => steady_cmd(*rg, *lambda, *psi, *json),
+        ModelCommand::Reversal { rg, until, every, lambda, psi } => reversal_cmd(*rg, *until, *every, *lambda, *psi),
+        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json),
+        ModelCommand::Fit { summary, json, weighted, bootstrap, seed } => {
+            fit_cmd(summary, *json, *weighted, bootstrap.map(|n| (n, *seed)))
+        }
+    }
+}
+
+fn mat(a: &Tensor) -> Value {
+    json!(a.0)
+}
+
+/// The JSON object of `steady`: {"rg","lambda","psi","A","zeta","zeta1","alpha_deg"}.
+pub fn steady_json(rg: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Value, ModelError> {
+    let p = Params::from_rg_with(rg, lambda, psi)?;
+    let s = steady_shear(1.0, &p)?;
+    let inv = invariants(&s.a);
+    Ok(json!({
+        "rg": rg, "lambda": p.lambda, "psi": p.psi, "A": mat(&s.a),
+        "zeta": inv.zeta, "zeta1": inv.zeta1, "alpha_deg": inv.alpha_deg,
+    }))
+}
+
+fn steady_cmd(rg: f64, lambda: Option<f64>, psi: Option<f64>, as_json: bool) -> Result<String, ModelError> {
+    let v = steady_json(rg, lambda, psi)?;
+    if as_json {
+        return Ok(format!("{v}\n"));
+    }
+    let p = Params::from_rg_with(rg, lambda, psi)?;
+    let a = steady_shear(1.0, &p)?.a;
+    let inv = invariants(&a);
+    let mut s = String::new();
+    let _ = writeln!(s, "steady simple shear (gamma_dot > 0), r_g = {rg}: lambda = {:.6}, psi = {:.6}", p.lambda, p.psi);
+    for row in a.0 {
+        let _ = writeln!(s, "  A = [{:>10.6} {:>10.6} {:>10.6}]", row[0], row[1], row[2]);
+    }
+    let e = inv.eigenvalues;
+    let _ = writeln!(s, "  eigenvalues a1, a2, a3 = {:.6}, {:.6}, {:.6}", e[0], e[1], e[2]);
+    let _ = writeln!(s, "  zeta      = {:.6}", inv.zeta);
+    let _ = writeln!(s, "  zeta1     = {:.6}", inv.zeta1);
+    let _ = writeln!(s, "  alpha_deg = {:.4}", inv.alpha_deg);
+    Ok(s)
+}
+
+/// The rows of `reversal`: (t_hat, A) and their invariants.
+fn reversal_cmd(rg: f64, until: f64, every: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<String, ModelError> {
+    let p = Params::from_rg_with(rg, lambda, psi)?;
+    let rows = shear_reversal(&p, until, every)?;
+    let mut s = String::from("t_hat,A11,A22,A33,A12,A13,A23,zeta,zeta1,alpha_deg\n");
+    for (t, a) in rows {
+        let c = a.sym6();
+        let inv = invariants(&a);
+        let _ = writeln!(
+            s,
+            "{t},{},{},{},{},{},{},{},{},{}",
+            c[0], c[1], c[2], c[3], c[4], c[5], inv.zeta, inv.zeta1, inv.alpha_deg
+        );
+    }
+    Ok(s)
+}
+
+/// Parses "L11,L12,...,L33" (9 finite numbers, row-major) into a velocity gradient.
+pub fn parse_grad(s: &str) -> Result<Tensor, ModelError> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 9 {
+        return Err(ModelError::invalid("--grad", format!("{s:?} ({} values)", parts.len()), "9 comma-separated numbers L11,L12,L13,L21,L22,L23,L31,L32,L33"));
+    }
+    let mut l = Tensor::ZERO;
+    for (k, p) in parts.iter().enumerate() {
+        let v: f64 = p.parse().map_err(|_| {
+            ModelError::invalid(&format!("--grad entry L{}{}", k / 3 + 1, k % 3 + 1), format!("{p:?}"), "a number")
+        })?;
+        if !v.is_finite() {
+            return Err(ModelError::invalid(&format!("--grad entry L{}{}", k / 3 + 1, k % 3 + 1), v, "finite"));
+        }
+        l.0[k / 3][k % 3] = v;
+    }
+    Ok(l)
+}
+
+/// The JSON object of `run`: {"t","A","zeta","zeta1","alpha_deg"}.
+pub fn run_json(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Value, ModelError> {
+    let l = parse_grad(grad)?;
+    let p = Params::from_rg_with(rg, lambda, psi)?;
+    if !(until.is_finite() && until >= 0.0) {
+        return Err(ModelError::invalid("--until", until, "finite and >= 0"));
+    }
+    let (a, _) = integrate_const(Tensor::isotropic(), l, until, &p, &Options::default())?;
+    check_orientation(&a, "A(until)")?;
+    let inv = invariants(&a);
+    Ok(json!({ "t": until, "A": mat(&a), "zeta": inv.zeta, "zeta1": inv.zeta1, "alpha_deg": inv.alpha_deg }))
+}
+
+fn run_cmd(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64>, as_json: bool) -> Result<String, ModelError> {
+    let v = run_json(grad, rg, until, lambda, psi)?;
+    if as_json {
+        return Ok(format!("{v}\n"));
+    }
+    let mut s = format!("A at t = {until} from A = I/3:\n");
+    for row in v["A"].as_array().into_iter().flatten() {
+        let r: Vec<String> = row.as_array().into_iter().flatten().map(|x| format!("{:>10.6}", x.as_f64().unwrap_or(0.0))).collect();
+        let _ = writeln!(s, "  [{}]", r.join(" "));
+    }
+    let _ = writeln!(s, "  zeta = {:.6}, zeta1 = {:.6}, alpha_deg = {:.4}", v["zeta"], v["zeta1"], v["alpha_deg"]);
+    Ok(s)
+}
+
+fn fit_value(r: &FitResult) -> Value {
+    json!({
+        "lambda": {"value": r.lambda.value, "sd": r.lambda.sd, "ci": r.lambda.ci, "ci_bootstrap": r.lambda.ci_bootstrap},
+        "psi": {"value": r.psi.value, "sd": r.psi.sd, "ci": r.psi.ci, "ci_bootstrap": r.psi.ci_bootstrap},
+        "correlation": r.correlation,
+        "confidence": r.confidence,
+        "residual_norm": r.residual_norm,
+        "relative_residual": r.relative_residual,
+        "at_bound": r.at_bound,
+        "model_A": r.model.iter().map(mat).collect::<Vec<_>>(),
+    })
+}
+
+/// The JSON object of `fit`: {"rg", "paper": {"lambda","psi"} | null, "legs": [fit per leg],
+/// "joint": fit of all legs}; each fit has lambda/psi {value, sd, ci, ci_bootstrap},
+/// correlation, residual_norm, relative_residual, at_bound, model_A.
+pub fn fit_json(summary: &Value, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<Value, ModelError> {
+    let s = parse_summary(summary)?;
+    let opts = FitOptions {
+        weighting: if weighted { Weighting::InverseVariance } else { Weighting::Frobenius },
+        bootstrap,
+        ..FitOptions::default()
+    };
+    let mut legs = Vec::new();
+    for (i, m) in s.legs.iter().enumerate() {
+        let r = fit(std::slice::from_ref(m), &opts).map_err(|e| ModelError::Fit(format!("leg {i}: {e}")))?;
+        let mut v = fit_value(&r);
+        v["direction"] = json!(m.direction);
+        legs.push(v);
+    }
+    let joint = fit(&s.legs, &opts).map_err(|e| ModelError::Fit(format!("joint: {e}")))?;
+    let paper = s.rg.map(|rg| {
+        let (l, p) = (paper_lambda(rg), paper_psi(rg));
+        json!({
+            "lambda": l, "psi": p,
+            "lambda_in_joint_ci": joint.lambda.ci[0] <= l && l <= joint.lambda.ci[1],
+            "psi_in_joint_ci": joint.psi.ci[0] <= p && p <= joint.psi.ci[1],
+        })
+    });
+    Ok(json!({
+        "rg": s.rg, "pressure": s.pressure,
+        "weighting": if weighted { "inverse_variance" } else { "frobenius" },
+        "paper": paper, "legs": legs, "joint": fit_value(&joint),
+    }))
+}
+
+/// Reads and parses a summary file; errors name the file.
+pub fn read_summary(path: &std::path::Path) -> Result<Value, ModelError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ModelError::Input(format!("cannot read summary {}: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| ModelError::Input(format!("malformed JSON in {}: {e}", path.display())))
+}
+
+fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<String, ModelError> {
+    let summary = read_summary(path)?;
+    let v = fit_json(&summary, weighted, bootstrap)?;
+    if as_json {
+        return Ok(format!("{v}\n"));
+    }
+    let mut s = String::new();
+    let line = |s: &mut String, name: &str, f: &Value| {
+        let est = |k: &str| {
+            let e = &f[k];
+            let mut t = format!(
+                "{k} = {:.4} [{:.4}, {:.4}]",
+                e["value"].as_f64().unwrap_or(0.0),
+                e["ci"][0].as_f64().unwrap_or(0.0),
+                e["ci"][1].as_f64().unwrap_or(0.0)
+            );
+            if let Some(b) = e["ci_bootstrap"].as_array() {
+                let _ = write!(t, " (bootstrap [{:.4}, {:.4}])", b[0].as_f64().unwrap_or(0.0), b[1].as_f64().unwrap_or(0.0));
+            }
+            t
+        };
+        let _ = writeln!(
+            s,
+            "{name:<12} {}  {}  |A_M-A_D|/|A_D| = {:.3e}{}",
+            est("lambda"),
+            est("psi"),
+            f["relative_residual"].as_f64().unwrap_or(0.0),
+            if f["at_bound"].as_bool() == Some(true) { "  (at a bound)" } else { "" }
+        );
+    };
+    let _ = writeln!(s, "fit of (lambda, psi) to {} ({}% intervals, linearised):", path.display(), 95);
+    for (i, leg) in v["legs"].as_array().into_iter().flatten().enumerate() {
+        line(&mut s, &format!("leg {i} ({:+})", leg["direction"].as_f64().unwrap_or(0.0)), leg);
+    }
+    line(&mut s, "joint", &v["joint"]);
+    if let Some(rg) = v["rg"].as_f64() {
+        let _ = writeln!(
+            s,
+            "paper at r_g = {rg}: lambda = {:.4} ({}), psi = {:.4} ({})",
+            v["paper"]["lambda"].as_f64().unwrap_or(0.0),
+            if v["paper"]["lambda_in_joint_ci"].as_bool() == Some(true) { "inside the joint interval" } else { "outside the joint interval" },
+            v["paper"]["psi"].as_f64().unwrap_or(0.0),
+            if v["paper"]["psi_in_joint_ci"].as_bool() == Some(true) { "inside the joint interval" } else { "outside the joint interval" },
+        );
+    } else {
+        let _ = writeln!(s, "(no rg in the summary: no comparison with the paper's lambda(r_g), psi(r_g))");
+    }
+    Ok(s)
+}
+
+/// A measurement as a summary leg (for tests and the shear cell): the JSON shape [`parse_summary`] reads.
+pub fn leg_json(m: &Measurement) -> Value {
+    let mut v = json!({ "direction": m.direction });
+    for (k, name) in crate::tensor::SYM6_NAMES.iter().enumerate() {
+        v[*name] = json!({ "mean": m.mean[k], "se": m.se[k] });
+    }
+    v
+}

@@ -1,0 +1,38 @@
+//! Transients of simple shear: the paper's shear reversal (its Fig. 5).
+
+use crate::eq3::simple_shear;
+use crate::error::ModelError;
+use crate::integrate::{integrate_const, Options};
+use crate::params::Params;
+use crate::steady::steady_shear;
+use crate::tensor::Tensor;
+
+/// Shear reversal: A starts at the steady state of simple shear with gamma_dot > 0 and is
+/// sheared with -gamma_dot from t_hat = 0. t_hat = t |gamma_dot| (paper's gamma_dot, so the
+/// shear strain of v_1 = G x_3 is G t = 2 t_hat). Returns (t_hat, A) at t_hat = 0, every,
+/// 2 every, ... up to `until` (inclusive). Adaptive integration (rtol 1e-10) between outputs.
+pub fn shear_reversal(p: &Params, until: f64, every: f64) -> Result<Vec<(f64, Tensor)>, ModelError> {
+    if !(until.is_finite() && until >= 0.0) {
+        return Err(ModelError::invalid("until", until, "finite and >= 0"));
+    }
+    if !(every.is_finite() && every > 0.0) {
+        return Err(ModelError::invalid("every", every, "finite and > 0"));
+    }
+    let n = (until / every * (1.0 + 1e-12)).floor();
+    if n > 1e7 {
+        return Err(ModelError::invalid("until/every", n, "at most 1e7 output rows"));
+    }
+    let n = n as usize;
+    let a0 = steady_shear(1.0, p)?.a;
+    let l = simple_shear(-1.0);
+    let opts = Options::default();
+    let mut out = Vec::with_capacity(n + 1);
+    out.push((0.0, a0));
+    let mut a = a0;
+    for i in 1..=n {
+        let (a1, _) = integrate_const(a, l, every, p, &opts)?;
+        a = a1;
+        out.push((i as f64 * every, a));
+    }
+    Ok(out)
+}
