@@ -1,0 +1,219 @@
+//! Sphere-sphere contacts: the law, composed of parts, and the force kernel.
+//!
+//! A law is a [`Stiffness`] (normal spring and damping coefficients, and the tangential ones) and
+//! a [`Tangential`] part (how the stretch is carried and capped), plus the friction coefficient
+//! and the treatment of the tensile tail. [`LawSpec`] names one at set-up; [`LawSpec::kernel`]
+//! turns it, with the boundary kind, into one monomorphised [`ForceKernel`], so a scene pays only
+//! for the parts it uses and the contact loop has no branch on configuration.
+//!
+//! Geometry of a pair (i, j), both spheres of different grains:
+//!   d = x_i - x_j (minimum image), e_n = d/|d|, delta = r_i + r_j - |d| (m, > 0 when touching),
+//!   R* = r_i r_j/(r_i + r_j), m* = m_i m_j/(m_i + m_j) with the contact masses,
+//!   lever arms c_i = r_i - delta/2, c_j = r_j - delta/2 (LIGGGHTS's, src/surface_model_default.h),
+//!   v_r = v_i - v_j, v_n = v_r.e_n, v_t = v_r - v_n e_n - (c_i w_i + c_j w_j) x e_n.
+//! Force on i: F = F_n e_n + F_t, on j: -F; torques -c_i e_n x F_t on i and -c_j e_n x F_t on j.
+pub mod stiffness;
+pub mod tangential;
+
+pub use stiffness::{Coefficients, LiggghtsHertz, LiggghtsHertzStiffness, PaperHertz, Stiffness};
+pub use tangential::{Frictionless, ProjectLiggghts, RotateStrict, Tangential};
+
+use crate::domain::{Boundary, BoundaryKind};
+use crate::neighbor::NeighborList;
+use crate::state::Spheres;
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// The coefficient law of a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum StiffnessSpec {
+    Paper(PaperHertz),
+    LiggghtsHertz(LiggghtsHertz),
+    LiggghtsHertzStiffness(LiggghtsHertzStiffness),
+}
+
+/// How the tangential stretch is carried.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TangentialSpec {
+    /// Rigid rotation into the new tangent plane, strict Coulomb cap (default of the paper law).
+    Rotate,
+    /// LIGGGHTS's projection and spring-only Coulomb test.
+    Project,
+}
+
+/// A complete contact law.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LawSpec {
+    pub stiffness: StiffnessSpec,
+    pub tangential: TangentialSpec,
+    /// Coulomb friction coefficient (dimensionless). 0 selects the frictionless part (no history).
+    pub mu: f64,
+    /// Clip the normal force at zero (no attraction from the damping term as the pair separates).
+    /// The paper's law is repulsive only; LIGGGHTS clips only with `limitForce on`.
+    pub clip_tensile: bool,
+}
+
+impl Default for LawSpec {
+    fn default() -> Self {
+        Self { stiffness: StiffnessSpec::Paper(PaperHertz::default()), tangential: TangentialSpec::Rotate, mu: 0.5, clip_tensile: true }
+    }
+}
+
+impl LawSpec {
+    /// Hertz prefactor K of F = K delta^(3/2) for a pair of reduced radius R* (N m^-3/2).
+    pub fn hertz_prefactor(&self, rstar: f64) -> f64 {
+        match self.stiffness {
+            StiffnessSpec::Paper(s) => s.hertz_prefactor(rstar),
+            StiffnessSpec::LiggghtsHertz(s) => s.hertz_prefactor(rstar),
+            StiffnessSpec::LiggghtsHertzStiffness(s) => s.hertz_prefactor(rstar),
+        }
+    }
+
+    /// The one `match` that picks the specialised kernel for this law and boundary.
+    pub fn kernel(&self, boundary: BoundaryKind) -> Box<dyn ForceKernel> {
+        fn with_boundary<S: Stiffness, T: Tangential>(s: S, t: T, law: &LawSpec, b: BoundaryKind) -> Box<dyn ForceKernel> {
+            let (mu, clip) = (law.mu, law.clip_tensile);
+            match b {
+                BoundaryKind::Open(b) => Box::new(Kernel { s, t, b, mu, clip }),
+                BoundaryKind::PeriodicXY(b) => Box::new(Kernel { s, t, b, mu, clip }),
+                BoundaryKind::General(b) => Box::new(Kernel { s, t, b, mu, clip }),
+            }
+        }
+        fn with_tangential<S: Stiffness>(s: S, law: &LawSpec, b: BoundaryKind) -> Box<dyn ForceKernel> {
+            if law.mu == 0.0 {
+                return with_boundary(s, Frictionless, law, b);
+            }
+            match law.tangential {
+                TangentialSpec::Rotate => with_boundary(s, RotateStrict, law, b),
+                TangentialSpec::Project => with_boundary(s, ProjectLiggghts, law, b),
+            }
+        }
+        match self.stiffness {
+            StiffnessSpec::Paper(s) => with_tangential(s, self, boundary),
+            StiffnessSpec::LiggghtsHertz(s) => with_tangential(s, self, boundary),
+            StiffnessSpec::LiggghtsHertzStiffness(s) => with_tangential(s, self, boundary),
+        }
+    }
+}
+
+/// Per-pair results of one force evaluation, aligned with the neighbour list's pairs.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct PairForces {
+    /// Force on sphere i (N); sphere j gets the opposite.
+    pub f: Vec<DVec3>,
+    /// Torque on i and on j (N m).
+    pub ti: Vec<DVec3>,
+    pub tj: Vec<DVec3>,
+    /// Overlap (m), 0 when apart.
+    pub delta: Vec<f64>,
+}
+
+impl PairForces {
+    pub fn resize(&mut self, n: usize) {
+        self.f.resize(n, DVec3::ZERO);
+        self.ti.resize(n, DVec3::ZERO);
+        self.tj.resize(n, DVec3::ZERO);
+        self.delta.resize(n, 0.0);
+    }
+}
+
+/// A specialised force loop. `compute` evaluates every listed pair, advancing the tangential
+/// stretch by `dt` (0 for a set-up evaluation that must leave it unchanged).
+pub trait ForceKernel: Send + Sync {
+    fn compute(&self, spheres: &Spheres, list: &mut NeighborList, out: &mut PairForces, dt: f64);
+    /// Whether this kernel keeps tangential history.
+    fn has_history(&self) -> bool;
+}
+
+struct Kernel<S, T, B> {
+    s: S,
+    t: T,
+    b: B,
+    mu: f64,
+    clip: bool,
+}
+
+/// Pairs per rayon task: large enough to amortise scheduling, small enough to balance 2 cores.
+const CHUNK: usize = 4096;
+
+impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
+    fn has_history(&self) -> bool {
+        T::HAS_HISTORY
+    }
+    fn compute(&self, sp: &Spheres, list: &mut NeighborList, out: &mut PairForces, dt: f64) {
+        let n = list.i.len();
+        out.resize(n);
+        let (x, v, w, r, m) = (&sp.x[..], &sp.v[..], &sp.w[..], &sp.radius[..], &sp.contact_mass[..]);
+        let (li, lj) = (&list.i[..], &list.j[..]);
+        out.f
+            .par_chunks_mut(CHUNK)
+            .zip(out.ti.par_chunks_mut(CHUNK))
+            .zip(out.tj.par_chunks_mut(CHUNK))
+            .zip(out.delta.par_chunks_mut(CHUNK))
+            .zip(list.xi.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, ((((f, ti), tj), dl), xi))| {
+                let base = c * CHUNK;
+                for k in 0..f.len() {
+                    let (i, j) = (li[base + k] as usize, lj[base + k] as usize);
+                    let d = self.b.image(x[i] - x[j]);
+                    let rsum = r[i] + r[j];
+                    let d2 = d.length_squared();
+                    if d2 >= rsum * rsum {
+                        if T::HAS_HISTORY {
+                            xi[k] = DVec3::ZERO;
+                        }
+                        f[k] = DVec3::ZERO;
+                        ti[k] = DVec3::ZERO;
+                        tj[k] = DVec3::ZERO;
+                        dl[k] = 0.0;
+                        continue;
+                    }
+                    let dist = d2.sqrt();
+                    let en = d / dist;
+                    let delta = rsum - dist;
+                    let rstar = r[i] * r[j] / rsum;
+                    let mstar = if S::USES_MSTAR { m[i] * m[j] / (m[i] + m[j]) } else { 0.0 };
+                    let mstar = if S::USES_MSTAR && !mstar.is_finite() { m[i].min(m[j]) } else { mstar };
+                    let ci = r[i] - 0.5 * delta;
+                    let cj = r[j] - 0.5 * delta;
+                    let vr = v[i] - v[j];
+                    let vn = vr.dot(en);
+                    let vt = vr - vn * en - (ci * w[i] + cj * w[j]).cross(en);
+                    let c = self.s.coefficients(delta, rstar, mstar);
+                    let mut fnorm = c.kn * delta - c.gn * vn;
+                    if self.clip {
+                        fnorm = fnorm.max(0.0);
+                    }
+                    let ft = self.t.force(&mut xi[k], en, vt, c.kt, c.gt, fnorm.abs(), self.mu, dt);
+                    let tor = en.cross(ft);
+                    f[k] = fnorm * en + ft;
+                    ti[k] = -ci * tor;
+                    tj[k] = -cj * tor;
+                    dl[k] = delta;
+                }
+            });
+    }
+}
+
+/// Sum the pair results into per-sphere forces and torques, each sphere in a fixed order (its
+/// incident pairs as listed), so the result does not depend on the thread count.
+pub fn gather(list: &NeighborList, pf: &PairForces, f: &mut [DVec3], t: &mut [DVec3]) {
+    f.par_iter_mut().zip(t.par_iter_mut()).enumerate().for_each(|(s, (fs, ts))| {
+        let mut fa = DVec3::ZERO;
+        let mut ta = DVec3::ZERO;
+        for &e in list.incident(s) {
+            let p = (e >> 1) as usize;
+            if e & 1 == 0 {
+                fa += pf.f[p];
+                ta += pf.ti[p];
+            } else {
+                fa -= pf.f[p];
+                ta += pf.tj[p];
+            }
+        }
+        *fs = fa;
+        *ts = ta;
+    });
+}

@@ -1,0 +1,119 @@
+//! The simulation box: extents and periodicity, and the minimum-image convention.
+//!
+//! A periodic direction wraps positions into `[lo, hi)` and measures pair separations by the
+//! minimum image, `d - L round(d / L)`, which is exact as long as the box is longer than twice the
+//! largest interaction range in that direction (checked when a neighbour list is built).
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Axis-aligned box, lengths in metres.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Domain {
+    pub lo: DVec3,
+    pub hi: DVec3,
+    pub periodic: [bool; 3],
+}
+
+impl Domain {
+    pub fn new(lo: DVec3, hi: DVec3, periodic: [bool; 3]) -> Self {
+        Self { lo, hi, periodic }
+    }
+    pub fn length(&self) -> DVec3 {
+        self.hi - self.lo
+    }
+    /// The boundary kind used by the force kernels, chosen once at set-up.
+    pub fn boundary(&self) -> BoundaryKind {
+        let l = self.length();
+        match self.periodic {
+            [false, false, false] => BoundaryKind::Open(Open),
+            [true, true, false] => BoundaryKind::PeriodicXY(PeriodicXY { lx: l.x, ly: l.y, inv_lx: 1.0 / l.x, inv_ly: 1.0 / l.y }),
+            p => BoundaryKind::General(General {
+                l,
+                inv_l: DVec3::ONE / l,
+                mask: DVec3::new(p[0] as u8 as f64, p[1] as u8 as f64, p[2] as u8 as f64),
+            }),
+        }
+    }
+    /// Wrap a position into the box along the periodic directions.
+    pub fn wrap(&self, x: DVec3) -> DVec3 {
+        let l = self.length();
+        let mut y = x;
+        for k in 0..3 {
+            if self.periodic[k] {
+                let s = ((x[k] - self.lo[k]) / l[k]).floor();
+                y[k] = x[k] - s * l[k];
+            }
+        }
+        y
+    }
+}
+
+/// How a pair separation is mapped to its minimum image. Implemented by zero-sized or tiny types
+/// so the force loop is specialised per boundary kind and has no per-contact branch on it.
+pub trait Boundary: Copy + Send + Sync + 'static {
+    fn image(&self, d: DVec3) -> DVec3;
+}
+
+/// No periodic direction: the separation is used as it is.
+#[derive(Clone, Copy, Debug)]
+pub struct Open;
+impl Boundary for Open {
+    #[inline(always)]
+    fn image(&self, d: DVec3) -> DVec3 {
+        d
+    }
+}
+
+/// Periodic in x and y (the shear cell).
+#[derive(Clone, Copy, Debug)]
+pub struct PeriodicXY {
+    lx: f64,
+    ly: f64,
+    inv_lx: f64,
+    inv_ly: f64,
+}
+impl Boundary for PeriodicXY {
+    #[inline(always)]
+    fn image(&self, d: DVec3) -> DVec3 {
+        DVec3::new(d.x - self.lx * (d.x * self.inv_lx).round(), d.y - self.ly * (d.y * self.inv_ly).round(), d.z)
+    }
+}
+
+/// Any other combination of periodic directions.
+#[derive(Clone, Copy, Debug)]
+pub struct General {
+    l: DVec3,
+    inv_l: DVec3,
+    mask: DVec3,
+}
+impl Boundary for General {
+    #[inline(always)]
+    fn image(&self, d: DVec3) -> DVec3 {
+        d - self.mask * self.l * (d * self.inv_l).round()
+    }
+}
+
+/// The boundary kinds, matched once when the force kernel is chosen.
+#[derive(Clone, Copy, Debug)]
+pub enum BoundaryKind {
+    Open(Open),
+    PeriodicXY(PeriodicXY),
+    General(General),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn minimum_image_matches_general() {
+        let d = Domain::new(DVec3::ZERO, DVec3::new(1.0, 2.0, 3.0), [true, true, false]);
+        let g = General { l: d.length(), inv_l: DVec3::ONE / d.length(), mask: DVec3::new(1.0, 1.0, 0.0) };
+        let BoundaryKind::PeriodicXY(p) = d.boundary() else { panic!("expected PeriodicXY") };
+        for v in [DVec3::new(0.9, -1.7, 2.5), DVec3::new(-0.4, 0.6, -2.9)] {
+            assert_eq!(p.image(v), g.image(v));
+            let w = p.image(v);
+            assert!(w.x.abs() <= 0.5 && w.y.abs() <= 1.0 && w.z == v.z);
+        }
+        assert!((d.wrap(DVec3::new(-0.25, 4.5, 7.0)) - DVec3::new(0.75, 0.5, 7.0)).length() < 1e-15);
+    }
+}

@@ -1,0 +1,194 @@
+//! The simulation: its state, how a scene is assembled, and derived quantities.
+//!
+//! [`Simulation`] owns the state (spheres, bodies, walls, neighbour list with its history) and
+//! the choices made at set-up (law, kernel, rotation scheme, step). The order of one time step is
+//! in [`crate::step`].
+use crate::contact::{ForceKernel, LawSpec, PairForces};
+use crate::domain::Domain;
+use crate::integrate::RotationScheme;
+use crate::neighbor::NeighborList;
+use crate::state::{rotational_energy, spin_from_momentum, Bodies, Motion, Spheres, NO_BODY};
+use crate::wall::Wall;
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+/// What a scene particle is: a sphere or a clump.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Particle {
+    Sphere(u32),
+    Body(u32),
+}
+
+/// One sphere of a clump template: body-frame offset from the centre of mass (m) and radius (m).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MemberSphere {
+    pub offset: DVec3,
+    pub radius: f64,
+}
+
+/// What the engine needs of a clump shape: spheres in the principal frame about the centre of
+/// mass, mass (kg), principal moments (kg m^2) and symmetry axis (body frame).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BodyShape {
+    pub spheres: Vec<MemberSphere>,
+    pub mass: f64,
+    pub inertia: DVec3,
+    pub axis: DVec3,
+}
+
+#[derive(Serialize, Deserialize)]
+pub struct Simulation {
+    pub domain: Domain,
+    pub spheres: Spheres,
+    pub bodies: Bodies,
+    pub walls: Vec<Wall>,
+    /// Scene particles in scene order (trajectory ids are indices into this).
+    pub particles: Vec<Particle>,
+    /// Free and prescribed sphere indices (prescribed includes wall spheres).
+    pub free: Vec<u32>,
+    pub prescribed: Vec<u32>,
+    pub list: NeighborList,
+    pub pair: PairForces,
+    pub law: LawSpec,
+    pub rotation: RotationScheme,
+    pub gravity: DVec3,
+    /// Time step (s), step count and time (s).
+    pub dt: f64,
+    pub step: u64,
+    pub time: f64,
+    next_grain: u32,
+    #[serde(skip)]
+    pub(crate) kernel: Option<Box<dyn ForceKernel>>,
+    #[serde(skip)]
+    pub(crate) ready: bool,
+}
+
+impl Simulation {
+    pub fn new(domain: Domain, law: LawSpec, rotation: RotationScheme, skin: f64) -> Self {
+        Self {
+            domain,
+            spheres: Spheres::default(),
+            bodies: Bodies::default(),
+            walls: Vec::new(),
+            particles: Vec::new(),
+            free: Vec::new(),
+            prescribed: Vec::new(),
+            list: NeighborList::new(skin),
+            pair: PairForces::default(),
+            law,
+            rotation,
+            gravity: DVec3::ZERO,
+            dt: 0.0,
+            step: 0,
+            time: 0.0,
+            next_grain: 0,
+            kernel: None,
+            ready: false,
+        }
+    }
+
+    pub(crate) fn new_grain(&mut self) -> u32 {
+        self.next_grain += 1;
+        self.next_grain - 1
+    }
+
+    /// Add a sphere of radius `radius` (m) and density `density` (kg/m^3). A prescribed sphere
+    /// keeps velocity `v` for ever; with `v = 0` it is frozen (infinite contact mass).
+    pub fn add_sphere(&mut self, x: DVec3, v: DVec3, w: DVec3, radius: f64, density: f64, motion: Motion) -> usize {
+        assert!(motion != Motion::Clump, "add_sphere: clump spheres come from add_clump");
+        let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+        let contact_mass = if motion == Motion::Prescribed && v == DVec3::ZERO { f64::INFINITY } else { mass };
+        let g = self.new_grain();
+        let s = self.spheres.push(x, v, w, radius, mass, contact_mass, g, NO_BODY, motion);
+        match motion {
+            Motion::Free => self.free.push(s as u32),
+            _ => self.prescribed.push(s as u32),
+        }
+        self.particles.push(Particle::Sphere(s as u32));
+        self.ready = false;
+        self.particles.len() - 1
+    }
+
+    /// Add a rigid clump with centre of mass `x`, velocity `v`, angular velocity `w` (space
+    /// frame) and orientation `q` (body to space).
+    pub fn add_clump(&mut self, shape: &BodyShape, x: DVec3, v: DVec3, w: DVec3, q: DQuat) -> usize {
+        let b = self.bodies.len() as u32;
+        let g = self.new_grain();
+        let q = q.normalize();
+        let first = self.spheres.len() as u32;
+        let member_mass = shape.mass / shape.spheres.len() as f64;
+        for m in &shape.spheres {
+            let r = q * m.offset;
+            let s = self.spheres.push(x + r, v + w.cross(r), w, m.radius, member_mass, shape.mass, g, b, Motion::Clump);
+            self.spheres.offset[s] = m.offset;
+        }
+        let lb = shape.inertia * (q.inverse() * w);
+        let bd = &mut self.bodies;
+        bd.x.push(x);
+        bd.v.push(v);
+        bd.q.push(q);
+        bd.l.push(q * lb);
+        bd.w.push(w);
+        bd.f.push(DVec3::ZERO);
+        bd.t.push(DVec3::ZERO);
+        bd.mass.push(shape.mass);
+        bd.inertia.push(shape.inertia);
+        bd.axis.push(shape.axis);
+        bd.first.push(first);
+        bd.count.push(shape.spheres.len() as u32);
+        self.particles.push(Particle::Body(b));
+        self.ready = false;
+        self.particles.len() - 1
+    }
+
+    /// Position, velocity, spin and orientation of scene particle `p`.
+    pub fn particle_state(&self, p: usize) -> (DVec3, DVec3, DVec3, DQuat) {
+        match self.particles[p] {
+            Particle::Sphere(s) => {
+                let s = s as usize;
+                (self.spheres.x[s], self.spheres.v[s], self.spheres.w[s], DQuat::IDENTITY)
+            }
+            Particle::Body(b) => {
+                let b = b as usize;
+                let bd = &self.bodies;
+                (bd.x[b], bd.v[b], spin_from_momentum(bd.q[b], bd.inertia[b], bd.l[b]), bd.q[b])
+            }
+        }
+    }
+
+    /// Kinetic energy of everything that moves by forces (free spheres and bodies), J.
+    pub fn kinetic_energy(&self) -> f64 {
+        let sp = &self.spheres;
+        let mut e = 0.0;
+        for &s in &self.free {
+            let s = s as usize;
+            let i = 0.4 * sp.mass[s] * sp.radius[s] * sp.radius[s];
+            e += 0.5 * sp.mass[s] * sp.v[s].length_squared() + 0.5 * i * sp.w[s].length_squared();
+        }
+        let b = &self.bodies;
+        for k in 0..b.len() {
+            e += 0.5 * b.mass[k] * b.v[k].length_squared() + rotational_energy(b.q[k], b.inertia[k], b.l[k]);
+        }
+        e
+    }
+
+    /// Total linear momentum of free spheres and bodies (kg m/s).
+    pub fn momentum(&self) -> DVec3 {
+        let sp = &self.spheres;
+        let mut p = DVec3::ZERO;
+        for &s in &self.free {
+            p += sp.mass[s as usize] * sp.v[s as usize];
+        }
+        for k in 0..self.bodies.len() {
+            p += self.bodies.mass[k] * self.bodies.v[k];
+        }
+        p
+    }
+
+    /// Number of spheres currently overlapping a partner (pairs with delta > 0), and the largest overlap (m).
+    pub fn contacts(&self) -> (usize, f64) {
+        let n = self.pair.delta.iter().filter(|d| **d > 0.0).count();
+        let m = self.pair.delta.iter().cloned().fold(0.0, f64::max);
+        (n, m)
+    }
+}

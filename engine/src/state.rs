@@ -1,0 +1,125 @@
+//! Particle state as plain structure-of-arrays.
+//!
+//! [`Spheres`] holds every sphere of the scene (free spheres, spheres of clumps, wall spheres),
+//! [`Bodies`] the rigid clumps. The spheres of one body are contiguous, so summing their forces
+//! into the body runs in a fixed order whatever the thread count.
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+/// Marks a sphere that belongs to no rigid body.
+pub const NO_BODY: u32 = u32::MAX;
+
+/// How a sphere moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Motion {
+    /// Integrated as a sphere of its own (velocity Verlet, I = 2/5 m r^2).
+    Free,
+    /// Carried by its rigid body.
+    Clump,
+    /// Imposed velocity (frozen spheres, walls): forces are recorded but never integrated.
+    Prescribed,
+}
+
+/// Every sphere, SI units.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Spheres {
+    /// Centre position, m.
+    pub x: Vec<DVec3>,
+    /// Centre velocity, m/s.
+    pub v: Vec<DVec3>,
+    /// Angular velocity, rad/s (for clump spheres: the body's).
+    pub w: Vec<DVec3>,
+    /// Force of the last evaluation, N.
+    pub f: Vec<DVec3>,
+    /// Torque about the sphere centre of the last evaluation, N m.
+    pub t: Vec<DVec3>,
+    /// Radius, m.
+    pub radius: Vec<f64>,
+    /// The sphere's own mass, kg (integration mass of a free sphere).
+    pub mass: Vec<f64>,
+    /// Mass that enters the effective mass m* of a contact, kg: the whole body's mass for a clump
+    /// sphere (LIGGGHTS's rule), the sphere's own otherwise, `f64::INFINITY` for a frozen sphere.
+    pub contact_mass: Vec<f64>,
+    /// Body-frame offset of a clump sphere from its body's centre of mass (m); zero otherwise.
+    pub offset: Vec<DVec3>,
+    /// Exclusion group: spheres of the same grain (one clump, one wall) never interact.
+    pub grain: Vec<u32>,
+    /// Owning rigid body, or [`NO_BODY`].
+    pub body: Vec<u32>,
+    pub motion: Vec<Motion>,
+}
+
+impl Spheres {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(&mut self, x: DVec3, v: DVec3, w: DVec3, radius: f64, mass: f64, contact_mass: f64, grain: u32, body: u32, motion: Motion) -> usize {
+        self.x.push(x);
+        self.v.push(v);
+        self.w.push(w);
+        self.f.push(DVec3::ZERO);
+        self.t.push(DVec3::ZERO);
+        self.radius.push(radius);
+        self.mass.push(mass);
+        self.contact_mass.push(contact_mass);
+        self.offset.push(DVec3::ZERO);
+        self.grain.push(grain);
+        self.body.push(body);
+        self.motion.push(motion);
+        self.x.len() - 1
+    }
+}
+
+/// Rigid clumps, SI units. Orientation q maps body-frame (principal-axes) vectors to the space frame.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Bodies {
+    /// Centre of mass, m.
+    pub x: Vec<DVec3>,
+    /// Centre-of-mass velocity, m/s.
+    pub v: Vec<DVec3>,
+    /// Orientation, unit quaternion (body to space).
+    pub q: Vec<DQuat>,
+    /// Angular momentum about the centre of mass, space frame, kg m^2/s (the integrated quantity).
+    pub l: Vec<DVec3>,
+    /// Angular velocity, space frame, rad/s, derived from l, q and the principal moments.
+    pub w: Vec<DVec3>,
+    /// Total force, N, and torque about the centre of mass, N m, of the last evaluation.
+    pub f: Vec<DVec3>,
+    pub t: Vec<DVec3>,
+    /// Mass, kg.
+    pub mass: Vec<f64>,
+    /// Principal moments of inertia, kg m^2.
+    pub inertia: Vec<DVec3>,
+    /// Symmetry axis k of the body's shape, body frame (unit).
+    pub axis: Vec<DVec3>,
+    /// First sphere and number of spheres of the body in [`Spheres`].
+    pub first: Vec<u32>,
+    pub count: Vec<u32>,
+}
+
+impl Bodies {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+}
+
+/// Angular velocity from angular momentum: w = R diag(1/I) R^T L (rad/s).
+#[inline]
+pub fn spin_from_momentum(q: DQuat, inertia: DVec3, l: DVec3) -> DVec3 {
+    let lb = q.inverse() * l;
+    q * (lb / inertia)
+}
+
+/// Rotational kinetic energy 1/2 L . w (J).
+#[inline]
+pub fn rotational_energy(q: DQuat, inertia: DVec3, l: DVec3) -> f64 {
+    let lb = q.inverse() * l;
+    0.5 * (lb * lb / inertia).element_sum()
+}

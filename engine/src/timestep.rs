@@ -1,0 +1,87 @@
+//! The time step from the Hertz contact time.
+//!
+//! Two bodies of effective mass m* (kg) meeting at speed v0 (m/s) under F = K delta^(3/2)
+//! (K in N m^-3/2) stay in contact for
+//!
+//!   t_c = C (m*/K)^(2/5) v0^(-1/5),  C = 2 (5/4)^(2/5) (2/5) B(2/5, 1/2) = 3.2180654597...
+//!
+//! (energy conservation gives delta_max = (5 m* v0^2 / (4 K))^(2/5); t_c = 2 delta_max/v0 times
+//! the integral of (1 - x^(5/2))^(-1/2) over [0, 1]).
+//!
+//! The scene's step is t_c of its stiffest, lightest likely contact divided by a number of steps
+//! per contact (50 by default). The lightest contact is taken as two single spheres of the
+//! smallest mass: a sphere of a clump is never lighter than that locally, and a rod tip meeting a
+//! wall sphere (the binding case in LIGGGHTS runs) has a larger effective mass. A step longer than
+//! t_c/10 is refused: velocity Verlet on the stiffest part of a Hertz contact is unstable near
+//! t_c/pi, and below ten steps per contact the rebound is already wrong by percents.
+use serde::{Deserialize, Serialize};
+
+/// C in t_c = C (m*/K)^(2/5) v0^(-1/5).
+pub const HERTZ_TC: f64 = 3.218_065_459_719_043;
+
+/// Fewest steps per contact accepted.
+pub const MIN_STEPS_PER_CONTACT: f64 = 10.0;
+
+/// Duration (s) of a Hertz contact F = K delta^(3/2), undamped.
+pub fn hertz_contact_time(mstar: f64, k: f64, v0: f64) -> f64 {
+    HERTZ_TC * (mstar / k).powf(0.4) * v0.powf(-0.2)
+}
+
+/// How a scene's step was chosen, for printing and the summary.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct StepChoice {
+    /// Contact time of the binding pair (s).
+    pub t_c: f64,
+    /// Its effective mass (kg), Hertz prefactor (N m^-3/2) and reference speed (m/s).
+    pub mstar: f64,
+    pub k: f64,
+    pub v_ref: f64,
+    /// The step used (s) and t_c / dt.
+    pub dt: f64,
+    pub steps_per_contact: f64,
+    /// True when the scene file gave dt.
+    pub explicit: bool,
+}
+
+impl std::fmt::Display for StepChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "dt = {:.4e} s ({}; Hertz contact time t_c = {:.4e} s of the lightest pair m* = {:.4e} kg, K = {:.4e} N m^-3/2 at v_ref = {:.3} m/s: {:.1} steps per contact)",
+            self.dt,
+            if self.explicit { "from the scene file" } else { "t_c / steps_per_contact" },
+            self.t_c,
+            self.mstar,
+            self.k,
+            self.v_ref,
+            self.steps_per_contact
+        )
+    }
+}
+
+/// Choose (or check) the step. `explicit_dt` from the scene; `steps_per_contact` otherwise.
+pub fn choose(mstar: f64, k: f64, v_ref: f64, explicit_dt: Option<f64>, steps_per_contact: f64) -> Result<StepChoice, String> {
+    if !(mstar > 0.0 && mstar.is_finite()) || !(k > 0.0 && k.is_finite()) || !(v_ref > 0.0 && v_ref.is_finite()) {
+        return Err(format!("time: cannot estimate the contact time from m* = {mstar:e} kg, K = {k:e} N m^-3/2, v_ref = {v_ref:e} m/s (all must be positive and finite)"));
+    }
+    let t_c = hertz_contact_time(mstar, k, v_ref);
+    let dt = match explicit_dt {
+        Some(dt) => dt,
+        None => {
+            if !(steps_per_contact >= MIN_STEPS_PER_CONTACT) {
+                return Err(format!("time.steps_per_contact = {steps_per_contact} must be at least {MIN_STEPS_PER_CONTACT}"));
+            }
+            t_c / steps_per_contact
+        }
+    };
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(format!("time.dt = {dt:e} s must be positive and finite"));
+    }
+    let limit = t_c / MIN_STEPS_PER_CONTACT;
+    if dt > limit {
+        return Err(format!(
+            "time.dt = {dt:e} s is past the stability limit t_c/{MIN_STEPS_PER_CONTACT} = {limit:e} s (Hertz contact time t_c = {t_c:e} s for m* = {mstar:e} kg, K = {k:e} N m^-3/2, v_ref = {v_ref} m/s); use a smaller dt"
+        ));
+    }
+    Ok(StepChoice { t_c, mstar, k, v_ref, dt, steps_per_contact: t_c / dt, explicit: explicit_dt.is_some() })
+}

@@ -1,0 +1,62 @@
+//! Rough walls: rigid layers of spheres with an imposed sliding velocity and a load-controlled gap.
+//!
+//! A wall's spheres are prescribed (never integrated by their forces) and move together with
+//! velocity (v_x, v_y, v_z): v_x and v_y imposed, v_z either imposed or driven by the load,
+//!
+//!   M_w dv_z/dt = F_z,contacts + F_load       (N; F_load = -P A on the top wall, +P A on the bottom)
+//!
+//! integrated with the same velocity Verlet half kicks as the grains, so a wall holds the
+//! confining pressure P (Pa) over the cell area A (m^2) while the gap H adjusts.
+use crate::state::Spheres;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Wall {
+    /// The wall's spheres: `first..first + count` in [`Spheres`] (all prescribed, one grain).
+    pub first: u32,
+    pub count: u32,
+    /// Imposed tangential velocity (m/s).
+    pub vx: f64,
+    pub vy: f64,
+    /// Normal velocity (m/s): integrated when `mass` is finite, imposed otherwise.
+    pub vz: f64,
+    /// Wall mass for the normal motion (kg); `f64::INFINITY` fixes v_z.
+    pub mass: f64,
+    /// Imposed normal load (N), signed along +z.
+    pub load: f64,
+    /// Sum of the contact forces on the wall's spheres at the last evaluation (N).
+    pub force: DVec3,
+}
+
+impl Wall {
+    /// Mean z of the wall's sphere centres (m).
+    pub fn z(&self, sp: &Spheres) -> f64 {
+        let r = self.first as usize..(self.first + self.count) as usize;
+        sp.x[r.clone()].iter().map(|x| x.z).sum::<f64>() / self.count as f64
+    }
+
+    fn set_sphere_velocities(&self, sp: &mut Spheres) {
+        let v = DVec3::new(self.vx, self.vy, self.vz);
+        for s in self.first..self.first + self.count {
+            sp.v[s as usize] = v;
+        }
+    }
+
+    /// Half kick of the normal motion with the last forces; sets the spheres' velocities.
+    pub fn half_kick(&mut self, sp: &mut Spheres, dt: f64) {
+        if self.mass.is_finite() {
+            self.vz += 0.5 * dt * (self.force.z + self.load) / self.mass;
+        }
+        self.set_sphere_velocities(sp);
+    }
+
+    /// Sum the contact forces on the wall's spheres, in sphere order.
+    pub fn gather_force(&mut self, sp: &Spheres) {
+        let mut f = DVec3::ZERO;
+        for s in self.first..self.first + self.count {
+            f += sp.f[s as usize];
+        }
+        self.force = f;
+    }
+}
