@@ -102,6 +102,15 @@ fn newton(start: Tensor, f: &Flow, p: &Params, opts: &SteadyOptions) -> Result<S
     let mut rn = norm5(&r);
     for it in 0..=opts.max_iter {
         if rn < opts.tol {
+            // an isolated root needs a regular Jacobian; otherwise the steady state is not
+            // unique (e.g. pure rotation, where every A commuting with W is steady)
+            if solve(jacobian5(&a, f, p), [1.0; 5]).is_none() {
+                return Err(ModelError::NoSteadyState {
+                    residual: rn,
+                    iterations: it,
+                    reason: "the root is not isolated (singular Jacobian): the steady state is not unique for this flow".into(),
+                });
+            }
             return Ok(Steady { a, residual: rate(&a, f, p).norm(), iterations: it });
         }
         if it == opts.max_iter {
