@@ -1,6 +1,43 @@
 //! The `granalign` command line.
+use crate::scene::Scene;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
+#[derive(Parser)]
+#[command(name = "granalign", version, about = "Alignment of non-spherical grains in dense granular shear flow: DEM, kinematic model (Nadler et al. 2018), LIGGGHTS validation")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene file; writes DIR/trajectory.csv (plain scenes) or DIR/timeseries.csv (shear scenes) and DIR/summary.json.
+    Run {
+        scene: PathBuf,
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// No progress or messages on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// The kinematic model of the orientation tensor (Eq. 3).
+    #[command(subcommand)]
+    Model(granalign_model::cli::ModelCommand),
+}
+
 pub fn main() -> ExitCode {
-    ExitCode::SUCCESS
+    let cli = Cli::parse();
+    let result: Result<(), String> = match cli.command {
+        Command::Run { scene, out, quiet } => Scene::from_file(&scene).and_then(|s| crate::run::run_plain(&s, &out, quiet).map(|_| ())).map_err(|e| e.to_string()),
+        Command::Model(cmd) => granalign_model::cli::run(&cmd).map_err(|e| e.to_string()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("granalign: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }

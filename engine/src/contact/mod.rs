@@ -135,7 +135,7 @@ struct Kernel<S, T, B> {
 }
 
 /// Pairs per rayon task: large enough to amortise scheduling, small enough to balance 2 cores.
-const CHUNK: usize = 4096;
+const CHUNK: usize = 1024;
 
 impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
     fn has_history(&self) -> bool {

@@ -1,0 +1,91 @@
+//! `granalign run` for plain scenes: step, write the trajectory and the summary.
+use crate::scene::{Scene, SceneError};
+use granalign_engine::Simulation;
+use serde::Serialize;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::time::Instant;
+
+/// The trajectory header (one row per scene particle per output step).
+pub const TRAJECTORY_HEADER: &str = "step,time,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz";
+
+/// Append one output step of every scene particle. Numbers are written in Rust's shortest
+/// round-trip form, so the file is exact and byte-identical for identical states.
+pub fn write_trajectory_rows(sim: &Simulation, out: &mut impl Write) -> std::io::Result<()> {
+    for p in 0..sim.particles.len() {
+        let (x, v, w, q) = sim.particle_state(p);
+        writeln!(
+            out,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            sim.step, sim.time, p, x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z, q.w, q.x, q.y, q.z
+        )?;
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+pub struct RunSummary {
+    pub steps: u64,
+    pub time: f64,
+    pub dt: f64,
+    pub contact_time: f64,
+    pub steps_per_contact: f64,
+    pub spheres: usize,
+    pub bodies: usize,
+    pub particles: usize,
+    pub neighbor_builds: u64,
+    pub kinetic_energy_start: f64,
+    pub kinetic_energy_end: f64,
+    pub wall_s: f64,
+    pub sphere_steps_per_s: f64,
+}
+
+/// Run a plain scene into `out_dir` (trajectory.csv, summary.json).
+pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummary, SceneError> {
+    let (mut sim, choice) = scene.build()?;
+    if !quiet {
+        eprintln!("granalign: {choice}");
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| SceneError(format!("cannot create output directory {}: {e}", out_dir.display())))?;
+    let io = |e: std::io::Error| SceneError(format!("writing to {}: {e}", out_dir.display()));
+    let mut traj = BufWriter::new(File::create(out_dir.join("trajectory.csv")).map_err(io)?);
+    writeln!(traj, "{TRAJECTORY_HEADER}").map_err(io)?;
+    sim.setup().map_err(|e| SceneError(e.to_string()))?;
+    let e0 = sim.kinetic_energy();
+    let every = scene.output.every;
+    let t0 = Instant::now();
+    if every > 0 {
+        write_trajectory_rows(&sim, &mut traj).map_err(io)?;
+    }
+    for _ in 0..scene.time.steps {
+        sim.step().map_err(|e| SceneError(format!("step {}: {e}", sim.step)))?;
+        if every > 0 && sim.step % every == 0 {
+            write_trajectory_rows(&sim, &mut traj).map_err(io)?;
+        }
+    }
+    traj.flush().map_err(io)?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    let e1 = sim.kinetic_energy();
+    if !e1.is_finite() {
+        return Err(SceneError(format!("the run became unstable (kinetic energy {e1}); reduce time.dt (now {:e} s)", sim.dt)));
+    }
+    let summary = RunSummary {
+        steps: sim.step,
+        time: sim.time,
+        dt: sim.dt,
+        contact_time: choice.t_c,
+        steps_per_contact: choice.steps_per_contact,
+        spheres: sim.spheres.len(),
+        bodies: sim.bodies.len(),
+        particles: sim.particles.len(),
+        neighbor_builds: sim.list.builds,
+        kinetic_energy_start: e0,
+        kinetic_energy_end: e1,
+        wall_s,
+        sphere_steps_per_s: if wall_s > 0.0 { sim.spheres.len() as f64 * sim.step as f64 / wall_s } else { 0.0 },
+    };
+    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    std::fs::write(out_dir.join("summary.json"), json).map_err(io)?;
+    Ok(summary)
+}

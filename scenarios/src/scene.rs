@@ -1,0 +1,475 @@
+//! Scene files (TOML): the schema, its validation, and assembly into a [`Simulation`].
+//!
+//! Every table rejects unknown keys. Bad values are reported with the field's path and the
+//! limit it broke, before anything runs. See the README's scene-file reference.
+use granalign_engine::contact::{LawSpec, LiggghtsHertz, LiggghtsHertzStiffness, PaperHertz, StiffnessSpec, TangentialSpec};
+use granalign_engine::domain::Domain;
+use granalign_engine::glam::{DMat3, DQuat, DVec3};
+use granalign_engine::integrate::RotationScheme;
+use granalign_engine::shape::{ClumpTemplate, SphereSpec};
+use granalign_engine::state::Motion;
+use granalign_engine::timestep::StepChoice;
+use granalign_engine::{BodyShape, MemberSphere, Simulation};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub domain: DomainSpec,
+    #[serde(default)]
+    pub material: MaterialSpec,
+    #[serde(default)]
+    pub contact: ContactSpec,
+    pub time: TimeSpec,
+    #[serde(default)]
+    pub neighbor: NeighborSpec,
+    #[serde(default)]
+    pub output: OutputSpec,
+    #[serde(default, rename = "template")]
+    pub templates: Vec<TemplateSpec>,
+    #[serde(default, rename = "particle")]
+    pub particles: Vec<ParticleSpec>,
+    /// The shear cell (its own module); absent for plain scenes.
+    #[serde(default)]
+    pub shear: Option<crate::shear::ShearSpec>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSpec {
+    /// Box corners (m).
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    #[serde(default)]
+    pub periodic: [bool; 3],
+    /// Gravity (m/s^2).
+    #[serde(default)]
+    pub gravity: [f64; 3],
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// Grain density (kg/m^3).
+    #[serde(default = "default_density")]
+    pub density: f64,
+}
+fn default_density() -> f64 {
+    2500.0
+}
+impl Default for MaterialSpec {
+    fn default() -> Self {
+        Self { density: default_density() }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum LawName {
+    /// The paper's law with constant coefficients (default).
+    #[default]
+    Paper,
+    /// LIGGGHTS `model hertz` from Young's modulus, Poisson ratio and restitution.
+    LiggghtsHertz,
+    /// LIGGGHTS `model hertz/stiffness`.
+    LiggghtsHertzStiffness,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum TangentialName {
+    Rotate,
+    Project,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum TensileName {
+    Clip,
+    Allow,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    #[serde(default)]
+    pub law: LawName,
+    /// paper: N m^-3/2 (defaults 81e3, 86e3); hertz-stiffness: N/m^2.
+    pub kn: Option<f64>,
+    pub kt: Option<f64>,
+    /// paper: kg s^-1 m^-1/4 (default 0.06); hertz-stiffness: 1/(m s).
+    pub gamma_n: Option<f64>,
+    pub gamma_t: Option<f64>,
+    /// liggghts-hertz: Pa, -, -.
+    pub youngs_modulus: Option<f64>,
+    pub poisson_ratio: Option<f64>,
+    pub restitution: Option<f64>,
+    #[serde(default = "default_mu")]
+    pub mu: f64,
+    pub tangential: Option<TangentialName>,
+    pub tensile: Option<TensileName>,
+}
+fn default_mu() -> f64 {
+    0.5
+}
+impl Default for ContactSpec {
+    fn default() -> Self {
+        Self {
+            law: LawName::Paper,
+            kn: None,
+            kt: None,
+            gamma_n: None,
+            gamma_t: None,
+            youngs_modulus: None,
+            poisson_ratio: None,
+            restitution: None,
+            mu: default_mu(),
+            tangential: None,
+            tensile: None,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RotationName {
+    #[default]
+    NoSquish,
+    Liggghts,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// Steps to run (plain scenes; a shear scene counts strain instead).
+    #[serde(default)]
+    pub steps: u64,
+    /// Time step (s); derived from the Hertz contact time when absent.
+    pub dt: Option<f64>,
+    #[serde(default = "default_spc")]
+    pub steps_per_contact: f64,
+    /// Reference impact speed for the contact time (m/s).
+    pub v_ref: Option<f64>,
+    #[serde(default)]
+    pub rotation: RotationName,
+}
+fn default_spc() -> f64 {
+    50.0
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeighborSpec {
+    /// Verlet skin (m).
+    #[serde(default = "default_skin")]
+    pub skin: f64,
+}
+fn default_skin() -> f64 {
+    2e-4
+}
+impl Default for NeighborSpec {
+    fn default() -> Self {
+        Self { skin: default_skin() }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Trajectory rows every this many steps (0: none).
+    #[serde(default = "default_every")]
+    pub every: u64,
+    /// VTK files every this many steps (0: none).
+    #[serde(default)]
+    pub vtk_every: u64,
+}
+fn default_every() -> u64 {
+    100
+}
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self { every: default_every(), vtk_every: 0 }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TemplateSpec {
+    pub name: String,
+    /// Shape ratio r_g = (l - d)/(l + d): the documented rod/disc rule.
+    pub shape_ratio: Option<f64>,
+    /// Sphere diameter for `shape_ratio` (m).
+    pub sphere_diameter: Option<f64>,
+    /// Explicit spheres [x, y, z, r] (m), template frame.
+    pub spheres: Option<Vec<[f64; 4]>>,
+    /// Explicit mass (kg) and principal moments (kg m^2); spheres then in the principal frame about the COM.
+    pub mass: Option<f64>,
+    pub inertia: Option<[f64; 3]>,
+    /// Symmetry axis in the template frame, with explicit mass; default: derived.
+    pub axis: Option<[f64; 3]>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum MotionName {
+    #[default]
+    Free,
+    /// Never moves; infinite mass in contacts.
+    Frozen,
+    /// Moves at its given velocity for ever.
+    Prescribed,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    /// A template name, or none for a single sphere of `radius`.
+    pub template: Option<String>,
+    pub radius: Option<f64>,
+    pub x: [f64; 3],
+    #[serde(default)]
+    pub v: [f64; 3],
+    #[serde(default)]
+    pub w: [f64; 3],
+    /// Orientation quaternion [w, x, y, z] (body to space).
+    pub q: Option<[f64; 4]>,
+    #[serde(default)]
+    pub motion: MotionName,
+}
+
+/// A scene error: the field path and what is wrong with it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError(pub String);
+impl std::fmt::Display for SceneError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for SceneError {}
+
+fn err<T>(s: impl Into<String>) -> Result<T, SceneError> {
+    Err(SceneError(s.into()))
+}
+
+fn positive(field: &str, x: f64) -> Result<f64, SceneError> {
+    if x > 0.0 && x.is_finite() {
+        Ok(x)
+    } else {
+        err(format!("{field} = {x} must be positive and finite"))
+    }
+}
+fn finite3(field: &str, a: [f64; 3]) -> Result<DVec3, SceneError> {
+    if a.iter().all(|x| x.is_finite()) {
+        Ok(DVec3::from_array(a))
+    } else {
+        err(format!("{field} = {a:?} must be finite"))
+    }
+}
+
+impl Scene {
+    pub fn from_toml(text: &str) -> Result<Self, SceneError> {
+        toml::from_str(text).map_err(|e| SceneError(format!("scene file: {e}")))
+    }
+    pub fn from_file(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError(format!("cannot read scene file {}: {e}", path.display())))?;
+        Self::from_toml(&text).map_err(|e| SceneError(format!("{}: {}", path.display(), e.0)))
+    }
+
+    pub fn domain(&self) -> Result<Domain, SceneError> {
+        let lo = finite3("domain.lo", self.domain.lo)?;
+        let hi = finite3("domain.hi", self.domain.hi)?;
+        for k in 0..3 {
+            if !(hi[k] > lo[k]) {
+                return err(format!("domain.hi[{k}] = {} must exceed domain.lo[{k}] = {}", hi[k], lo[k]));
+            }
+        }
+        Ok(Domain::new(lo, hi, self.domain.periodic))
+    }
+
+    /// The contact law named by `[contact]`, with its defaults.
+    pub fn law(&self) -> Result<LawSpec, SceneError> {
+        let c = &self.contact;
+        if !(c.mu >= 0.0 && c.mu.is_finite()) {
+            return err(format!("contact.mu = {} must be >= 0 and finite", c.mu));
+        }
+        let nonneg = |f: &str, x: f64| if x >= 0.0 && x.is_finite() { Ok(x) } else { err(format!("contact.{f} = {x} must be >= 0 and finite")) };
+        let unused = |names: &[(&str, Option<f64>)]| -> Result<(), SceneError> {
+            for (n, v) in names {
+                if v.is_some() {
+                    return err(format!("contact.{n} is not a parameter of law \"{:?}\"", c.law));
+                }
+            }
+            Ok(())
+        };
+        let (stiffness, tang, clip) = match c.law {
+            LawName::Paper => {
+                unused(&[("youngs_modulus", c.youngs_modulus), ("poisson_ratio", c.poisson_ratio), ("restitution", c.restitution)])?;
+                let d = PaperHertz::default();
+                let s = PaperHertz {
+                    kn: positive("contact.kn", c.kn.unwrap_or(d.kn))?,
+                    kt: nonneg("kt", c.kt.unwrap_or(d.kt))?,
+                    gamma_n: nonneg("gamma_n", c.gamma_n.unwrap_or(d.gamma_n))?,
+                    gamma_t: nonneg("gamma_t", c.gamma_t.unwrap_or(d.gamma_t))?,
+                };
+                (StiffnessSpec::Paper(s), TangentialName::Rotate, TensileName::Clip)
+            }
+            LawName::LiggghtsHertz => {
+                unused(&[("kn", c.kn), ("kt", c.kt), ("gamma_n", c.gamma_n), ("gamma_t", c.gamma_t)])?;
+                let y = positive("contact.youngs_modulus", c.youngs_modulus.unwrap_or(5e6))?;
+                let nu = c.poisson_ratio.unwrap_or(0.45);
+                if !(nu > -1.0 && nu < 0.5) {
+                    return err(format!("contact.poisson_ratio = {nu} must lie in (-1, 0.5)"));
+                }
+                let e = c.restitution.unwrap_or(0.82);
+                if !(e > 0.0 && e <= 1.0) {
+                    return err(format!("contact.restitution = {e} must lie in (0, 1]"));
+                }
+                (StiffnessSpec::LiggghtsHertz(LiggghtsHertz::from_material(y, nu, e)), TangentialName::Project, TensileName::Allow)
+            }
+            LawName::LiggghtsHertzStiffness => {
+                unused(&[("youngs_modulus", c.youngs_modulus), ("poisson_ratio", c.poisson_ratio), ("restitution", c.restitution)])?;
+                let need = |f: &str, v: Option<f64>| v.ok_or_else(|| SceneError(format!("contact.{f} is required by law \"liggghts-hertz-stiffness\"")));
+                let s = LiggghtsHertzStiffness {
+                    kn: positive("contact.kn", need("kn", c.kn)?)?,
+                    kt: nonneg("kt", need("kt", c.kt)?)?,
+                    gamma_n: nonneg("gamma_n", need("gamma_n", c.gamma_n)?)?,
+                    gamma_t: nonneg("gamma_t", need("gamma_t", c.gamma_t)?)?,
+                };
+                (StiffnessSpec::LiggghtsHertzStiffness(s), TangentialName::Project, TensileName::Allow)
+            }
+        };
+        let tangential = match c.tangential.unwrap_or(tang) {
+            TangentialName::Rotate => TangentialSpec::Rotate,
+            TangentialName::Project => TangentialSpec::Project,
+        };
+        Ok(LawSpec { stiffness, tangential, mu: c.mu, clip_tensile: c.tensile.unwrap_or(clip) == TensileName::Clip })
+    }
+
+    /// Build every template.
+    pub fn templates(&self) -> Result<Vec<ClumpTemplate>, SceneError> {
+        let rho = positive("material.density", self.material.density)?;
+        let mut out: Vec<ClumpTemplate> = Vec::new();
+        for (k, t) in self.templates.iter().enumerate() {
+            let f = format!("template[{k}] (\"{}\")", t.name);
+            if out.iter().any(|o| o.name == t.name) {
+                return err(format!("{f}: the name is used twice"));
+            }
+            let tpl = match (&t.shape_ratio, &t.spheres) {
+                (Some(rg), None) => {
+                    let d = positive(&format!("{f}.sphere_diameter"), t.sphere_diameter.unwrap_or(1.5e-3))?;
+                    if t.mass.is_some() || t.inertia.is_some() {
+                        return err(format!("{f}: mass and inertia go with explicit spheres, not with shape_ratio"));
+                    }
+                    let mut c = ClumpTemplate::from_shape_ratio(*rg, d, rho).map_err(|e| SceneError(format!("{f}.shape_ratio: {e}")))?;
+                    c.name = t.name.clone();
+                    c
+                }
+                (None, Some(sph)) => {
+                    if sph.is_empty() {
+                        return err(format!("{f}.spheres must list at least one sphere"));
+                    }
+                    let specs: Vec<SphereSpec> = sph.iter().map(|s| SphereSpec { offset: DVec3::new(s[0], s[1], s[2]), radius: s[3] }).collect();
+                    for (i, s) in specs.iter().enumerate() {
+                        positive(&format!("{f}.spheres[{i}] radius"), s.radius)?;
+                        finite3(&format!("{f}.spheres[{i}] centre"), s.offset.to_array())?;
+                    }
+                    match (t.mass, t.inertia) {
+                        (Some(m), Some(i)) => {
+                            positive(&format!("{f}.mass"), m)?;
+                            for (a, v) in i.iter().enumerate() {
+                                positive(&format!("{f}.inertia[{a}]"), *v)?;
+                            }
+                            let inertia = DMat3::from_diagonal(DVec3::from_array(i));
+                            let mut c = ClumpTemplate::with_explicit_mass(&t.name, &specs, m, DVec3::ZERO, inertia).map_err(|e| SceneError(format!("{f}: {e}")))?;
+                            if let Some(a) = t.axis {
+                                let a = finite3(&format!("{f}.axis"), a)?;
+                                if !(a.length() > 0.0) {
+                                    return err(format!("{f}.axis must be a non-zero vector"));
+                                }
+                                c.axis = c.input_rotation.inverse() * a.normalize();
+                            }
+                            c
+                        }
+                        (None, None) => ClumpTemplate::from_spheres(&t.name, &specs, rho, 1e-4).map_err(|e| SceneError(format!("{f}: {e}")))?,
+                        _ => return err(format!("{f}: give both mass and inertia, or neither")),
+                    }
+                }
+                _ => return err(format!("{f}: give exactly one of shape_ratio or spheres")),
+            };
+            out.push(tpl);
+        }
+        Ok(out)
+    }
+
+    /// Assemble the simulation (particles, law, step). Returns it with the step choice.
+    pub fn build(&self) -> Result<(Simulation, StepChoice), SceneError> {
+        let domain = self.domain()?;
+        let law = self.law()?;
+        let skin = positive("neighbor.skin", self.neighbor.skin)?;
+        let rotation = match self.time.rotation {
+            RotationName::NoSquish => RotationScheme::NoSquish,
+            RotationName::Liggghts => RotationScheme::Liggghts,
+        };
+        let mut sim = Simulation::new(domain, law, rotation, skin);
+        sim.gravity = finite3("domain.gravity", self.domain.gravity)?;
+        let templates = self.templates()?;
+        let rho = self.material.density;
+        let mut vmax: f64 = 0.0;
+        for (k, p) in self.particles.iter().enumerate() {
+            let f = format!("particle[{k}]");
+            let x = finite3(&format!("{f}.x"), p.x)?;
+            let v = finite3(&format!("{f}.v"), p.v)?;
+            let w = finite3(&format!("{f}.w"), p.w)?;
+            vmax = vmax.max(v.length());
+            let q = match p.q {
+                None => DQuat::IDENTITY,
+                Some(q) => {
+                    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+                    if !(n > 0.0 && n.is_finite()) {
+                        return err(format!("{f}.q = {q:?} must be a non-zero finite quaternion [w, x, y, z]"));
+                    }
+                    DQuat::from_xyzw(q[1], q[2], q[3], q[0]).normalize()
+                }
+            };
+            match (&p.template, p.radius) {
+                (None, Some(r)) => {
+                    positive(&format!("{f}.radius"), r)?;
+                    let (motion, v) = match p.motion {
+                        MotionName::Free => (Motion::Free, v),
+                        MotionName::Frozen => (Motion::Prescribed, DVec3::ZERO),
+                        MotionName::Prescribed => (Motion::Prescribed, v),
+                    };
+                    sim.add_sphere(x, v, w, r, rho, motion);
+                }
+                (Some(name), None) => {
+                    let t = templates.iter().find(|t| &t.name == name).ok_or_else(|| SceneError(format!("{f}.template = \"{name}\" names no [[template]]")))?;
+                    if p.motion != MotionName::Free {
+                        return err(format!("{f}.motion: clumps can only be \"free\""));
+                    }
+                    sim.add_clump(&body_shape(t), x, v, w, q);
+                }
+                _ => return err(format!("{f}: give exactly one of template or radius")),
+            }
+        }
+        let v_ref = match self.time.v_ref {
+            Some(v) => positive("time.v_ref", v)?,
+            None => (2.0 * vmax).max(self.shear.as_ref().map(|s| s.velocity).unwrap_or(0.0)).max(0.1),
+        };
+        if let Some(dt) = self.time.dt {
+            positive("time.dt", dt)?;
+        }
+        let choice = sim.choose_dt(v_ref, self.time.dt, self.time.steps_per_contact).map_err(SceneError)?;
+        Ok((sim, choice))
+    }
+}
+
+/// The engine's view of a template.
+pub fn body_shape(t: &ClumpTemplate) -> BodyShape {
+    BodyShape {
+        spheres: t.spheres.iter().map(|s| MemberSphere { offset: s.offset, radius: s.radius }).collect(),
+        mass: t.mass,
+        inertia: t.principal_moments,
+        axis: t.axis,
+    }
+}

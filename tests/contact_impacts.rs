@@ -1,0 +1,199 @@
+//! Single collisions against analytic results (after Chung & Ooi 2011, Granular Matter 13:643,
+//! tests 1-3 and 6-7 as far as they apply to the paper's law).
+use granalign::engine::contact::{LawSpec, PaperHertz, StiffnessSpec, TangentialSpec};
+use granalign::engine::domain::Domain;
+use granalign::engine::glam::DVec3;
+use granalign::engine::integrate::RotationScheme;
+use granalign::engine::state::Motion;
+use granalign::engine::timestep::hertz_contact_time;
+use granalign::engine::Simulation;
+
+const R: f64 = 7.5e-4;
+const RHO: f64 = 2500.0;
+
+fn sphere_mass() -> f64 {
+    RHO * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3)
+}
+
+fn law(kn: f64, kt: f64, gamma: f64, mu: f64) -> LawSpec {
+    LawSpec { stiffness: StiffnessSpec::Paper(PaperHertz { kn, kt, gamma_n: gamma, gamma_t: gamma }), tangential: TangentialSpec::Rotate, mu, clip_tensile: true }
+}
+
+fn open_box() -> Domain {
+    Domain::new(DVec3::splat(-1.0), DVec3::splat(1.0), [false; 3])
+}
+
+/// Result of a head-on impact of two equal free spheres approaching at relative speed `v0`.
+struct HeadOn {
+    contact_time: f64,
+    rebound_speed: f64,
+}
+
+fn head_on(v0: f64, gamma: f64, dt: f64) -> HeadOn {
+    head_on_phase(v0, gamma, dt, 0.0)
+}
+
+/// `phase` in [0, 1) shifts the first touch within a step.
+fn head_on_phase(v0: f64, gamma: f64, dt: f64, phase: f64) -> HeadOn {
+    let mut sim = Simulation::new(open_box(), law(81e3, 86e3, gamma, 0.5), RotationScheme::NoSquish, 1e-4);
+    let gap0 = 1e-6 + 0.5 * phase * v0 * dt;
+    let a = sim.add_sphere(DVec3::new(-R - gap0, 0.0, 0.0), DVec3::new(0.5 * v0, 0.0, 0.0), DVec3::ZERO, R, RHO, Motion::Free);
+    let b = sim.add_sphere(DVec3::new(R + gap0, 0.0, 0.0), DVec3::new(-0.5 * v0, 0.0, 0.0), DVec3::ZERO, R, RHO, Motion::Free);
+    sim.dt = dt;
+    sim.setup().unwrap();
+    let gap = |s: &Simulation| (s.particle_state(b).0 - s.particle_state(a).0).length() - 2.0 * R;
+    let (mut start, mut end) = (None, None);
+    let mut g_prev = gap(&sim);
+    let mut t_prev = sim.time;
+    while end.is_none() {
+        sim.step().unwrap();
+        let g = gap(&sim);
+        // Linear interpolation of the gap's zero crossings: O(dt^2), like the positions.
+        if g_prev > 0.0 && g <= 0.0 {
+            start = Some(t_prev + dt * g_prev / (g_prev - g));
+        }
+        if g_prev <= 0.0 && g > 0.0 && start.is_some() {
+            end = Some(t_prev + dt * (-g_prev) / (g - g_prev));
+        }
+        g_prev = g;
+        t_prev = sim.time;
+        assert!(sim.step < 10_000_000, "no rebound");
+    }
+    // Let the pair separate fully so the velocities are the free ones.
+    for _ in 0..5 {
+        sim.step().unwrap();
+    }
+    let rel = sim.particle_state(b).1 - sim.particle_state(a).1;
+    HeadOn { contact_time: end.unwrap() - start.unwrap(), rebound_speed: rel.x }
+}
+
+#[test]
+fn undamped_head_on_matches_hertz_contact_time() {
+    let v0 = 0.5;
+    let mstar = 0.5 * sphere_mass();
+    let tc = hertz_contact_time(mstar, 81e3, v0);
+    let r = head_on(v0, 0.0, tc / 400.0);
+    let err = (r.contact_time - tc).abs() / tc;
+    // The bound: 0.5%.
+    assert!(err < 5e-3, "contact time {} vs analytic {} (rel. error {err:e})", r.contact_time, tc);
+}
+
+#[test]
+fn undamped_rebound_is_elastic_and_converges_at_second_order() {
+    let v0 = 0.5;
+    let tc = hertz_contact_time(0.5 * sphere_mass(), 81e3, v0);
+    let errs: Vec<f64> = [50.0, 100.0, 200.0, 400.0]
+        .iter()
+        .map(|n| {
+            // The error depends on where the first touch falls within a step; its RMS over 16
+            // evenly spread phases is what converges smoothly.
+            let ms = (0..16)
+                .map(|k| {
+                    let r = head_on_phase(v0, 0.0, tc / n, k as f64 / 16.0);
+                    ((r.rebound_speed - v0) / v0).powi(2)
+                })
+                .sum::<f64>()
+                / 16.0;
+            ms.sqrt()
+        })
+        .collect();
+    // Velocity Verlet is second order. Here the O(dt^2) error of the smooth part cancels once the
+    // force is off again (a symplectic scheme's modified energy equals the true one where no force
+    // acts), and what remains comes from the non-smooth ends of the contact, where
+    // F = k delta^(3/2) has F'' ~ delta^(-1/2): it shrinks as dt^(5/2) (seen: 2.50-2.53). So the
+    // test asks for at least second order and for the observed 5/2 within 0.2.
+    for k in 0..errs.len() - 1 {
+        let order = (errs[k] / errs[k + 1]).log2();
+        assert!(order >= 2.0 && (order - 2.5).abs() < 0.2, "observed order {order} between dt = tc/{} and tc/{} (errors {errs:?})", 50 << k, 100 << k);
+    }
+    // At a small enough step the rebound speed equals the impact speed to 1e-6.
+    let fine = head_on(v0, 0.0, tc / 3200.0);
+    let err = (fine.rebound_speed - v0).abs() / v0;
+    assert!(err < 1e-6, "rebound {} vs impact {v0}: rel. error {err:e}", fine.rebound_speed);
+}
+
+#[test]
+fn restitution_is_independent_of_impact_speed() {
+    // F = k delta^(3/2) + gamma delta^(1/4) d(delta)/dt is invariant under delta -> s^(4/5) delta,
+    // t -> s^(-1/5) t, v -> s v, so e cannot depend on the impact speed for a fixed pair.
+    let mstar = 0.5 * sphere_mass();
+    let es: Vec<f64> = [0.01, 0.03, 0.1, 0.3, 1.0]
+        .iter()
+        .map(|&v0| {
+            let tc = hertz_contact_time(mstar, 81e3, v0);
+            head_on(v0, 0.06, tc / 400.0).rebound_speed / v0
+        })
+        .collect();
+    let mean = es.iter().sum::<f64>() / es.len() as f64;
+    assert!(mean > 0.3 && mean < 0.99, "restitution {mean} should be dissipative but not overdamped");
+    for e in &es {
+        assert!((e - mean).abs() / mean < 0.01, "restitution varies with speed: {es:?}");
+    }
+}
+
+/// A sphere striking a frozen sphere of 1 m radius (a flat wall to 1e-4 over the contact patch
+/// travel) with velocity (vt, 0, -vn) and no spin. Returns (velocity, spin) after rebound.
+fn oblique(vn: f64, vt: f64, law: LawSpec, steps_per_contact: f64) -> (DVec3, DVec3) {
+    let big = 1.0;
+    let mut sim = Simulation::new(Domain::new(DVec3::splat(-3.0), DVec3::splat(3.0), [false; 3]), law, RotationScheme::NoSquish, 1e-4);
+    sim.add_sphere(DVec3::new(0.0, 0.0, -big), DVec3::ZERO, DVec3::ZERO, big, RHO, Motion::Prescribed);
+    let p = sim.add_sphere(DVec3::new(0.0, 0.0, R + 1e-7), DVec3::new(vt, 0.0, -vn), DVec3::ZERO, R, RHO, Motion::Free);
+    let tc = hertz_contact_time(sphere_mass(), law.hertz_prefactor(R), vn);
+    sim.dt = tc / steps_per_contact;
+    sim.setup().unwrap();
+    let mut touched = false;
+    loop {
+        sim.step().unwrap();
+        let (n, _) = sim.contacts();
+        touched |= n > 0;
+        if touched && n == 0 {
+            break;
+        }
+        assert!(sim.step < 1_000_000);
+    }
+    let (_, v, w, _) = sim.particle_state(p);
+    (v, w)
+}
+
+#[test]
+fn sliding_impact_tangential_impulse_is_mu_times_normal_impulse() {
+    // Gross sliding needs vt > mu (1 + e)(1 + m r^2/I) vn = 3.5 mu (1 + e) vn; vt = 5 vn is well past it,
+    // and k_t xi / F_n > mu from the first step, so the contact slides throughout.
+    let (vn, vt, mu) = (0.1, 0.5, 0.5);
+    let m = sphere_mass();
+    let (v, w) = oblique(vn, vt, law(81e3, 86e3, 0.06, mu), 400.0);
+    let jn = m * (v.z + vn);
+    let jt = m * (v.x - vt);
+    assert!(jn > 0.0 && jt < 0.0);
+    let ratio = -jt / (mu * jn);
+    assert!((ratio - 1.0).abs() < 0.01, "J_t / (mu J_n) = {ratio}");
+    // Angular impulse about the centre from the same force: I dw_y = r |J_t| (lever r - delta/2).
+    let i = 0.4 * m * R * R;
+    let expect = R * (-jt) / i;
+    assert!((w.y - expect).abs() / expect < 0.01, "spin {} vs {expect}", w.y);
+}
+
+#[test]
+fn sticking_impact_reverses_the_tangential_contact_velocity() {
+    // Sticking regime, no damping. With F_n = k_n delta^(3/2) and F_t = -k_t delta^(1/2) xi, the
+    // stretch obeys m_t xi'' = -(k_t/k_n)(k_n delta^(1/2)) xi while delta obeys
+    // m delta'' = -k_n delta^(1/2) delta. When k_t/k_n = m_t/m the two are the same linear equation
+    // in time, so xi(t) = (u_0/v_n0) delta(t): the stretch vanishes with delta and the tangential
+    // contact-point velocity leaves exactly reversed, u_1 = -u_0. For a solid sphere on a wall
+    // m_t = m/(1 + m r^2/I) = (2/7) m. This is the point Psi_2 = -Psi_1 of the sticking branch of
+    // the rebound curves of Hertz-Mindlin no-slip laws (Maw, Barber & Fawcett 1976, Wear 38:101;
+    // Di Renzo & Di Maio 2004, Chem. Eng. Sci. 59:525, Fig. 8). A low speed keeps delta/r < 3e-3,
+    // so the lever arm r - delta/2 departs from r by < 0.15%.
+    let (vn, mu) = (0.02, 0.5);
+    let kn = 81e3;
+    for ratio in [0.05, 0.2, 0.5] {
+        let vt = ratio * vn;
+        let (v, w) = oblique(vn, vt, law(kn, 2.0 / 7.0 * kn, 0.0, mu), 800.0);
+        // Contact-point tangential velocity: v + w x (-r e_z), whose x part is v_x - w_y r.
+        let u0 = vt;
+        let u1 = v.x - w.y * R;
+        assert!((u1 + u0).abs() / u0 < 0.01, "vt/vn = {ratio}: u1 = {u1}, expected {}", -u0);
+        // Normal restitution is 1 with no damping.
+        assert!((v.z - vn).abs() / vn < 1e-3, "normal rebound {} vs {vn}", v.z);
+    }
+}
