@@ -22,6 +22,14 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Write a LIGGGHTS input deck (and template/data files) for the same scene into DIR.
+    LiggghtsDeck {
+        scene: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Re-run the LIGGGHTS reference cases in granalign and compare number by number (exit 1 on any failure).
+    Validate(crate::validate::ValidateArgs),
     /// The kinematic model of the orientation tensor (Eq. 3).
     #[command(subcommand)]
     Model(granalign_model::cli::ModelCommand),
@@ -31,6 +39,12 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<(), String> = match cli.command {
         Command::Run { scene, out, quiet } => Scene::from_file(&scene).and_then(|s| crate::run::run_plain(&s, &out, quiet).map(|_| ())).map_err(|e| e.to_string()),
+        Command::LiggghtsDeck { scene, out } => Scene::from_file(&scene).and_then(|s| crate::liggghts::deck::write_deck(&s, &out)).map_err(|e| e.to_string()),
+        Command::Validate(args) => match crate::validate::run(&args) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(1),
+            Err(e) => Err(e),
+        },
         Command::Model(cmd) => granalign_model::cli::run(&cmd).map_err(|e| e.to_string()),
     };
     match result {

@@ -4,3 +4,4 @@ pub mod liggghts;
 pub mod run;
 pub mod scene;
 pub mod shear;
+pub mod validate;

@@ -1,2 +1,3 @@
 //! LIGGGHTS interop: reading its dumps and logs (and, later, writing decks).
 pub mod dump;
+pub mod deck;
