@@ -11,6 +11,7 @@ pub mod contact;
 pub mod domain;
 pub mod integrate;
 pub mod neighbor;
+pub mod observe;
 pub mod shape;
 pub mod simulation;
 pub mod state;

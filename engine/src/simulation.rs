@@ -141,6 +141,46 @@ impl Simulation {
         self.particles.len() - 1
     }
 
+    /// Add a rigid wall of spheres of radius `radius` (m) centred at `centres`, with the given
+    /// normal-motion mass (kg; `f64::INFINITY` fixes it) and load (N along +z). The spheres are
+    /// prescribed and count with their own mass in contacts, as LIGGGHTS's `fix move` spheres do.
+    pub fn add_wall(&mut self, centres: &[DVec3], radius: f64, density: f64, mass: f64, load: f64) -> usize {
+        let g = self.new_grain();
+        let first = self.spheres.len() as u32;
+        let m = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+        for &c in centres {
+            let s = self.spheres.push(c, DVec3::ZERO, DVec3::ZERO, radius, m, m, g, NO_BODY, Motion::Prescribed);
+            self.prescribed.push(s as u32);
+        }
+        self.walls.push(Wall { first, count: centres.len() as u32, vx: 0.0, vy: 0.0, vz: 0.0, mass, load, force: DVec3::ZERO });
+        self.ready = false;
+        self.walls.len() - 1
+    }
+
+    /// Scale the box about its lower corner by `factor` per axis, moving free spheres and body
+    /// centres affinely (their spheres follow), for isotropic compaction. Velocities are kept.
+    pub fn rescale_box(&mut self, factor: DVec3) {
+        let lo = self.domain.lo;
+        self.domain.hi = lo + (self.domain.hi - lo) * factor;
+        for &s in &self.free {
+            let s = s as usize;
+            self.spheres.x[s] = lo + (self.spheres.x[s] - lo) * factor;
+        }
+        for k in 0..self.bodies.len() {
+            self.bodies.x[k] = lo + (self.bodies.x[k] - lo) * factor;
+        }
+        crate::integrate::place_body_spheres(&self.bodies, &mut self.spheres);
+        // The minimum image changed with the box: the kernel is chosen again at the next step.
+        self.ready = false;
+    }
+
+    /// Replace the contact law (e.g. frictionless compaction, then the scene's law for shear).
+    /// The tangential stretch is kept.
+    pub fn set_law(&mut self, law: LawSpec) {
+        self.law = law;
+        self.ready = false;
+    }
+
     /// Position, velocity, spin and orientation of scene particle `p`.
     pub fn particle_state(&self, p: usize) -> (DVec3, DVec3, DVec3, DQuat) {
         match self.particles[p] {

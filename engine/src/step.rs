@@ -78,6 +78,17 @@ impl Simulation {
         Ok(())
     }
 
+    /// Re-choose the kernel after a change of box or law, keeping forces and history: the next
+    /// step continues the Verlet scheme with the forces of the last one.
+    fn refresh(&mut self) -> Result<(), StepError> {
+        if self.kernel.is_none() {
+            return self.setup();
+        }
+        self.kernel = Some(self.law.kernel(self.domain.boundary()));
+        self.ready = true;
+        Ok(())
+    }
+
     fn rebuild(&mut self) -> Result<(), StepError> {
         wrap_into_box(self);
         self.list.build(&self.spheres, &self.domain)?;
@@ -98,7 +109,7 @@ impl Simulation {
     /// Advance one step of length `self.dt`.
     pub fn step(&mut self) -> Result<(), StepError> {
         if !self.ready {
-            self.setup()?;
+            self.refresh()?;
         }
         let (dt, g) = (self.dt, self.gravity);
         integrate::free_first_half(&mut self.spheres, &self.free, dt, g);

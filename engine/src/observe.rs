@@ -1,0 +1,99 @@
+//! Observables read from the state on observation steps only (never inside the step loop).
+use crate::domain::{Boundary, BoundaryKind};
+use crate::simulation::Simulation;
+use glam::DVec3;
+
+/// Symmetry axis k of body `b` in the space frame (unit).
+#[inline]
+pub fn body_axis(sim: &Simulation, b: usize) -> DVec3 {
+    sim.bodies.q[b] * sim.bodies.axis[b]
+}
+
+/// Discrete orientation tensor A = (1/L) sum_i k_i (x) k_i over the bodies selected by `keep`
+/// (Nadler et al. 2018, A_D), row-major, with L the number selected (0 gives A = 0).
+pub fn orientation_tensor(sim: &Simulation, keep: impl Fn(usize) -> bool) -> ([[f64; 3]; 3], usize) {
+    let mut a = [[0.0; 3]; 3];
+    let mut n = 0;
+    for b in 0..sim.bodies.len() {
+        if !keep(b) {
+            continue;
+        }
+        let k = body_axis(sim, b).to_array();
+        for i in 0..3 {
+            for j in 0..3 {
+                a[i][j] += k[i] * k[j];
+            }
+        }
+        n += 1;
+    }
+    if n > 0 {
+        for row in &mut a {
+            for v in row {
+                *v /= n as f64;
+            }
+        }
+    }
+    (a, n)
+}
+
+/// Image of a separation for the simulation's box.
+fn image(sim: &Simulation, d: DVec3) -> DVec3 {
+    match sim.domain.boundary() {
+        BoundaryKind::Open(b) => b.image(d),
+        BoundaryKind::PeriodicXY(b) => b.image(d),
+        BoundaryKind::General(b) => b.image(d),
+    }
+}
+
+/// Contact virial stress sigma_ab = (1/V) sum_contacts F_a d_b (Pa, compressive positive),
+/// d = x_i - x_j the minimum-image centre separation and F the force on i; V the box volume.
+pub fn contact_stress(sim: &Simulation) -> [[f64; 3]; 3] {
+    let mut s = [[0.0; 3]; 3];
+    let sp = &sim.spheres;
+    for p in 0..sim.list.len() {
+        if sim.pair.delta.get(p).copied().unwrap_or(0.0) <= 0.0 {
+            continue;
+        }
+        let (i, j) = (sim.list.i[p] as usize, sim.list.j[p] as usize);
+        let d = image(sim, sp.x[i] - sp.x[j]).to_array();
+        let f = sim.pair.f[p].to_array();
+        for a in 0..3 {
+            for b in 0..3 {
+                s[a][b] += f[a] * d[b];
+            }
+        }
+    }
+    let l = sim.domain.length();
+    let v = l.x * l.y * l.z;
+    for row in &mut s {
+        for x in row {
+            *x /= v;
+        }
+    }
+    s
+}
+
+/// Mean contact pressure (Pa): one third of the trace of [`contact_stress`].
+pub fn contact_pressure(sim: &Simulation) -> f64 {
+    let s = contact_stress(sim);
+    (s[0][0] + s[1][1] + s[2][2]) / 3.0
+}
+
+/// Number of touching sphere pairs between two grains, split into grain-grain and grain-wall
+/// (prescribed partner) contacts.
+pub fn touching_pairs(sim: &Simulation) -> (usize, usize) {
+    use crate::state::Motion;
+    let (mut gg, mut gw) = (0, 0);
+    for p in 0..sim.list.len() {
+        if sim.pair.delta.get(p).copied().unwrap_or(0.0) <= 0.0 {
+            continue;
+        }
+        let (i, j) = (sim.list.i[p] as usize, sim.list.j[p] as usize);
+        if sim.spheres.motion[i] == Motion::Prescribed || sim.spheres.motion[j] == Motion::Prescribed {
+            gw += 1;
+        } else {
+            gg += 1;
+        }
+    }
+    (gg, gw)
+}
