@@ -322,3 +322,22 @@ pub fn leg_json(m: &Measurement) -> Value {
     }
     v
 }
+
+#[derive(clap::Parser, Debug)]
+#[command(name = "model", about = "The kinematic model of Nadler, Guillard & Einav (PRL 2018, Eq. 3)")]
+struct Standalone {
+    #[command(subcommand)]
+    cmd: ModelCommand,
+}
+
+/// Parses the words after `model` (e.g. `["steady", "--rg", "0.6", "--json"]`) into a
+/// [`ModelCommand`], as the mounted subcommand would; clap's message on error.
+pub fn parse_args<I, T>(args: I) -> Result<ModelCommand, ModelError>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    use clap::Parser;
+    let words = std::iter::once(std::ffi::OsString::from("model")).chain(args.into_iter().map(Into::into));
+    Standalone::try_parse_from(words).map(|s| s.cmd).map_err(|e| ModelError::Input(e.to_string()))
+}

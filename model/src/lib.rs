@@ -18,6 +18,9 @@
 //! * [`transient`]: the shear-reversal transient.
 //! * [`cli`]: the `granalign model ...` subcommands.
 
+// Index loops mirror the tensor index notation of the formulas.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cli;
 pub mod eq3;
 pub mod error;

@@ -40,6 +40,65 @@ pub fn inv2(m: [[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
     Some([[m[1][1] / det, -m[0][1] / det], [-m[1][0] / det, m[0][0] / det]])
 }
 
+/// Matrix product of two N x N matrices.
+pub fn matmul<const N: usize>(a: &[[f64; N]; N], b: &[[f64; N]; N]) -> [[f64; N]; N] {
+    let mut c = [[0.0; N]; N];
+    for i in 0..N {
+        for k in 0..N {
+            let aik = a[i][k];
+            for j in 0..N {
+                c[i][j] += aik * b[k][j];
+            }
+        }
+    }
+    c
+}
+
+/// max-row-sum norm.
+pub fn norm_inf<const N: usize>(a: &[[f64; N]; N]) -> f64 {
+    a.iter().map(|r| r.iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max)
+}
+
+/// Whether the linear system dx/dt = J x decays: |exp(J T)| < 1/2 for T = 2^k h up to
+/// `t_max` (exp by a Taylor series over the small step h, then repeated squaring). All
+/// eigenvalues of J have negative real parts iff |exp(J t)| -> 0; a neutral (centre) or
+/// unstable root keeps |exp(J t)| >= O(1).
+pub fn decays<const N: usize>(j: &[[f64; N]; N], t_max: f64) -> bool {
+    let n = norm_inf(j);
+    if n == 0.0 || !n.is_finite() {
+        return false;
+    }
+    let h = 0.05 / n;
+    let mut e = [[0.0; N]; N];
+    let mut term = [[0.0; N]; N];
+    for i in 0..N {
+        e[i][i] = 1.0;
+        term[i][i] = 1.0;
+    }
+    let jh = j.map(|r| r.map(|v| v * h));
+    for k in 1..20 {
+        term = matmul(&term, &jh).map(|r| r.map(|v| v / k as f64));
+        for i in 0..N {
+            for c in 0..N {
+                e[i][c] += term[i][c];
+            }
+        }
+    }
+    let mut t = h;
+    while t < t_max {
+        e = matmul(&e, &e);
+        t *= 2.0;
+        let en = norm_inf(&e);
+        if en < 0.5 {
+            return true;
+        }
+        if !en.is_finite() || en > 1e12 {
+            return false;
+        }
+    }
+    false
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

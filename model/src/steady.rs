@@ -24,7 +24,7 @@
 use crate::eq3::{rate, rate_derivative, rate_dlambda, rate_dpsi, simple_shear, Flow};
 use crate::error::ModelError;
 use crate::integrate::{integrate_const, Options};
-use crate::linalg::solve;
+use crate::linalg::{decays, solve};
 use crate::params::Params;
 use crate::tensor::Tensor;
 
@@ -154,7 +154,9 @@ fn normalised(l: &Tensor) -> Result<Tensor, ModelError> {
 
 /// The steady state of Eq. 3 under the constant velocity gradient `l` (any scale; Eq. 3 is
 /// rate independent). Start: integration from I/3 over `warmup_strain`; then Newton. Error
-/// (never a panic) if Newton does not converge to a positive semi-definite root.
+/// (never a panic) if Newton does not converge to a positive semi-definite, isolated and
+/// attracting root (all eigenvalues of the 5x5 Jacobian with negative real part, checked as
+/// |exp(J T)| < 1/2 for a strain T <= 1e4).
 pub fn steady_state(l: Tensor, p: &Params, opts: &SteadyOptions) -> Result<Steady, ModelError> {
     let ln = normalised(&l)?;
     let f = Flow::new(ln);
@@ -168,7 +170,7 @@ pub fn steady_state(l: Tensor, p: &Params, opts: &SteadyOptions) -> Result<Stead
         a = a1;
         strain += seg;
         match newton(a, &f, p, opts) {
-            Ok(s) if is_physical(&s.a) => return Ok(Steady { iterations: iters + s.iterations, ..s }),
+            Ok(s) if is_physical(&s.a) => return check_attracting(Steady { iterations: iters + s.iterations, ..s }, &f, p),
             Ok(s) => {
                 iters += s.iterations;
                 last_err = Some(ModelError::NoSteadyState {
@@ -196,7 +198,8 @@ pub fn steady_state(l: Tensor, p: &Params, opts: &SteadyOptions) -> Result<Stead
 /// Newton from a given start (e.g. a nearby steady state), without warm-up.
 pub fn steady_state_from(l: Tensor, p: &Params, start: Tensor, opts: &SteadyOptions) -> Result<Steady, ModelError> {
     let ln = normalised(&l)?;
-    let s = newton(start, &Flow::new(ln), p, opts)?;
+    let f = Flow::new(ln);
+    let s = newton(start, &f, p, opts)?;
     if !is_physical(&s.a) {
         return Err(ModelError::NoSteadyState {
             residual: s.residual,
@@ -204,11 +207,29 @@ pub fn steady_state_from(l: Tensor, p: &Params, start: Tensor, opts: &SteadyOpti
             reason: "Newton converged to a non-positive-semi-definite root".into(),
         });
     }
-    Ok(s)
+    check_attracting(s, &f, p)
 }
 
 fn is_physical(a: &Tensor) -> bool {
     a.is_finite() && a.eigen_sym().values[2] >= -1e-10
+}
+
+/// Strain |L| t over which perturbations of an attracting steady state must have decayed
+/// by half (a relaxation rate >= ~1e-4 |L|; psi = 0 gives neutral Jeffery-like orbits).
+const STABILITY_STRAIN: f64 = 1e4;
+
+fn check_attracting(s: Steady, f: &Flow, p: &Params) -> Result<Steady, ModelError> {
+    if decays(&jacobian5(&s.a, f, p), STABILITY_STRAIN) {
+        Ok(s)
+    } else {
+        Err(ModelError::NoSteadyState {
+            residual: s.residual,
+            iterations: s.iterations,
+            reason: format!(
+                "the root of Eq. 3 is not attracting (perturbations do not decay within {STABILITY_STRAIN} strain units; e.g. psi = 0 in shear)"
+            ),
+        })
+    }
 }
 
 /// Steady state of simple shear in the paper's convention (L = 2 gamma_dot e1⊗e3); only the

@@ -109,8 +109,8 @@ fn general_flow_steady_state_and_rate_independence() {
     assert!(granalign_model::rate(&s1.a, &f, &p).norm() < 1e-10);
 }
 
-/// Flows without an isolated steady state give an Err, never a panic or NaN: pure rotation
-/// (D = 0, every A commuting with W is steady), and the zero gradient.
+/// Flows without an isolated, attracting steady state give an Err, never a panic or NaN: pure
+/// rotation (D = 0, every A commuting with W is steady), the zero gradient, psi = 0.
 #[test]
 fn no_steady_state_is_an_error() {
     let p = Params::from_rg(0.5).unwrap();
@@ -118,4 +118,8 @@ fn no_steady_state_is_an_error() {
     assert!(steady_state(w, &p, &SteadyOptions::default()).is_err());
     assert!(steady_state(Tensor::ZERO, &p, &SteadyOptions::default()).is_err());
     assert!(steady_state(Tensor([[f64::NAN; 3]; 3]), &p, &SteadyOptions::default()).is_err());
+    // psi = 0 in simple shear: the root of Eq. 3 is a neutral centre (Jeffery-like orbits), not
+    // an attractor; the solver says so instead of returning it
+    let e = steady_shear(1.0, &Params::new(0.5, 0.0).unwrap()).unwrap_err();
+    assert!(e.to_string().contains("not attracting"), "{e}");
 }

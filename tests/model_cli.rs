@@ -1,0 +1,153 @@
+//! The `granalign model ...` subcommands, through the same clap definitions the main binary
+//! mounts (`cli::parse_args`) and the function behind `run` (`cli::execute`).
+
+use granalign_model::cli::{execute, leg_json, parse_args};
+use granalign_model::{invariants, steady_shear, Measurement, Params};
+use serde_json::Value;
+
+fn out(args: &[&str]) -> Result<String, String> {
+    let cmd = parse_args(args.iter().copied()).map_err(|e| e.to_string())?;
+    execute(&cmd).map_err(|e| e.to_string())
+}
+
+fn json(args: &[&str]) -> Value {
+    serde_json::from_str(&out(args).unwrap()).unwrap()
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+fn tensor(v: &Value) -> [[f64; 3]; 3] {
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 3);
+    std::array::from_fn(|i| {
+        let r = rows[i].as_array().unwrap();
+        assert_eq!(r.len(), 3);
+        std::array::from_fn(|j| num(&r[j]))
+    })
+}
+
+#[test]
+fn steady_json_matches_library() {
+    let v = json(&["steady", "--rg", "0.6", "--json"]);
+    for k in ["rg", "lambda", "psi", "A", "zeta", "zeta1", "alpha_deg"] {
+        assert!(v.get(k).is_some(), "missing key {k}");
+    }
+    let p = Params::from_rg(0.6).unwrap();
+    let inv = invariants(&steady_shear(1.0, &p).unwrap().a);
+    assert!((num(&v["zeta"]) - inv.zeta).abs() < 1e-12);
+    assert!((num(&v["alpha_deg"]) - inv.alpha_deg).abs() < 1e-10);
+    assert!((num(&v["lambda"]) - p.lambda).abs() < 1e-15 && (num(&v["psi"]) - p.psi).abs() < 1e-15);
+    let a = tensor(&v["A"]);
+    assert!((a[0][0] + a[1][1] + a[2][2] - 1.0).abs() < 1e-12 && a[0][2] == a[2][0]);
+    // overrides, negative values, and the readable table
+    let v = json(&["steady", "--rg", "-0.4", "--lambda", "-0.5", "--psi", "0.3", "--json"]);
+    assert_eq!((num(&v["lambda"]), num(&v["psi"]), num(&v["rg"])), (-0.5, 0.3, -0.4));
+    let t = out(&["steady", "--rg", "0.6"]).unwrap();
+    assert!(t.contains("zeta") && t.contains("alpha_deg") && t.contains(&format!("{:.6}", inv.zeta)));
+}
+
+/// Spheres (r_g = 0): A = I/3, zeta = 0, and zeta1, alpha by convention 0, not NaN.
+#[test]
+fn steady_for_spheres_is_nan_free() {
+    let s = out(&["steady", "--rg", "0", "--json"]).unwrap();
+    assert!(!s.contains("NaN") && !s.contains("null"), "{s}");
+    let v: Value = serde_json::from_str(&s).unwrap();
+    assert!(num(&v["zeta"]).abs() < 1e-12 && num(&v["zeta1"]) == 0.0 && num(&v["alpha_deg"]) == 0.0);
+}
+
+#[test]
+fn reversal_csv() {
+    let s = out(&["reversal", "--rg", "0.6", "--until", "5", "--every", "0.5"]).unwrap();
+    let lines: Vec<&str> = s.lines().collect();
+    assert_eq!(lines[0], "t_hat,A11,A22,A33,A12,A13,A23,zeta,zeta1,alpha_deg");
+    assert_eq!(lines.len(), 1 + 11);
+    let rows: Vec<Vec<f64>> = lines[1..].iter().map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let inv = invariants(&steady_shear(1.0, &Params::from_rg(0.6).unwrap()).unwrap().a);
+    assert_eq!(rows[0][0], 0.0);
+    assert!((rows[0][7] - inv.zeta).abs() < 1e-12);
+    assert!((rows[10][0] - 5.0).abs() < 1e-12);
+    assert!(rows.iter().all(|r| r.len() == 10 && r.iter().all(|x| x.is_finite())));
+    // the ordering dips after the reversal (see model_reversal)
+    assert!(rows.iter().any(|r| r[7] < 0.9 * inv.zeta));
+}
+
+/// `run` under simple shear L13 = 1 (v1 = x3, gamma_dot = 1/2) for 200 time units reaches the
+/// steady state (Eq. 3 is rate independent).
+#[test]
+fn run_constant_gradient() {
+    let v = json(&["run", "--grad", "0,0,1,0,0,0,0,0,0", "--rg", "0.6", "--until", "200", "--json"]);
+    let inv = invariants(&steady_shear(1.0, &Params::from_rg(0.6).unwrap()).unwrap().a);
+    assert!((num(&v["zeta"]) - inv.zeta).abs() < 1e-8);
+    assert!((num(&v["alpha_deg"]) - inv.alpha_deg).abs() < 1e-6);
+    tensor(&v["A"]);
+    // a gradient with negative entries (hyphen values) and a non-zero trace
+    let v = json(&["run", "--grad", "-1,0,0,0,0.5,0,0,0,0.5", "--rg", "0.3", "--until", "2", "--json"]);
+    assert!(num(&v["zeta"]) > 0.0 && num(&v["zeta"]) < 1.0);
+}
+
+#[test]
+fn fit_summary_file() {
+    let truth = Params::new(0.8, 0.3).unwrap();
+    let legs: Vec<Value> = [1.0, -1.0]
+        .iter()
+        .map(|&d| {
+            let a = steady_shear(d, &truth).unwrap().a;
+            let mut v = leg_json(&Measurement { direction: d, mean: a.sym6(), se: [0.003; 6] });
+            v["zeta"] = serde_json::json!({"mean": 0.5, "se": 0.01});
+            v["gap"] = serde_json::json!({"mean": 0.02, "se": 0.0001});
+            v
+        })
+        .collect();
+    let summary = serde_json::json!({"pressure": 900.0, "rg": 0.6, "legs": legs, "cost": {"wall_s": 10}});
+    let dir = std::env::temp_dir().join(format!("granalign-model-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("summary.json");
+    std::fs::write(&path, summary.to_string()).unwrap();
+    let p = path.to_str().unwrap();
+    let v = json(&["fit", p, "--json"]);
+    assert_eq!(v["legs"].as_array().unwrap().len(), 2);
+    for f in v["legs"].as_array().unwrap().iter().chain(std::iter::once(&v["joint"])) {
+        assert!((num(&f["lambda"]["value"]) - 0.8).abs() < 1e-6 && (num(&f["psi"]["value"]) - 0.3).abs() < 1e-6);
+        let ci = f["lambda"]["ci"].as_array().unwrap();
+        assert!(num(&ci[0]) < 0.8 && 0.8 < num(&ci[1]));
+        assert!(num(&f["relative_residual"]) < 1e-8);
+    }
+    assert!((num(&v["paper"]["lambda"]) - granalign_model::paper_lambda(0.6)).abs() < 1e-15);
+    let text = out(&["fit", p]).unwrap();
+    assert!(text.contains("joint") && text.contains("paper at r_g = 0.6"));
+    // malformed JSON and a missing file
+    std::fs::write(&path, "{\"legs\": [").unwrap();
+    assert!(out(&["fit", p]).unwrap_err().contains("malformed JSON"));
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(out(&["fit", p]).unwrap_err().contains("cannot read summary"));
+}
+
+/// Bad input gives a message naming the field and the limit, never a panic or a NaN.
+#[test]
+fn bad_input_messages() {
+    let e = out(&["steady", "--rg", "1.5"]).unwrap_err();
+    assert!(e.contains("rg") && e.contains("-1 < rg < 1"), "{e}");
+    let e = out(&["steady", "--rg", "0.5", "--psi", "-0.1"]).unwrap_err();
+    assert!(e.contains("psi") && e.contains("psi >= 0"), "{e}");
+    let e = out(&["steady", "--rg", "0.5", "--lambda", "1.2"]).unwrap_err();
+    assert!(e.contains("lambda") && e.contains("-1 <= lambda <= 1"), "{e}");
+    let e = out(&["run", "--grad", "0,0,x,0,0,0,0,0,0", "--rg", "0.5", "--until", "1"]).unwrap_err();
+    assert!(e.contains("L13"), "{e}");
+    let e = out(&["run", "--grad", "0,0,1", "--rg", "0.5", "--until", "1"]).unwrap_err();
+    assert!(e.contains("--grad") && e.contains("9"), "{e}");
+    let e = out(&["run", "--grad", "0,0,1,0,0,0,0,0,inf", "--rg", "0.5", "--until", "1"]).unwrap_err();
+    assert!(e.contains("L33") && e.contains("finite"), "{e}");
+    let e = out(&["run", "--grad", "0,0,1,0,0,0,0,0,0", "--rg", "0.5", "--until", "-1"]).unwrap_err();
+    assert!(e.contains("--until"), "{e}");
+    let e = out(&["reversal", "--rg", "0.5", "--until", "5", "--every", "0"]).unwrap_err();
+    assert!(e.contains("every") && e.contains("> 0"), "{e}");
+    assert!(out(&["steady", "--rg", "abc"]).is_err());
+    assert!(out(&["steady", "--rg", "NaN"]).unwrap_err().contains("finite"));
+    // psi = 0 in simple shear has no attracting steady state: an error or a finite answer
+    match out(&["steady", "--rg", "0.5", "--psi", "0", "--json"]) {
+        Ok(s) => assert!(!s.contains("NaN") && !s.contains("null")),
+        Err(e) => assert!(e.contains("steady state"), "{e}"),
+    }
+}
