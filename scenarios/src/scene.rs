@@ -381,14 +381,29 @@ impl Scene {
                                 positive(&format!("{f}.inertia[{a}]"), *v)?;
                             }
                             let inertia = DMat3::from_diagonal(DVec3::from_array(i));
+                            // Checks the moments (positive, I1 + I2 >= I3); it also reorders the
+                            // axes so the moments ascend, which is undone below.
                             let mut c = ClumpTemplate::with_explicit_mass(&t.name, &specs, m, DVec3::ZERO, inertia).map_err(|e| SceneError(format!("{f}: {e}")))?;
-                            if let Some(a) = t.axis {
-                                let a = finite3(&format!("{f}.axis"), a)?;
-                                if !(a.length() > 0.0) {
-                                    return err(format!("{f}.axis must be a non-zero vector"));
+                            // The spheres are given in the principal frame, and the moments in
+                            // that frame's x, y, z order: that frame is the body frame, so a
+                            // particle's q is relative to it (as LIGGGHTS's `orientation` is for
+                            // a template with `inertia_tensor ... use_density`). Without this a
+                            // template given with moments not in ascending order (e.g. a rod
+                            // along y) was silently turned by the axis permutation.
+                            let pm = DVec3::from_array(i);
+                            c.spheres = specs.clone();
+                            c.principal_moments = pm;
+                            c.input_rotation = DQuat::IDENTITY;
+                            c.axis = match t.axis {
+                                Some(a) => {
+                                    let a = finite3(&format!("{f}.axis"), a)?;
+                                    if !(a.length() > 0.0) {
+                                        return err(format!("{f}.axis must be a non-zero vector"));
+                                    }
+                                    a.normalize()
                                 }
-                                c.axis = c.input_rotation.inverse() * a.normalize();
-                            }
+                                None => unique_moment_axis(pm),
+                            };
                             c
                         }
                         (None, None) => ClumpTemplate::from_spheres(&t.name, &specs, rho, 1e-4).map_err(|e| SceneError(format!("{f}: {e}")))?,
@@ -462,6 +477,28 @@ impl Scene {
         let choice = sim.choose_dt(v_ref, self.time.dt, self.time.steps_per_contact).map_err(SceneError)?;
         Ok((sim, choice))
     }
+}
+
+/// The symmetry axis implied by principal moments in a given order: the axis of the smallest
+/// moment when it is farther from the middle one than the largest is (rod-like), else the axis
+/// of the largest (disc-like); the same rule as `ClumpTemplate`'s for ascending moments.
+fn unique_moment_axis(pm: DVec3) -> DVec3 {
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&a, &b| pm[a].total_cmp(&pm[b]));
+    let k = if pm[idx[1]] - pm[idx[0]] >= pm[idx[2]] - pm[idx[1]] { idx[0] } else { idx[2] };
+    [DVec3::X, DVec3::Y, DVec3::Z][k]
+}
+
+/// The step of a scene of grains made of spheres of diameter `d` (m) at density `rho`: the
+/// binding contact is two single spheres (m* = m_sphere/2) of the grains' size, see
+/// [`granalign_engine::timestep`].
+pub fn step_for_grains(law: &LawSpec, d: f64, rho: f64, v_ref: f64, dt: Option<f64>, steps_per_contact: f64) -> Result<StepChoice, SceneError> {
+    if let Some(dt) = dt {
+        positive("time.dt", dt)?;
+    }
+    let m = rho * std::f64::consts::PI / 6.0 * d.powi(3);
+    let k = law.hertz_prefactor(0.25 * d);
+    granalign_engine::timestep::choose(0.5 * m, k, v_ref, dt, steps_per_contact).map_err(SceneError)
 }
 
 /// The engine's view of a template.
