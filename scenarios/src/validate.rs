@@ -1,20 +1,497 @@
 //! `granalign validate`: re-run the LIGGGHTS reference cases in granalign and compare.
+//!
+//! Each case is a scene file `validation/cases/<case>.toml` (the same scene in granalign's format)
+//! and a folder `validation/liggghts/<case>/` with the committed LIGGGHTS 3.8.0 deck and dumps.
+//! [`compare_case`] runs the scene step by step and, at every step that a reference dump holds,
+//! compares every sphere's position, velocity and spin (and, for clumps, every body's centre of
+//! mass, velocity, spin, angular momentum and quaternion) with LIGGGHTS's values. The integration
+//! tests (tests/validation_liggghts.rs) call the same functions.
+//!
+//! ## Relative differences and their scales
+//! A difference is reported relative to a scale per case and quantity, stated in the row: the
+//! largest magnitude that quantity reaches in the LIGGGHTS reference over the whole case (e.g.
+//! max |v| over all dumped spheres and steps). Components that pass through zero (a velocity
+//! component at rebound, y and z of the head-on case) therefore do not blow the ratio up, and a
+//! round-off difference in a large component is judged against the size of the motion. Spins that
+//! stay exactly zero in the reference (head-on impacts) are judged against max |v| / r_min, the
+//! spin whose surface speed is the case's speed scale; quaternions against 1.
+//!
+//! ## Tolerance
+//! [`TOLERANCE`] = 1e-6 relative, the issue's acceptance level. The known modelling differences
+//! that matter are far above it (lever arm r instead of r - delta/2: about 2e-2; the spin after
+//! the second half kick instead of the mid-rotation spin in the contacts: about 1e-5; a
+//! restitution off by 1e-4, which the negative-control tests use), and round-off from operation
+//! order (about 1e-14 after 3000 steps) is far below it.
+use crate::liggghts::dump::{read_dump_file, DumpFrame};
+use crate::scene::Scene;
 use clap::Args;
+use granalign_engine::glam::{DQuat, DVec3};
+use granalign_engine::state::{spin_from_momentum, Motion};
+use granalign_engine::Simulation;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
-#[derive(Args, Debug, Clone)]
+#[derive(Args, Debug, Clone, Default)]
 pub struct ValidateArgs {
-    /// Only the fast cases.
+    /// Only the dumps sampled every 10 steps (skip the every-step dumps).
     #[arg(long)]
     pub quick: bool,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Also re-run LIGGGHTS (when installed) instead of reading the committed reference data.
+    /// Re-run LIGGGHTS from the committed decks (into a temporary directory) and compare with its
+    /// fresh output instead of the committed dumps; fails if `liggghts` is not installed.
     #[arg(long)]
     pub liggghts: bool,
 }
 
+/// Relative tolerance of every comparison (see the module documentation).
+pub const TOLERANCE: f64 = 1e-6;
+
+/// One reference case: its name (the folder under validation/liggghts and the scene
+/// validation/cases/<name>.toml) and its dumps.
+#[derive(Clone, Copy, Debug)]
+pub struct Case {
+    pub name: &'static str,
+    /// `dump custom` files of sphere states compared in a full run.
+    pub atom_dumps: &'static [&'static str],
+    /// The same for `--quick`.
+    pub quick_atom_dumps: &'static [&'static str],
+    /// `dump local` of `compute multisphere` properties (two_rods).
+    pub body_dump: Option<&'static str>,
+    /// Files besides in.deck that the deck reads (copied for `--liggghts`).
+    pub deck_inputs: &'static [&'static str],
+}
+
+const EVERY1: &[&str] = &["dump.every1.liggghts"];
+const EVERY10: &[&str] = &["dump.every10.liggghts"];
+
+/// The reference cases (a)-(d) of issue 5.
+pub const CASES: &[Case] = &[
+    Case { name: "head_on", atom_dumps: EVERY1, quick_atom_dumps: EVERY10, body_dump: None, deck_inputs: &[] },
+    Case { name: "head_on_stiffness", atom_dumps: EVERY1, quick_atom_dumps: EVERY10, body_dump: None, deck_inputs: &[] },
+    Case { name: "oblique_stick", atom_dumps: EVERY1, quick_atom_dumps: EVERY10, body_dump: None, deck_inputs: &[] },
+    Case { name: "oblique_slide", atom_dumps: EVERY1, quick_atom_dumps: EVERY10, body_dump: None, deck_inputs: &[] },
+    Case {
+        name: "sphere_wall",
+        atom_dumps: &["dump.every10.liggghts", "dump.mobile.every1.liggghts"],
+        quick_atom_dumps: EVERY10,
+        body_dump: None,
+        deck_inputs: &[],
+    },
+    Case {
+        name: "two_rods",
+        atom_dumps: EVERY10,
+        quick_atom_dumps: EVERY10,
+        body_dump: Some("dump.bodies.every10.liggghts"),
+        deck_inputs: &["rod_x.multisphere", "rod_y.multisphere"],
+    },
+];
+
+/// The case named `name`.
+pub fn case(name: &str) -> Option<&'static Case> {
+    CASES.iter().find(|c| c.name == name)
+}
+
+/// One line of the comparison table: the worst component of one quantity over a case.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub name: String,
+    pub quantity: String,
+    /// granalign's and LIGGGHTS's value of the worst component.
+    pub granalign: f64,
+    pub liggghts: f64,
+    /// |granalign - liggghts| / scale.
+    pub diff: f64,
+    pub tol: f64,
+    pub pass: bool,
+    /// Where the worst component is (step, id, component) and how many values were compared.
+    pub at: String,
+    /// The scale the difference is relative to (see the module documentation).
+    pub scale: f64,
+}
+
+/// Find validation/: `$GRANALIGN_VALIDATION`, else ./validation or a parent's, else the one next
+/// to the crate (`CARGO_MANIFEST_DIR/../validation`).
+pub fn validation_dir() -> Result<PathBuf, String> {
+    let ok = |p: &Path| p.join("liggghts").is_dir() && p.join("cases").is_dir();
+    if let Some(p) = std::env::var_os("GRANALIGN_VALIDATION") {
+        let p = PathBuf::from(p);
+        return if ok(&p) { Ok(p) } else { Err(format!("GRANALIGN_VALIDATION = {} has no liggghts/ and cases/ folders", p.display())) };
+    }
+    let mut tried = Vec::new();
+    if let Ok(cwd) = std::env::current_dir() {
+        for d in cwd.ancestors() {
+            let p = d.join("validation");
+            if ok(&p) {
+                return Ok(p);
+            }
+            tried.push(p);
+        }
+    }
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../validation");
+    if ok(&p) {
+        return Ok(p);
+    }
+    tried.push(p);
+    Err(format!(
+        "cannot find the validation data (a validation/ folder with liggghts/ and cases/); looked in {}; run from the granalign repository or set GRANALIGN_VALIDATION",
+        tried.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+    ))
+}
+
+/// Worst relative difference of one quantity so far.
+#[derive(Clone, Debug)]
+struct Worst {
+    quantity: &'static str,
+    scale: f64,
+    diff: f64,
+    g: f64,
+    l: f64,
+    at: String,
+    count: usize,
+}
+
+impl Worst {
+    fn new(quantity: &'static str, scale: f64) -> Self {
+        Self { quantity, scale, diff: 0.0, g: f64::NAN, l: f64::NAN, at: String::new(), count: 0 }
+    }
+    fn add(&mut self, g: &[f64], l: &[f64], names: &[&str], step: u64, id: u64) {
+        for k in 0..g.len() {
+            let d = (g[k] - l[k]).abs() / self.scale;
+            // NaN compares as the worst possible value.
+            let d = if d.is_nan() { f64::INFINITY } else { d };
+            if self.count == 0 || d > self.diff {
+                self.diff = d;
+                self.g = g[k];
+                self.l = l[k];
+                self.at = format!("step {step}, id {id}, {}", names[k]);
+            }
+            self.count += 1;
+        }
+    }
+    fn row(&self, case: &str) -> Row {
+        Row {
+            name: case.to_string(),
+            quantity: self.quantity.to_string(),
+            granalign: self.g,
+            liggghts: self.l,
+            diff: self.diff,
+            tol: TOLERANCE,
+            pass: self.count > 0 && self.diff <= TOLERANCE,
+            at: format!("{} ({} values)", self.at, self.count),
+            scale: self.scale,
+        }
+    }
+}
+
+fn v3(r: &[f64], k: [usize; 3]) -> [f64; 3] {
+    [r[k[0]], r[k[1]], r[k[2]]]
+}
+
+fn col(frame: &DumpFrame, name: &str, file: &Path) -> Result<usize, String> {
+    frame.column_index(name).ok_or_else(|| format!("{}: step {} has no column {name}", file.display(), frame.step))
+}
+
+fn read(file: &Path) -> Result<Vec<DumpFrame>, String> {
+    read_dump_file(file).map_err(|e| format!("{}: {e}", file.display()))
+}
+
+/// Scales of the sphere quantities (module documentation): max |x|, max |v| and max |omega| over
+/// every row of the reference frames, or max |v| / r_min if every spin is zero.
+fn atom_scales<'a>(frames: impl Iterator<Item = (&'a Path, &'a DumpFrame)>) -> Result<[f64; 3], String> {
+    let (mut xmax, mut vmax, mut wmax, mut rmin) = (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
+    for (p, fr) in frames {
+        let (x, v, w, r) = (col(fr, "x", p)?, col(fr, "vx", p)?, col(fr, "omegax", p)?, col(fr, "radius", p)?);
+        for row in &fr.rows {
+            xmax = xmax.max(DVec3::from_array(v3(row, [x, x + 1, x + 2])).length());
+            vmax = vmax.max(DVec3::from_array(v3(row, [v, v + 1, v + 2])).length());
+            wmax = wmax.max(DVec3::from_array(v3(row, [w, w + 1, w + 2])).length());
+            rmin = rmin.min(row[r]);
+        }
+    }
+    Ok([xmax, vmax, if wmax > 0.0 { wmax } else { vmax / rmin }])
+}
+
+/// Run `scene` in granalign and compare it with the LIGGGHTS dumps of `case` found in
+/// `ref_dir` (a folder holding that case's dump files). Returns one row per quantity.
+pub fn compare_scene(case: &Case, scene: &Scene, ref_dir: &Path, quick: bool) -> Result<Vec<Row>, String> {
+    let files = if quick { case.quick_atom_dumps } else { case.atom_dumps };
+    // Atom frames by step (several files may hold the same step: all are compared).
+    let mut atoms: BTreeMap<u64, Vec<(PathBuf, DumpFrame)>> = BTreeMap::new();
+    for f in files {
+        let p = ref_dir.join(f);
+        for fr in read(&p)? {
+            atoms.entry(fr.step).or_default().push((p.clone(), fr));
+        }
+    }
+    let mut bodies: BTreeMap<u64, (PathBuf, DumpFrame)> = BTreeMap::new();
+    if let Some(f) = case.body_dump {
+        let p = ref_dir.join(f);
+        for fr in read(&p)? {
+            bodies.insert(fr.step, (p.clone(), fr));
+        }
+    }
+    if atoms.is_empty() {
+        return Err(format!("{}: no frames in {}", case.name, files.join(", ")));
+    }
+
+    let [xmax, vmax, wscale] = atom_scales(atoms.values().flatten().map(|(p, f)| (p.as_path(), f)))?;
+    let mut bscale = [0.0f64; 4]; // x, v, w, L
+    let bcols = ["c_bx[1]", "c_bv[1]", "c_bw[1]", "c_bL[1]"];
+    for (p, fr) in bodies.values() {
+        for (k, c) in bcols.iter().enumerate() {
+            let i = col(fr, c, p)?;
+            for row in &fr.rows {
+                bscale[k] = bscale[k].max(DVec3::from_array(v3(row, [i, i + 1, i + 2])).length());
+            }
+        }
+    }
+    let mut w_x = Worst::new("position", xmax);
+    let mut w_v = Worst::new("velocity", vmax);
+    let mut w_w = Worst::new("spin", wscale);
+    let mut b_x = Worst::new("body position", bscale[0]);
+    let mut b_v = Worst::new("body velocity", bscale[1]);
+    let mut b_w = Worst::new("body spin", if bscale[2] > 0.0 { bscale[2] } else { wscale });
+    let mut b_l = Worst::new("body angular momentum", bscale[3]);
+    let mut b_q = Worst::new("body quaternion", 1.0);
+
+    let (mut sim, _) = scene.build().map_err(|e| format!("{}: {e}", case.name))?;
+    sim.setup().map_err(|e| format!("{}: setup: {e}", case.name))?;
+    let last = *atoms.keys().next_back().unwrap();
+    let last = last.max(bodies.keys().next_back().copied().unwrap_or(0));
+    if last > scene.time.steps {
+        return Err(format!("{}: the reference dumps go to step {last}, the scene runs {} steps", case.name, scene.time.steps));
+    }
+    let xyz = ["x", "y", "z"];
+    loop {
+        if let Some(frames) = atoms.get(&sim.step) {
+            for (p, fr) in frames {
+                let (ci, cx, cv, cw) = (col(fr, "id", p)?, col(fr, "x", p)?, col(fr, "vx", p)?, col(fr, "omegax", p)?);
+                for row in &fr.rows {
+                    let id = row[ci] as u64;
+                    let s = (id as usize).checked_sub(1).filter(|s| *s < sim.spheres.len()).ok_or_else(|| {
+                        format!("{}: {} has atom id {id}, the scene has {} spheres", case.name, p.display(), sim.spheres.len())
+                    })?;
+                    let sp = &sim.spheres;
+                    w_x.add(&sp.x[s].to_array(), &v3(row, [cx, cx + 1, cx + 2]), &xyz, sim.step, id);
+                    // LIGGGHTS's fix move sets a moving sphere's velocity in its first step (the
+                    // step-0 dump shows 0); granalign's prescribed spheres carry it from the start.
+                    // Nothing touches at step 0 in these cases, so this is not compared.
+                    let moving_prescribed = sp.motion[s] == Motion::Prescribed && sp.v[s] != DVec3::ZERO;
+                    if !(sim.step == 0 && moving_prescribed) {
+                        w_v.add(&sp.v[s].to_array(), &v3(row, [cv, cv + 1, cv + 2]), &["vx", "vy", "vz"], sim.step, id);
+                    }
+                    w_w.add(&sp.w[s].to_array(), &v3(row, [cw, cw + 1, cw + 2]), &["wx", "wy", "wz"], sim.step, id);
+                }
+            }
+        }
+        if let Some((p, fr)) = bodies.get(&sim.step) {
+            compare_bodies(&sim, p, fr, [&mut b_x, &mut b_v, &mut b_w, &mut b_l, &mut b_q])?;
+        }
+        if sim.step >= last {
+            break;
+        }
+        sim.step().map_err(|e| format!("{}: step {}: {e}", case.name, sim.step))?;
+    }
+    let mut rows = vec![w_x.row(case.name), w_v.row(case.name), w_w.row(case.name)];
+    if !bodies.is_empty() {
+        rows.extend([b_x, b_v, b_w, b_l, b_q].iter().map(|w| w.row(case.name)));
+    }
+    Ok(rows)
+}
+
+fn compare_bodies(sim: &Simulation, p: &Path, fr: &DumpFrame, w: [&mut Worst; 5]) -> Result<(), String> {
+    let [b_x, b_v, b_w, b_l, b_q] = w;
+    let (ci, cx, cv, cw, cl, cq) =
+        (col(fr, "c_bid", p)?, col(fr, "c_bx[1]", p)?, col(fr, "c_bv[1]", p)?, col(fr, "c_bw[1]", p)?, col(fr, "c_bL[1]", p)?, col(fr, "c_bq[1]", p)?);
+    let bd = &sim.bodies;
+    for row in &fr.rows {
+        let id = row[ci] as u64;
+        let b = (id as usize).checked_sub(1).filter(|b| *b < bd.len()).ok_or_else(|| format!("{}: body id {id}, the scene has {} bodies", p.display(), bd.len()))?;
+        let step = sim.step;
+        b_x.add(&bd.x[b].to_array(), &v3(row, [cx, cx + 1, cx + 2]), &["x", "y", "z"], step, id);
+        b_v.add(&bd.v[b].to_array(), &v3(row, [cv, cv + 1, cv + 2]), &["vx", "vy", "vz"], step, id);
+        let wb = spin_from_momentum(bd.q[b], bd.inertia[b], bd.l[b]);
+        b_w.add(&wb.to_array(), &v3(row, [cw, cw + 1, cw + 2]), &["wx", "wy", "wz"], step, id);
+        b_l.add(&bd.l[b].to_array(), &v3(row, [cl, cl + 1, cl + 2]), &["Lx", "Ly", "Lz"], step, id);
+        // LIGGGHTS's quat is scalar first; q and -q are the same rotation: compare with the sign
+        // that matches LIGGGHTS's.
+        let q: DQuat = bd.q[b];
+        let mut g = [q.w, q.x, q.y, q.z];
+        let l = [row[cq], row[cq + 1], row[cq + 2], row[cq + 3]];
+        if g.iter().zip(&l).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
+            g = g.map(|x| -x);
+        }
+        b_q.add(&g, &l, &["qw", "qx", "qy", "qz"], step, id);
+    }
+    Ok(())
+}
+
+/// Compare two LIGGGHTS `dump custom` files of the same run (e.g. a deck exported by
+/// `granalign liggghts-deck` against the committed reference): positions, velocities and spins
+/// of every atom at every step both hold, relative to the scales of `reference` (as in
+/// [`compare_scene`]). `label` names the rows.
+pub fn compare_dump_files(label: &str, run: &Path, reference: &Path) -> Result<Vec<Row>, String> {
+    let a = read(run)?;
+    let b = read(reference)?;
+    let [xmax, vmax, wscale] = atom_scales(b.iter().map(|f| (reference, f)))?;
+    let mut ws = [
+        Worst::new("position (dump vs dump)", xmax),
+        Worst::new("velocity (dump vs dump)", vmax),
+        Worst::new("spin (dump vs dump)", wscale),
+    ];
+    let names = [["x", "y", "z"], ["vx", "vy", "vz"], ["omegax", "omegay", "omegaz"]];
+    let mut steps = 0;
+    for fb in &b {
+        let Some(fa) = a.iter().find(|f| f.step == fb.step) else { continue };
+        steps += 1;
+        for (k, w) in ws.iter_mut().enumerate() {
+            let (ia, ib) = (col(fa, names[k][0], run)?, col(fb, names[k][0], reference)?);
+            for rb in fb.by_id().ok_or_else(|| format!("{}: no id column", reference.display()))? {
+                let id = rb[col(fb, "id", reference)?] as u64;
+                let ra = fa.row_by_id(id).ok_or_else(|| format!("{}: step {} has no atom {id}", run.display(), fa.step))?;
+                w.add(&v3(ra, [ia, ia + 1, ia + 2]), &v3(rb, [ib, ib + 1, ib + 2]), &names[k], fb.step, id);
+            }
+        }
+    }
+    if steps < b.len() {
+        return Err(format!("{}: only {steps} of the {} steps of {} are present", run.display(), b.len(), reference.display()));
+    }
+    Ok(ws.iter().map(|w| w.row(label)).collect())
+}
+
+/// Compare case `case` with the dumps in `ref_dir`, its scene read from `validation/cases`.
+pub fn compare_case(case: &Case, validation: &Path, ref_dir: &Path, quick: bool) -> Result<Vec<Row>, String> {
+    let scene = Scene::from_file(&validation.join("cases").join(format!("{}.toml", case.name))).map_err(|e| e.to_string())?;
+    compare_scene(case, &scene, ref_dir, quick)
+}
+
+/// The `liggghts` executable on PATH, if any.
+pub fn find_liggghts() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path).map(|d| d.join("liggghts")).find(|p| p.is_file())
+}
+
+/// Run LIGGGHTS on `deck` (in.deck) in `dir` (serial, `liggghts -in in.deck`).
+pub fn run_liggghts(dir: &Path) -> Result<(), String> {
+    let exe = find_liggghts().ok_or_else(|| "liggghts is not installed (no `liggghts` on PATH; Debian/Ubuntu: apt-get install liggghts)".to_string())?;
+    let out = std::process::Command::new(&exe)
+        .args(["-in", "in.deck"])
+        .current_dir(dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
+    // LIGGGHTS may exit 0 after an ERROR line; check both.
+    let log = std::fs::read_to_string(dir.join("log.liggghts")).unwrap_or_default();
+    if !out.status.success() || log.lines().any(|l| l.starts_with("ERROR")) {
+        let msg: Vec<&str> = log.lines().filter(|l| l.starts_with("ERROR")).collect();
+        return Err(format!(
+            "liggghts failed in {} ({}): {}{}",
+            dir.display(),
+            out.status,
+            msg.join("; "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
+    }
+    Ok(())
+}
+
+/// A fresh temporary directory for one case.
+pub fn temp_dir(tag: &str) -> Result<PathBuf, String> {
+    let d = std::env::temp_dir().join(format!("granalign-{tag}-{}-{}", std::process::id(), std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0)));
+    std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
+    Ok(d)
+}
+
+/// Re-run the committed deck of `case` with LIGGGHTS in a temporary directory; returns it.
+pub fn rerun_committed_deck(case: &Case, validation: &Path) -> Result<PathBuf, String> {
+    let src = validation.join("liggghts").join(case.name);
+    let dir = temp_dir(&format!("liggghts-{}", case.name))?;
+    for f in std::iter::once("in.deck").chain(case.deck_inputs.iter().copied()) {
+        std::fs::copy(src.join(f), dir.join(f)).map_err(|e| format!("copying {}: {e}", src.join(f).display()))?;
+    }
+    run_liggghts(&dir)?;
+    Ok(dir)
+}
+
+/// Every case's rows. With `args.liggghts`, LIGGGHTS re-runs each committed deck first and the
+/// comparison is against its fresh output; a row per case then also says whether the fresh
+/// dumps are byte-identical to the committed ones.
+pub fn run_cases(args: &ValidateArgs) -> Result<Vec<Row>, String> {
+    let val = validation_dir()?;
+    if args.liggghts && find_liggghts().is_none() {
+        return Err("--liggghts: liggghts is not installed (no `liggghts` on PATH; Debian/Ubuntu: apt-get install liggghts)".into());
+    }
+    let mut rows = Vec::new();
+    for c in CASES {
+        let committed = val.join("liggghts").join(c.name);
+        if args.liggghts {
+            let fresh = rerun_committed_deck(c, &val)?;
+            rows.extend(compare_case(c, &val, &fresh, args.quick)?);
+            let files: Vec<&str> = c.atom_dumps.iter().chain(c.body_dump.iter()).copied().collect();
+            let same = files.iter().filter(|f| std::fs::read(fresh.join(f)).ok() == std::fs::read(committed.join(f)).ok()).count();
+            rows.push(Row {
+                name: c.name.to_string(),
+                quantity: "fresh LIGGGHTS dumps == committed".into(),
+                granalign: f64::NAN,
+                liggghts: same as f64,
+                diff: (files.len() - same) as f64,
+                tol: 0.0,
+                pass: same == files.len(),
+                at: format!("{same} of {} files byte-identical ({})", files.len(), files.join(", ")),
+                scale: 1.0,
+            });
+            let _ = std::fs::remove_dir_all(&fresh);
+        } else {
+            rows.extend(compare_case(c, &val, &committed, args.quick)?);
+        }
+    }
+    Ok(rows)
+}
+
+/// The table printed by `granalign validate`.
+pub fn format_table(rows: &[Row]) -> String {
+    let mut s = format!(
+        "{:<18} {:<34} {:>24} {:>24} {:>9} {:>7} {:<4}  {}\n",
+        "case", "quantity", "granalign", "liggghts", "diff", "tol", "pass", "worst at (scale)"
+    );
+    for r in rows {
+        s += &format!(
+            "{:<18} {:<34} {:>24.16e} {:>24.16e} {:>9.2e} {:>7.0e} {:<4}  {} (scale {:.4e})\n",
+            r.name,
+            r.quantity,
+            r.granalign,
+            r.liggghts,
+            r.diff,
+            r.tol,
+            if r.pass { "yes" } else { "NO" },
+            r.at,
+            r.scale
+        );
+    }
+    s
+}
+
+/// The JSON printed by `granalign validate --json`.
+pub fn format_json(rows: &[Row]) -> String {
+    // NaN and infinities are not JSON numbers: serde_json writes them as null.
+    serde_json::to_string_pretty(&serde_json::json!({ "cases": rows })).expect("rows serialise")
+}
+
 /// Returns Ok(true) when every case passes.
-pub fn run(_args: &ValidateArgs) -> Result<bool, String> {
-    Err("validate: not implemented yet".into())
+pub fn run(args: &ValidateArgs) -> Result<bool, String> {
+    use std::io::Write;
+    let rows = run_cases(args)?;
+    let text = if args.json {
+        format_json(&rows) + "\n"
+    } else {
+        let failed = rows.iter().filter(|r| !r.pass).count();
+        format!("{}{} of {} comparisons pass (tolerance {:e} relative)\n", format_table(&rows), rows.len() - failed, rows.len(), TOLERANCE)
+    };
+    // A closed pipe (e.g. `| head`) is not an error of the validation.
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+    Ok(rows.iter().all(|r| r.pass))
 }

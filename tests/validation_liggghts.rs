@@ -1,0 +1,154 @@
+//! Replay of the LIGGGHTS 3.8.0 reference cases (validation/liggghts/<case>, scenes in
+//! validation/cases/<case>.toml): every dumped step, every sphere's position, velocity and spin
+//! (and for two_rods every body's state) within `validate::TOLERANCE` = 1e-6 relative to the
+//! case's scale of that quantity (the scales and the tolerance are justified in
+//! scenarios/src/validate.rs). The comparison is the one `granalign validate` runs.
+use granalign::scenarios::validate::{self, compare_case, Row};
+
+fn rows(name: &str) -> Vec<Row> {
+    let val = validate::validation_dir().expect("validation data");
+    let c = validate::case(name).expect("known case");
+    let rows = compare_case(c, &val, &val.join("liggghts").join(name), false).expect("comparison runs");
+    print!("{}", validate::format_table(&rows));
+    rows
+}
+
+fn check(name: &str) {
+    let r = rows(name);
+    assert!(r.len() >= 3);
+    for row in &r {
+        assert!(row.pass, "{name}: {} differs by {:e} (tolerance {:e}) at {}", row.quantity, row.diff, row.tol, row.at);
+    }
+}
+
+#[test]
+fn head_on() {
+    check("head_on");
+}
+#[test]
+fn head_on_stiffness() {
+    check("head_on_stiffness");
+}
+#[test]
+fn oblique_stick() {
+    check("oblique_stick");
+}
+#[test]
+fn oblique_slide() {
+    check("oblique_slide");
+}
+#[test]
+fn sphere_wall() {
+    check("sphere_wall");
+}
+#[test]
+fn two_rods() {
+    check("two_rods");
+}
+
+/// The comparison can fail: small changes of the law or the integrator are caught. Each
+/// perturbation is far above round-off and, except the restitution, a real modelling difference
+/// between the engines' options.
+fn perturbed(name: &str, edit: impl Fn(&mut granalign::scenarios::scene::Scene)) -> Vec<Row> {
+    let val = validate::validation_dir().unwrap();
+    let c = validate::case(name).unwrap();
+    let mut scene = granalign::scenarios::scene::Scene::from_file(&val.join("cases").join(format!("{name}.toml"))).unwrap();
+    edit(&mut scene);
+    validate::compare_scene(c, &scene, &val.join("liggghts").join(name), true).unwrap()
+}
+
+#[test]
+fn negative_controls_fail() {
+    use granalign::scenarios::scene::{RotationName, TangentialName};
+    // restitution 0.82 -> 0.8201: the damping changes by about 1e-3 relative.
+    let r = perturbed("head_on", |s| s.contact.restitution = Some(0.8201));
+    assert!(r.iter().any(|r| !r.pass), "restitution change not detected");
+    // granalign's own tangential part (rotated stretch, strict Coulomb cap) in a sliding contact.
+    let r = perturbed("oblique_slide", |s| s.contact.tangential = Some(TangentialName::Rotate));
+    assert!(r.iter().any(|r| !r.pass), "tangential model change not detected");
+    // granalign's default rotation scheme instead of fix multisphere's.
+    let r = perturbed("two_rods", |s| s.time.rotation = RotationName::NoSquish);
+    assert!(r.iter().any(|r| !r.pass), "rotation scheme change not detected");
+    // one step's shift of the wall start (1e-7 m = 0.1 m/s * dt) in sphere_wall.
+    let r = perturbed("sphere_wall", |s| {
+        for p in s.particles.iter_mut().take(9) {
+            p.x[0] += 1e-7;
+        }
+    });
+    assert!(r.iter().any(|r| !r.pass), "wall offset not detected");
+}
+
+/// `granalign liggghts-deck` for head_on and two_rods: the deck text has the key commands, and,
+/// when LIGGGHTS is installed, running it reproduces the committed reference dumps and
+/// granalign's replay of the scene.
+#[test]
+fn deck_export_reproduces_reference() {
+    use granalign::scenarios::liggghts::deck::{deck_text, write_deck};
+    use granalign::scenarios::scene::Scene;
+    let val = validate::validation_dir().unwrap();
+    let have = validate::find_liggghts().is_some();
+    for name in ["head_on", "two_rods"] {
+        let scene = Scene::from_file(&val.join("cases").join(format!("{name}.toml"))).unwrap();
+        let out = validate::temp_dir(&format!("deck-{name}")).unwrap();
+        write_deck(&scene, &out).unwrap();
+        let deck = std::fs::read_to_string(out.join("in.deck")).unwrap();
+        let mut keys = vec![
+            "newton          off",
+            "communicate     single vel yes",
+            "pair_style      gran model hertz tangential history",
+            "fix m1 all property/global youngsModulus peratomtype 5e6",
+            "fix m3 all property/global coefficientRestitution peratomtypepair 1 8.2e-1",
+            "fix m4 all property/global coefficientFriction peratomtypepair 1 5e-1",
+            "timestep        1e-6",
+            "neighbor        2e-4 bin",
+            "%.17g",
+        ];
+        if name == "two_rods" {
+            keys.extend([
+                "fix             ms all multisphere",
+                "mass 2.2641556429192065e-5 inertia_tensor 5.7233781934005705e-12 0.0 0.0 6.212233902049914e-11 0.0 6.212233902049914e-11 use_density",
+                "mass 2.2641556429192065e-5 inertia_tensor 6.212233902049914e-11 0.0 0.0 5.7233781934005705e-12 0.0 6.212233902049914e-11 use_density",
+                "orientation constant 1e0 0e0 0e0 0e0",
+                "vel constant 0e0 0e0 2e-1",
+                "reset_timestep  0",
+                "run             3000",
+            ]);
+        } else {
+            keys.extend(["create_atoms    1 single -8e-4 0e0 0e0 units box", "fix             integr mobile nve/sphere", "run             1000"]);
+        }
+        for k in keys {
+            assert!(deck.contains(k), "{name}: deck lacks `{k}`:\n{deck}");
+        }
+        assert_eq!(deck_text(&scene).unwrap().deck, deck);
+        if !have {
+            println!("{name}: liggghts not installed: checked the deck text only (key commands), not its output");
+            continue;
+        }
+        validate::run_liggghts(&out).unwrap();
+        let committed = val.join("liggghts").join(name);
+        let mut rows = validate::compare_dump_files(name, &out.join("dump.every10.liggghts"), &committed.join("dump.every10.liggghts")).unwrap();
+        rows.extend(validate::compare_scene(validate::case(name).unwrap(), &scene, &out, true).unwrap());
+        print!("{}", validate::format_table(&rows));
+        for r in &rows {
+            assert!(r.pass, "{name}: exported deck: {} differs by {:e} at {}", r.quantity, r.diff, r.at);
+        }
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
+#[test]
+fn deck_export_refuses_what_liggghts_lacks() {
+    use granalign::scenarios::liggghts::deck::deck_text;
+    use granalign::scenarios::scene::Scene;
+    let val = validate::validation_dir().unwrap();
+    let base = std::fs::read_to_string(val.join("cases/head_on.toml")).unwrap();
+    let paper = base.replace("law = \"liggghts-hertz\"\nyoungs_modulus = 5.0e6\npoisson_ratio = 0.45\nrestitution = 0.82", "law = \"paper\"");
+    let e = deck_text(&Scene::from_toml(&paper).unwrap()).err().expect("paper law refused");
+    assert!(e.0.contains("contact.law = \"paper\""), "{e}");
+    let rot = base.replace("tangential = \"project\"", "tangential = \"rotate\"");
+    let e = deck_text(&Scene::from_toml(&rot).unwrap()).err().expect("rotate refused");
+    assert!(e.0.contains("contact.tangential"), "{e}");
+    let rods = std::fs::read_to_string(val.join("cases/two_rods.toml")).unwrap().replace("rotation = \"liggghts\"", "rotation = \"no-squish\"");
+    let e = deck_text(&Scene::from_toml(&rods).unwrap()).err().expect("no-squish refused");
+    assert!(e.0.contains("time.rotation"), "{e}");
+}
