@@ -525,6 +525,7 @@ pub fn union_mass_properties(
 // ---------------------------------------------------------------------------------------------
 
 /// Symmetric 3x3 eigen-decomposition by cyclic Jacobi: (eigenvalues, eigenvector columns).
+#[allow(clippy::needless_range_loop)]
 fn jacobi_eigen(m: &DMat3) -> ([f64; 3], [[f64; 3]; 3]) {
     let mut a = [[0.0; 3]; 3];
     for (i, row) in a.iter_mut().enumerate() {
@@ -626,8 +627,8 @@ pub struct ClumpTemplate {
     /// farther from the middle one (ties -> x).
     pub axis: DVec3,
     pub rg_requested: Option<f64>,
-    /// (l - d)/(l + d) with l = extent along `axis`, d = maximum diameter across it
-    /// (2 max(|offset_perp| + radius)).
+    /// (l - d)/(l + d) with l = extent along `axis`, d = maximum caliper diameter across it
+    /// (see [`ClumpTemplate::extents`]).
     pub rg_actual: f64,
     /// Max ripple depth / sphere radius, see the module documentation (NaN where undefined).
     pub bumpiness: f64,
@@ -692,7 +693,7 @@ impl ClumpTemplate {
             });
         }
         let (pm, axes) = principal_frame(&inertia);
-        if !(pm.x > 0.0) {
+        if pm.x <= 0.0 || pm.x.is_nan() {
             return Err(ShapeError::InvalidInertia {
                 field: "inertia".into(),
                 reason: format!("not positive definite (smallest principal moment {:e}, must be > 0)", pm.x),
@@ -808,7 +809,8 @@ impl ClumpTemplate {
         DMat3::from_diagonal(self.principal_moments)
     }
 
-    /// Extent along the symmetry axis (l) and maximum diameter across it (d).
+    /// Extent along the symmetry axis (l) and maximum caliper diameter across it (d: the
+    /// largest distance between two points of the projection on the plane normal to the axis).
     pub fn extents(&self) -> (f64, f64) {
         extents(&self.spheres, self.axis)
     }
@@ -822,14 +824,20 @@ impl ClumpTemplate {
 /// Largest |r_g| the rule accepts.
 pub const RG_LIMIT: f64 = 0.8;
 
+/// (l, d): extent along k, and the maximum caliper diameter across k (the largest distance
+/// between two points of the body's projection on the plane normal to k:
+/// max over sphere pairs of |c_i - c_j|_perp + r_i + r_j). Both are translation invariant.
 fn extents(spheres: &[SphereSpec], k: DVec3) -> (f64, f64) {
     let hi = spheres.iter().map(|s| s.offset.dot(k) + s.radius).fold(f64::NEG_INFINITY, f64::max);
     let lo = spheres.iter().map(|s| s.offset.dot(k) - s.radius).fold(f64::INFINITY, f64::min);
-    let across = spheres
-        .iter()
-        .map(|s| (s.offset - k * s.offset.dot(k)).length() + s.radius)
-        .fold(0.0, f64::max);
-    (hi - lo, 2.0 * across)
+    let mut across = 0.0f64;
+    for (i, a) in spheres.iter().enumerate() {
+        for b in &spheres[i..] {
+            let dv = a.offset - b.offset;
+            across = across.max((dv - k * dv.dot(k)).length() + a.radius + b.radius);
+        }
+    }
+    (hi - lo, across)
 }
 
 /// Bumpiness (module documentation): equal spheres on the axis or in the mid-plane, else NaN.
