@@ -38,7 +38,9 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<(), String> = match cli.command {
-        Command::Run { scene, out, quiet } => Scene::from_file(&scene).and_then(|s| crate::run::run_plain(&s, &out, quiet).map(|_| ())).map_err(|e| e.to_string()),
+        Command::Run { scene, out, quiet } => Scene::from_file(&scene)
+            .and_then(|s| if s.shear.is_some() { crate::shear_run::run_shear(&s, &out, quiet).map(|_| ()) } else { crate::run::run_plain(&s, &out, quiet).map(|_| ()) })
+            .map_err(|e| e.to_string()),
         Command::LiggghtsDeck { scene, out } => Scene::from_file(&scene).and_then(|s| crate::liggghts::deck::write_deck(&s, &out)).map_err(|e| e.to_string()),
         Command::Validate(args) => match crate::validate::run(&args) {
             Ok(true) => Ok(()),

@@ -1,7 +1,12 @@
 //! Scene files, presets, scenario builders and the command line.
 pub mod cli;
 pub mod liggghts;
+pub mod observe_shear;
+pub mod progress;
 pub mod run;
 pub mod scene;
 pub mod shear;
+pub mod shear_run;
+pub mod steady;
 pub mod validate;
+pub mod vtk;

@@ -33,6 +33,9 @@ pub struct Scene {
     /// The shear cell (its own module); absent for plain scenes.
     #[serde(default)]
     pub shear: Option<crate::shear::ShearSpec>,
+    /// What a shear scene records.
+    #[serde(default)]
+    pub observe: Option<crate::shear::ObserveSpec>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -417,16 +420,19 @@ impl Scene {
         Ok(out)
     }
 
+    pub fn rotation(&self) -> RotationScheme {
+        match self.time.rotation {
+            RotationName::NoSquish => RotationScheme::NoSquish,
+            RotationName::Liggghts => RotationScheme::Liggghts,
+        }
+    }
+
     /// Assemble the simulation (particles, law, step). Returns it with the step choice.
     pub fn build(&self) -> Result<(Simulation, StepChoice), SceneError> {
         let domain = self.domain()?;
         let law = self.law()?;
         let skin = positive("neighbor.skin", self.neighbor.skin)?;
-        let rotation = match self.time.rotation {
-            RotationName::NoSquish => RotationScheme::NoSquish,
-            RotationName::Liggghts => RotationScheme::Liggghts,
-        };
-        let mut sim = Simulation::new(domain, law, rotation, skin);
+        let mut sim = Simulation::new(domain, law, self.rotation(), skin);
         sim.gravity = finite3("domain.gravity", self.domain.gravity)?;
         let templates = self.templates()?;
         let rho = self.material.density;

@@ -1,14 +1,338 @@
-//! The paper's simple-shear cell (rough walls at constant pressure, shear reversal).
+//! The paper's simple-shear cell: clumps between two rough walls of spheres, periodic in x and
+//! y, sheared at constant confining pressure, then reversed.
+//!
+//! Stages (each documented where it is implemented):
+//! 1. [`prepare`]: N clumps of the scene's shape ratio on a loose lattice with uniformly random
+//!    orientations (seeded) in a triply periodic box, compacted isotropically (all three box
+//!    lengths shrink together, frictionless) under feedback on the contact pressure until the
+//!    pressure holds P and the packing is quiet. Isotropic shrinking keeps A at I/3: compaction by
+//!    a wall would lay rods flat.
+//! 2. [`add_walls`]: the z-periodicity is cut and a square grid of wall spheres is laid just
+//!    below and above the packing; each wall carries the load P A against its contacts.
+//! 3. [`crate::shear_run`]: shear at +V/2, -V/2 for `strain_forward`, reverse, shear for
+//!    `strain_reverse`, observing the orientation tensor and the stresses.
+use granalign_engine::contact::LawSpec;
+use granalign_engine::domain::Domain;
+use granalign_engine::glam::{DQuat, DVec3};
+use granalign_engine::integrate::RotationScheme;
+use granalign_engine::observe;
+use granalign_engine::shape::ClumpTemplate;
+use granalign_engine::Simulation;
+use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-/// `[shear]`: the shear cell of the scene.
+/// `[shear]`: the shear cell.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShearSpec {
+    /// Shape ratio r_g = (l - d)/(l + d) of the grains (0: spheres).
+    pub shape_ratio: f64,
+    /// Sphere diameter of the grains (m): d for rods, the thickness l for discs.
+    #[serde(default = "default_d")]
+    pub sphere_diameter: f64,
+    /// Number of grains.
+    pub grains: usize,
+    /// Cell size in x and y, in sphere diameters, before compaction scales it (the aspect of the
+    /// box, x : y : expected gap, is kept through the isotropic compaction).
+    #[serde(default = "default_cell")]
+    pub cell: [f64; 2],
     /// Relative wall velocity V (m/s); the walls move at +V/2 and -V/2.
     #[serde(default = "default_velocity")]
     pub velocity: f64,
+    /// Confining pressure P (Pa).
+    #[serde(default = "default_pressure")]
+    pub pressure: f64,
+    /// Strain t_hat = integral of |gamma_dot| dt, gamma_dot = V/(2H), of the first leg and of the
+    /// leg after the reversal (0: no reversal).
+    pub strain_forward: f64,
+    #[serde(default)]
+    pub strain_reverse: f64,
+    /// Seed of the random insertion.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Diameter of the wall spheres (m), default the grains' sphere diameter.
+    pub wall_sphere_diameter: Option<f64>,
+    /// Mass of each wall for its normal motion (kg); default the mass of its spheres at the grain
+    /// density, as a LIGGGHTS wall driven by `fix aveforce` has.
+    pub wall_mass: Option<f64>,
+    /// Distance from each wall's sphere-centre plane excluded from the core region (m); default
+    /// the grain length along its axis (one grain).
+    pub core_exclusion: Option<f64>,
+    /// Largest compaction strain rate (1/s) and the quiet criterion of the preparation: the mean
+    /// kinetic energy per grain below `prep_quiet` times P V_grain.
+    #[serde(default = "default_prep_rate")]
+    pub prep_rate: f64,
+    #[serde(default = "default_prep_quiet")]
+    pub prep_quiet: f64,
+    /// Friction coefficient during compaction; default the scene's. Frictionless compaction
+    /// packs denser than the sheared steady state, which must then dilate first.
+    pub prep_mu: Option<f64>,
+    /// Longest preparation (s of simulated time) before shearing anyway (reported).
+    #[serde(default = "default_prep_time")]
+    pub prep_max_time: f64,
+}
+fn default_d() -> f64 {
+    1.5e-3
+}
+fn default_cell() -> [f64; 2] {
+    [10.0, 10.0]
 }
 fn default_velocity() -> f64 {
     0.5
+}
+fn default_pressure() -> f64 {
+    900.0
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_prep_rate() -> f64 {
+    20.0
+}
+fn default_prep_quiet() -> f64 {
+    1e-4
+}
+fn default_prep_time() -> f64 {
+    0.5
+}
+
+/// `[observe]`: what the shear cell records.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObserveSpec {
+    /// A timeseries row every this many steps.
+    #[serde(default = "default_obs")]
+    pub every: u64,
+    /// Observation rows per velocity-profile window.
+    #[serde(default = "default_profile")]
+    pub profile_every: u64,
+    /// Block length of the block averaging of steady legs (strain units).
+    #[serde(default = "default_block")]
+    pub block_strain: f64,
+}
+fn default_obs() -> u64 {
+    200
+}
+fn default_profile() -> u64 {
+    10
+}
+fn default_block() -> f64 {
+    0.5
+}
+impl Default for ObserveSpec {
+    fn default() -> Self {
+        Self { every: default_obs(), profile_every: default_profile(), block_strain: default_block() }
+    }
+}
+
+impl ShearSpec {
+    /// Check every field against its limits.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |f: &str, x: f64| if x > 0.0 && x.is_finite() { Ok(()) } else { Err(format!("shear.{f} = {x} must be positive and finite")) };
+        if !(self.shape_ratio.is_finite() && self.shape_ratio.abs() < 1.0) {
+            return Err(format!("shear.shape_ratio = {} must lie in (-1, 1)", self.shape_ratio));
+        }
+        pos("sphere_diameter", self.sphere_diameter)?;
+        if self.grains < 2 {
+            return Err(format!("shear.grains = {} must be at least 2", self.grains));
+        }
+        pos("cell[0]", self.cell[0])?;
+        pos("cell[1]", self.cell[1])?;
+        pos("velocity", self.velocity)?;
+        pos("pressure", self.pressure)?;
+        pos("strain_forward", self.strain_forward)?;
+        if !(self.strain_reverse >= 0.0 && self.strain_reverse.is_finite()) {
+            return Err(format!("shear.strain_reverse = {} must be >= 0 and finite", self.strain_reverse));
+        }
+        if let Some(d) = self.wall_sphere_diameter {
+            pos("wall_sphere_diameter", d)?;
+        }
+        if let Some(m) = self.wall_mass {
+            pos("wall_mass", m)?;
+        }
+        if let Some(c) = self.core_exclusion {
+            if !(c >= 0.0 && c.is_finite()) {
+                return Err(format!("shear.core_exclusion = {c} must be >= 0 and finite"));
+            }
+        }
+        if let Some(m) = self.prep_mu {
+            if !(m >= 0.0 && m.is_finite()) {
+                return Err(format!("shear.prep_mu = {m} must be >= 0 and finite"));
+            }
+        }
+        pos("prep_rate", self.prep_rate)?;
+        pos("prep_quiet", self.prep_quiet)?;
+        pos("prep_max_time", self.prep_max_time)?;
+        Ok(())
+    }
+}
+
+/// A uniformly random rotation (Shoemake 1992).
+pub fn random_rotation(rng: &mut impl rand::Rng) -> DQuat {
+    let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
+    let tau = std::f64::consts::TAU;
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    DQuat::from_xyzw(a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin(), b * (tau * u3).cos()).normalize()
+}
+
+/// What the preparation did, for the summary.
+#[derive(Clone, Debug, Serialize)]
+pub struct PrepReport {
+    pub steps: u64,
+    pub time: f64,
+    pub wall_s: f64,
+    pub converged: bool,
+    pub pressure: f64,
+    pub solid_fraction: f64,
+    pub quiet_ratio: f64,
+    /// A of all grains at the end of compaction, its largest deviation from I/3, and the
+    /// statistical error expected of an isotropic sample of this size, sqrt(2/(15 N))... per
+    /// off-diagonal component (the diagonal ones: sqrt(4/(45 N))).
+    pub a: [[f64; 3]; 3],
+    pub max_deviation_from_isotropic: f64,
+    pub isotropic_standard_error: f64,
+    pub cell: [f64; 3],
+}
+
+/// Insert the grains on a loose lattice and compact isotropically (see the module doc).
+pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f64, tpl: &ClumpTemplate, dt: f64, mut progress: impl FnMut(&Simulation)) -> Result<(Simulation, PrepReport), String> {
+    let t0 = std::time::Instant::now();
+    let d = spec.sphere_diameter;
+    let vgrain = tpl.volume.unwrap_or(tpl.mass / 2500.0);
+    let n = spec.grains;
+    // Target box: x, y from the cell, z from a guessed solid fraction of 0.6.
+    let (lx, ly) = (spec.cell[0] * d, spec.cell[1] * d);
+    let lz = n as f64 * vgrain / (0.6 * lx * ly);
+    let a = 2.0 * tpl.bounding_radius() * 1.02;
+    let mut s = 1.0;
+    let counts = |s: f64| [(lx * s / a).floor() as usize, (ly * s / a).floor() as usize, (lz * s / a).floor() as usize];
+    while counts(s).iter().product::<usize>() < n || counts(s).iter().any(|c| *c == 0) {
+        s *= 1.05;
+    }
+    let c = counts(s);
+    let box_l = DVec3::new(lx * s, ly * s, lz * s);
+    let domain = Domain::new(DVec3::ZERO, box_l, [true; 3]);
+    let mut prep_law = law;
+    prep_law.mu = spec.prep_mu.unwrap_or(law.mu);
+    let mut sim = Simulation::new(domain, prep_law, rotation, skin);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(spec.seed);
+    let mut sites: Vec<[usize; 3]> = (0..c[0]).flat_map(|i| (0..c[1]).flat_map(move |j| (0..c[2]).map(move |k| [i, j, k]))).collect();
+    for i in (1..sites.len()).rev() {
+        let j = rng.random_range(0..=i);
+        sites.swap(i, j);
+    }
+    let spacing = DVec3::new(box_l.x / c[0] as f64, box_l.y / c[1] as f64, box_l.z / c[2] as f64);
+    let shape = crate::scene::body_shape(tpl);
+    let v_th = 0.05 * (spec.pressure / 2500.0).sqrt();
+    for site in sites.iter().take(n) {
+        let x = (DVec3::new(site[0] as f64, site[1] as f64, site[2] as f64) + 0.5) * spacing;
+        let q = random_rotation(&mut rng);
+        let v = DVec3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * v_th;
+        sim.add_clump(&shape, x, v, DVec3::ZERO, q);
+    }
+    sim.dt = dt;
+    sim.setup().map_err(|e| e.to_string())?;
+    // Compaction: every `k` steps the box shrinks by exp(-rate dt k) with
+    // rate = prep_rate (1 - p/P), clamped to [-prep_rate/5, prep_rate]; p the contact pressure
+    // averaged over the k steps. Done when p is within 5% of P and the packing is quiet
+    // (mean kinetic energy per grain below prep_quiet P V_grain) for ten checks in a row.
+    let k = 10u64;
+    let p_target = spec.pressure;
+    let mut calm = 0;
+    let mut converged = false;
+    let mut p_mean = 0.0;
+    let quiet_scale = n as f64 * p_target * vgrain;
+    let mut quiet = f64::INFINITY;
+    while sim.time < spec.prep_max_time {
+        let mut p_acc = 0.0;
+        for _ in 0..k {
+            sim.step().map_err(|e| format!("preparation, step {}: {e}", sim.step))?;
+            p_acc += observe::contact_pressure(&sim);
+        }
+        p_mean = p_acc / k as f64;
+        quiet = sim.kinetic_energy() / quiet_scale;
+        if !quiet.is_finite() {
+            return Err(format!("preparation became unstable at step {} (kinetic energy {quiet}); reduce time.dt", sim.step));
+        }
+        let rate = (spec.prep_rate * (1.0 - p_mean / p_target)).clamp(-0.2 * spec.prep_rate, spec.prep_rate);
+        let f = (-rate * dt * k as f64).exp();
+        sim.rescale_box(DVec3::splat(f));
+        if (p_mean / p_target - 1.0).abs() < 0.05 && quiet < spec.prep_quiet {
+            calm += 1;
+            if calm >= 10 {
+                converged = true;
+                break;
+            }
+        } else {
+            calm = 0;
+        }
+        progress(&sim);
+    }
+    let (a_all, _) = observe::orientation_tensor(&sim, |_| true);
+    let mut dev: f64 = 0.0;
+    for i in 0..3 {
+        for j in 0..3 {
+            let iso = if i == j { 1.0 / 3.0 } else { 0.0 };
+            dev = dev.max((a_all[i][j] - iso).abs());
+        }
+    }
+    let l = sim.domain.length();
+    let report = PrepReport {
+        steps: sim.step,
+        time: sim.time,
+        wall_s: t0.elapsed().as_secs_f64(),
+        converged,
+        pressure: p_mean,
+        solid_fraction: n as f64 * vgrain / (l.x * l.y * l.z),
+        quiet_ratio: quiet,
+        a: a_all,
+        max_deviation_from_isotropic: dev,
+        // For k uniform on the sphere: Var(k_x k_y) = 1/15, Var(k_x^2) = 4/45.
+        isotropic_standard_error: (1.0 / (15.0 * n as f64)).sqrt(),
+        cell: l.to_array(),
+    };
+    Ok((sim, report))
+}
+
+/// Cut the z-periodicity and lay the two walls just outside the packing; the top wall carries
+/// -P A, the bottom +P A. Returns (bottom, top) wall indices.
+///
+/// A wall is a square grid of spheres of diameter d_w with spacing L/round(L/d_w) (close to d_w)
+/// whose heights are jittered uniformly by +-d_w/4 (seeded): a flat grid has straight grooves
+/// along x and y in which aligned rods slide, so the flow slips at the wall; the jitter breaks
+/// them. The wall's plane (for the gap H) is the mean height of its sphere centres.
+pub fn add_walls(sim: &mut Simulation, spec: &ShearSpec, density: f64) -> (usize, usize) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(spec.seed ^ 0x5eed_0f_3a11);
+    let dw = spec.wall_sphere_diameter.unwrap_or(spec.sphere_diameter);
+    let rw = 0.5 * dw;
+    let l = sim.domain.length();
+    let sp = &sim.spheres;
+    let zmin = (0..sp.len()).map(|s| sp.x[s].z - sp.radius[s]).fold(f64::INFINITY, f64::min);
+    let zmax = (0..sp.len()).map(|s| sp.x[s].z + sp.radius[s]).fold(f64::NEG_INFINITY, f64::max);
+    let nx = ((l.x / dw).round() as usize).max(1);
+    let ny = ((l.y / dw).round() as usize).max(1);
+    let mut grid = |z: f64, away: f64| -> Vec<DVec3> {
+        let mut v = Vec::with_capacity(nx * ny);
+        for j in 0..ny {
+            for i in 0..nx {
+                let jitter = (rng.random::<f64>() - 0.5) * 0.5 * dw;
+                v.push(DVec3::new(sim.domain.lo.x + (i as f64 + 0.5) * l.x / nx as f64, sim.domain.lo.y + (j as f64 + 0.5) * l.y / ny as f64, z + jitter));
+            }
+        }
+        // Shift so that no wall sphere overlaps the packing and the mean plane is set.
+        let worst = v.iter().map(|c| away * (c.z - z)).fold(f64::NEG_INFINITY, f64::max);
+        v.iter_mut().for_each(|c| c.z -= away * worst.max(0.0));
+        v
+    };
+    let bottom_c = grid(zmin - rw, 1.0);
+    let top_c = grid(zmax + rw, -1.0);
+    let m_sphere = density * 4.0 / 3.0 * std::f64::consts::PI * rw.powi(3);
+    let mass = spec.wall_mass.unwrap_or(m_sphere * (nx * ny) as f64);
+    let load = spec.pressure * l.x * l.y;
+    sim.domain.periodic = [true, true, false];
+    sim.domain.lo.z = zmin - dw;
+    sim.domain.hi.z = zmax + dw;
+    let b = sim.add_wall(&bottom_c, rw, density, mass, load);
+    let t = sim.add_wall(&top_c, rw, density, mass, -load);
+    (b, t)
 }

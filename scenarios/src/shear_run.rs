@@ -1,0 +1,220 @@
+//! Running a shear scene: preparation, shear legs with reversal, observation and the summary.
+//!
+//! Output in DIR: `timeseries.csv` (one row per observation), `profile.csv` (v_x(z) per window),
+//! `summary.json` (preparation, steady legs, model side by side, cost) and, if asked, `vtk/`.
+use crate::observe_shear::{Observer, Row, TIMESERIES_HEADER};
+use crate::scene::{Scene, SceneError};
+use crate::shear::{add_walls, prepare, ObserveSpec, PrepReport};
+use crate::steady::{analyse_leg, LegSummary};
+use granalign_model as model;
+use serde::Serialize;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::time::Instant;
+
+#[derive(Serialize)]
+pub struct Cost {
+    pub steps: u64,
+    pub wall_s: f64,
+    pub sphere_steps_per_s: f64,
+}
+
+#[derive(Serialize)]
+pub struct ShearSummary {
+    pub pressure: f64,
+    pub rg: f64,
+    pub rg_actual: f64,
+    pub spheres_per_grain: usize,
+    pub grains: usize,
+    pub dt: f64,
+    pub contact_time: f64,
+    pub preparation: PrepReport,
+    pub settle: Settle,
+    /// A (core) at the start of shear.
+    pub start_a: [[f64; 3]; 3],
+    pub legs: Vec<LegSummary>,
+    pub model: crate::steady::ModelComparison,
+    pub cost: Cost,
+}
+
+fn io_err(dir: &Path) -> impl Fn(std::io::Error) -> SceneError + '_ {
+    move |e| SceneError(format!("writing to {}: {e}", dir.display()))
+}
+
+/// Run a scene that has a `[shear]` table.
+pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSummary, SceneError> {
+    let spec = scene.shear.as_ref().ok_or_else(|| SceneError("the scene has no [shear] table".into()))?;
+    spec.validate().map_err(SceneError)?;
+    let obs = scene.observe.clone().unwrap_or_default();
+    validate_observe(&obs)?;
+    let law = scene.law()?;
+    let rho = scene.material.density;
+    let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(format!("shear.shape_ratio: {e}")))?;
+    let v_ref = match scene.time.v_ref {
+        Some(v) if v > 0.0 && v.is_finite() => v,
+        Some(v) => return Err(SceneError(format!("time.v_ref = {v} must be positive and finite"))),
+        None => spec.velocity.max(0.1),
+    };
+    let choice = crate::scene::step_for_grains(&law, spec.sphere_diameter, rho, v_ref, scene.time.dt, scene.time.steps_per_contact)?;
+    if !quiet {
+        eprintln!("granalign: {choice}");
+        eprintln!("granalign: grains of r_g = {} (realised {:.4}): {} spheres each, bumpiness {:.3}", spec.shape_ratio, tpl.rg_actual, tpl.spheres.len(), tpl.bumpiness);
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| SceneError(format!("cannot create output directory {}: {e}", out_dir.display())))?;
+    let io = io_err(out_dir);
+    let t_start = Instant::now();
+    let progress = crate::progress::Progress::new(quiet, spec.strain_forward + spec.strain_reverse);
+    let (mut sim, prep) = prepare(spec, law, scene.rotation(), scene.neighbor.skin, &tpl, choice.dt, |s| progress.prep(s.time, spec.prep_max_time)).map_err(SceneError)?;
+    if !quiet {
+        eprintln!(
+            "granalign: prepared in {} steps ({:.1} s): p = {:.1} Pa, solid fraction {:.3}, max |A - I/3| = {:.4} (isotropic s.e. {:.4}){}",
+            prep.steps,
+            prep.wall_s,
+            prep.pressure,
+            prep.solid_fraction,
+            prep.max_deviation_from_isotropic,
+            prep.isotropic_standard_error,
+            if prep.converged { "" } else { " -- NOT converged within prep_max_time" }
+        );
+    }
+    let (bottom, top) = add_walls(&mut sim, spec, rho);
+    sim.set_law(law);
+    let (l_axis, _) = tpl.extents();
+    let exclusion = spec.core_exclusion.unwrap_or(l_axis);
+    let mut observer = Observer::new(&sim, bottom, top, exclusion, spec, &tpl, rho, &obs)?;
+    let settle = settle_walls(&mut sim, &mut observer, spec)?;
+    if !quiet {
+        eprintln!("granalign: walls settled in {} steps: normal stress {:.1} Pa{}", settle.steps, settle.normal_stress, if settle.converged { "" } else { " -- NOT within 2% of P" });
+    }
+    let params = model::Params::from_rg(spec.shape_ratio.clamp(-0.99, 0.99)).map_err(|e| SceneError(format!("model parameters: {e}")))?;
+    let mut ts = BufWriter::new(File::create(out_dir.join("timeseries.csv")).map_err(&io)?);
+    writeln!(ts, "{TIMESERIES_HEADER}").map_err(&io)?;
+    let mut prof = BufWriter::new(File::create(out_dir.join("profile.csv")).map_err(&io)?);
+    writeln!(prof, "{}", crate::observe_shear::PROFILE_HEADER).map_err(&io)?;
+    let vtk_every = scene.output.vtk_every;
+    let legs_plan: Vec<(f64, f64)> = if spec.strain_reverse > 0.0 { vec![(1.0, spec.strain_forward), (-1.0, spec.strain_reverse)] } else { vec![(1.0, spec.strain_forward)] };
+    let mut rows: Vec<Row> = Vec::new();
+    let mut strain = 0.0;
+    let steps_before_shear = sim.step;
+    let t_shear = Instant::now();
+    let mut model_a: Option<model::Tensor> = None;
+    let mut last_sample: Option<(f64, f64)> = None;
+    let start_a = observer.core_tensor(&sim);
+    for (leg, &(dir, leg_strain)) in legs_plan.iter().enumerate() {
+        let v = 0.5 * spec.velocity * dir;
+        sim.walls[top].vx = v;
+        sim.walls[bottom].vx = -v;
+        let leg_end = strain + leg_strain;
+        while strain < leg_end {
+            for _ in 0..obs.every {
+                sim.step().map_err(|e| SceneError(format!("shear, step {}: {e}", sim.step)))?;
+                let gap = observer.gap(&sim);
+                strain += spec.velocity / (2.0 * gap) * sim.dt;
+                observer.accumulate_walls(&sim);
+                if vtk_every > 0 && sim.step % vtk_every == 0 {
+                    crate::vtk::write_frame(&sim, &out_dir.join("vtk"), sim.step).map_err(&io)?;
+                }
+            }
+            let mut row = observer.row(&sim, strain, dir, leg);
+            if !row.kinetic_energy.is_finite() {
+                return Err(SceneError(format!("the run became unstable at step {} (kinetic energy {}); reduce time.dt (now {:e} s)", sim.step, row.kinetic_energy, sim.dt)));
+            }
+            // The model along the same flow: the paper's homogeneous gamma_dot = V/(2H), signed.
+            let a = match (model_a, last_sample) {
+                (Some(a), Some((t0, g0))) => {
+                    let out = model::integrate_along_shear(&[(t0, g0), (sim.time, row.gamma_dot)], a, &params, &model::AlongOptions::default()).map_err(|e| SceneError(format!("model: {e}")))?;
+                    *out.last().expect("two samples in, two out")
+                }
+                _ => model::Tensor(row.a),
+            };
+            model_a = Some(a);
+            last_sample = Some((sim.time, row.gamma_dot));
+            row.set_model(&a);
+            row.write(&mut ts).map_err(&io)?;
+            observer.profile_window(&sim, strain, leg, &mut prof).map_err(&io)?;
+            progress.shear(strain, &row, sim.spheres.len(), sim.step - steps_before_shear, t_shear.elapsed().as_secs_f64());
+            rows.push(row);
+        }
+        ts.flush().map_err(&io)?;
+    }
+    ts.flush().map_err(&io)?;
+    prof.flush().map_err(&io)?;
+    progress.finish();
+    let shear_steps = sim.step - steps_before_shear;
+    let shear_s = t_shear.elapsed().as_secs_f64();
+    let legs: Vec<LegSummary> = legs_plan
+        .iter()
+        .enumerate()
+        .map(|(k, &(dir, _))| {
+            let leg_rows: Vec<&Row> = rows.iter().filter(|r| r.leg == k).collect();
+            analyse_leg(&leg_rows, dir, &obs, &observer.profiles_of_leg(k), observer.exclusion())
+        })
+        .collect();
+    let comparison = crate::steady::compare_with_model(&legs, spec.shape_ratio, spec.pressure);
+    let total_s = t_start.elapsed().as_secs_f64();
+    let summary = ShearSummary {
+        pressure: spec.pressure,
+        rg: spec.shape_ratio,
+        rg_actual: tpl.rg_actual,
+        spheres_per_grain: tpl.spheres.len(),
+        grains: spec.grains,
+        dt: sim.dt,
+        contact_time: choice.t_c,
+        preparation: prep,
+        settle,
+        start_a,
+        legs,
+        model: comparison,
+        cost: Cost { steps: sim.step, wall_s: total_s, sphere_steps_per_s: sim.spheres.len() as f64 * shear_steps as f64 / shear_s.max(1e-9) },
+    };
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| SceneError(format!("summary: {e}")))?;
+    std::fs::write(out_dir.join("summary.json"), json).map_err(&io)?;
+    if !quiet {
+        eprintln!("{}", crate::steady::side_by_side_table(&summary.legs, &summary.model, spec.pressure));
+    }
+    Ok(summary)
+}
+
+/// How the walls settled onto the packing before shear.
+#[derive(Clone, Debug, Serialize)]
+pub struct Settle {
+    pub steps: u64,
+    pub normal_stress: f64,
+    pub converged: bool,
+}
+
+/// Walls at rest in x until the wall normal stress, averaged over 200 steps, is within 2% of P
+/// (at most 0.05 s of simulated time): the walls start just off the packing and must first take
+/// up the load, so no observation sees an unloaded wall.
+fn settle_walls(sim: &mut granalign_engine::Simulation, observer: &mut Observer, spec: &crate::shear::ShearSpec) -> Result<Settle, SceneError> {
+    let start = sim.step;
+    let t_end = sim.time + 0.05;
+    let mut sigma = 0.0;
+    let mut converged = false;
+    while sim.time < t_end {
+        for _ in 0..200 {
+            sim.step().map_err(|e| SceneError(format!("settling the walls, step {}: {e}", sim.step)))?;
+            observer.accumulate_walls(sim);
+        }
+        sigma = observer.take_normal_stress();
+        if (sigma / spec.pressure - 1.0).abs() < 0.02 {
+            converged = true;
+            break;
+        }
+    }
+    Ok(Settle { steps: sim.step - start, normal_stress: sigma, converged })
+}
+
+fn validate_observe(o: &ObserveSpec) -> Result<(), SceneError> {
+    if o.every == 0 {
+        return Err(SceneError("observe.every must be at least 1".into()));
+    }
+    if o.profile_every == 0 {
+        return Err(SceneError("observe.profile_every must be at least 1".into()));
+    }
+    if !(o.block_strain > 0.0 && o.block_strain.is_finite()) {
+        return Err(SceneError(format!("observe.block_strain = {} must be positive and finite", o.block_strain)));
+    }
+    Ok(())
+}
