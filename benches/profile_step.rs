@@ -1,0 +1,28 @@
+//! A fixed amount of work for instruction-count profiling (not a timing bench):
+//!
+//!   cargo bench --no-run && RAYON_NUM_THREADS=1 valgrind --tool=callgrind \
+//!     --collect-atstart=no --toggle-collect='*Simulation*run*' target/release/deps/profile_step-HASH
+//!
+//! runs `PROFILE_STEPS` (default 200) whole steps of the cached `PROFILE_SCENE` (peers, rods or
+//! spheres; default peers) after the set-up. Instructions per sphere-step = Ir / (spheres x steps).
+mod common;
+
+fn main() {
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    let steps: u64 = std::env::var("PROFILE_STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(200);
+    let scene = std::env::var("PROFILE_SCENE").unwrap_or_else(|_| "peers".into());
+    let mut sim = match scene.as_str() {
+        "rods" => common::rods(),
+        "spheres" => common::spheres(),
+        _ => common::peers(),
+    };
+    sim.setup().unwrap();
+    let b0 = sim.list.builds;
+    let t0 = std::time::Instant::now();
+    sim.run(steps).unwrap();
+    let s = t0.elapsed().as_secs_f64();
+    let (n, c) = (sim.spheres.len(), common::touching(&sim));
+    println!("{scene}: {n} spheres, {c} touching, {} listed, {steps} steps, {} builds, {:.3e} sphere-steps/s", sim.list.len(), sim.list.builds - b0, (n as u64 * steps) as f64 / s);
+}

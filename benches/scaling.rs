@@ -1,0 +1,75 @@
+//! Cost against size and memory per sphere: tiled copies of a dense 144-rod packing (1008 spheres,
+//! triply periodic, paper law) from 1e3 to 1e6 spheres, whole steps at 1 and 2 threads.
+//!
+//! `cargo bench --bench scaling` (about 2 minutes). For each size: spheres, steps timed,
+//! the median over 5 repeats of sphere-steps/s per thread count, and the live heap bytes per
+//! sphere after set-up and the steps (counted by a global allocator wrapper: state, Verlet list
+//! with history, pair buffers, incident CSR).
+//! `SCALING_SIZES=1,2,4` picks the tiling factors k (k^3 copies).
+mod common;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+struct Counting;
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let p = System.alloc(l);
+        let now = LIVE.fetch_add(l.size(), Ordering::Relaxed) + l.size();
+        PEAK.fetch_max(now, Ordering::Relaxed);
+        p
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        LIVE.fetch_sub(l.size(), Ordering::Relaxed);
+        System.dealloc(p, l)
+    }
+}
+#[global_allocator]
+static A: Counting = Counting;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn main() {
+    if std::env::args().any(|a| a == "--list") {
+        return; // cargo bench -- --list
+    }
+    let sizes: Vec<usize> = std::env::var("SCALING_SIZES").ok().map(|s| s.split(',').map(|x| x.trim().parse().unwrap()).collect()).unwrap_or(vec![1, 2, 4, 7, 10]);
+    let base = common::rods_small();
+    let tpl = common::template(0.6);
+    println!("| spheres | contacts/sphere | steps | 1 thread (sphere-steps/s) | 2 threads | speed-up | live bytes/sphere | peak bytes/sphere |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for k in sizes {
+        let before = LIVE.load(Ordering::Relaxed);
+        let mut sim = common::tiled(&base, &tpl, k);
+        let n = sim.spheres.len();
+        PEAK.store(LIVE.load(Ordering::Relaxed), Ordering::Relaxed);
+        sim.setup().unwrap();
+        sim.run(3).unwrap();
+        let live = LIVE.load(Ordering::Relaxed) - before;
+        let peak = PEAK.load(Ordering::Relaxed) - before;
+        let contacts = common::touching(&sim) as f64 / n as f64;
+        // About 2e7 sphere-steps per repeat, at least 3 steps.
+        let steps = ((2e7 / n as f64) as u64).max(3);
+        let mut rate = [0.0; 2];
+        for (ti, threads) in [1usize, 2].into_iter().enumerate() {
+            let pool = common::pool(threads);
+            let mut s = common::copy(&sim);
+            let reps: Vec<f64> = (0..5)
+                .map(|_| {
+                    pool.install(|| {
+                        let t0 = Instant::now();
+                        s.run(steps).unwrap();
+                        (n as u64 * steps) as f64 / t0.elapsed().as_secs_f64()
+                    })
+                })
+                .collect();
+            rate[ti] = median(reps);
+        }
+        println!("| {n} | {contacts:.2} | {steps} x 5 | {:.3e} | {:.3e} | {:.2} | {:.0} | {:.0} |", rate[0], rate[1], rate[1] / rate[0], live as f64 / n as f64, peak as f64 / n as f64);
+    }
+}
