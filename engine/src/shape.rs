@@ -46,11 +46,13 @@
 //!   rho_k = k (d - l)/(2K), k = 1..K, K the smallest count with ring spacing
 //!   Delta = (d - l)/(2K) <= l/2, ring k holding n_k = ceil(2 pi rho_k / Delta) = ceil(2 pi k)
 //!   spheres evenly spaced (7, 13, 19, 26, ...), every ring starting at angle 0 (so the template
-//!   is mirror symmetric about its x-z plane). The outer ring touches the disc of diameter d at
-//!   its spheres, so the maximum diameter across is exactly d and rg_actual equals the request to
-//!   round-off; between the outer spheres the rim is scalloped, and the top faces are dimpled
-//!   (see bumpiness). The two in-plane moments of the union differ slightly (the rings have no
-//!   common rotational symmetry); the symmetry axis is still the unique largest moment.
+//!   is mirror symmetric about one in-plane line). The outer spheres touch the circle of diameter
+//!   d, but with an odd n_K no two of them are diametrically opposite, so the caliper diameter
+//!   across is 2 rho_K cos(pi/(2 n_K)) + l, slightly below d: rg_actual = -0.19597, -0.39825,
+//!   -0.59918 for -0.2, -0.4, -0.6. Between the outer spheres the rim is scalloped and the flat
+//!   faces are dimpled (see bumpiness). The odd rings also shift the union's COM off the centre
+//!   sphere (by ~1e-8 m for r_g = -0.6, l = 1.5 mm) and make the two in-plane moments differ by
+//!   ~2e-6 relative; the symmetry axis is still the unique largest moment.
 //! * Supported: the paper's ranges r_g in [-0.6, -0.2], 0 and [0.2, 0.7]. Any |r_g| <= 0.8 is
 //!   accepted with [`ClumpTemplate::warning`] set; |r_g| > 0.8 (and |r_g| >= 1, which is no
 //!   shape) are errors.
