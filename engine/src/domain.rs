@@ -54,6 +54,24 @@ pub trait Boundary: Copy + Send + Sync + 'static {
     fn image(&self, d: DVec3) -> DVec3;
 }
 
+/// `t.round()` (half away from zero, signed zero kept) for the image counts of a minimum image,
+/// bit for bit, without the library call that `f64::round` is on the x86-64 baseline target (it
+/// was about 9% of a shear-cell step). Separations of wrapped positions give |t| < 2.5; beyond,
+/// and for NaN, it falls back to `round`.
+#[inline(always)]
+pub fn round_image(t: f64) -> f64 {
+    // Branch-free: round half to even by the 2^52 trick, then ties moved away from zero.
+    const BIG: f64 = 4503599627370496.0; // 2^52
+    let a = t.abs();
+    if a < 2.5 {
+        let e = (a + BIG) - BIG;
+        let r = if a - e == 0.5 { e + 1.0 } else { e };
+        r.copysign(t)
+    } else {
+        t.round()
+    }
+}
+
 /// No periodic direction: the separation is used as it is.
 #[derive(Clone, Copy, Debug)]
 pub struct Open;
@@ -75,7 +93,7 @@ pub struct PeriodicXY {
 impl Boundary for PeriodicXY {
     #[inline(always)]
     fn image(&self, d: DVec3) -> DVec3 {
-        DVec3::new(d.x - self.lx * (d.x * self.inv_lx).round(), d.y - self.ly * (d.y * self.inv_ly).round(), d.z)
+        DVec3::new(d.x - self.lx * round_image(d.x * self.inv_lx), d.y - self.ly * round_image(d.y * self.inv_ly), d.z)
     }
 }
 
@@ -89,7 +107,8 @@ pub struct General {
 impl Boundary for General {
     #[inline(always)]
     fn image(&self, d: DVec3) -> DVec3 {
-        d - self.mask * self.l * (d * self.inv_l).round()
+        let t = d * self.inv_l;
+        d - self.mask * self.l * DVec3::new(round_image(t.x), round_image(t.y), round_image(t.z))
     }
 }
 
@@ -113,6 +132,16 @@ mod tests {
             assert_eq!(p.image(v), g.image(v));
             let w = p.image(v);
             assert!(w.x.abs() <= 0.5 && w.y.abs() <= 1.0 && w.z == v.z);
+        }
+        for t in [0.0, -0.0, 0.3, -0.3, 0.49999999999999994, 0.5, -0.5, 1.4999999999999998, 1.5, -1.5, 2.4999999999999996, 2.5, -3.7, 1e300, f64::INFINITY] {
+            assert_eq!(round_image(t).to_bits(), t.round().to_bits(), "round_image({t})");
+        }
+        assert!(round_image(f64::NAN).is_nan());
+        for k in 0..=60000 {
+            let t = -3.0 + 1e-4 * k as f64;
+            for u in [t, t.next_up(), t.next_down()] {
+                assert_eq!(round_image(u).to_bits(), u.round().to_bits(), "round_image({u})");
+            }
         }
         assert!((d.wrap(DVec3::new(-0.25, 4.5, 7.0)) - DVec3::new(0.75, 0.5, 7.0)).length() < 1e-15);
     }

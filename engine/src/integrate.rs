@@ -64,25 +64,42 @@ pub fn prescribed_drift(sp: &mut Spheres, prescribed: &[u32], dt: f64) {
 
 /// Exact rotation of a free rotor about principal axis `k` for time `h`: returns the new
 /// orientation and body-frame momentum.
-#[inline]
-fn principal_rotation(q: DQuat, lb: DVec3, inertia: DVec3, k: usize, h: f64) -> (DQuat, DVec3) {
+///
+/// One `sin_cos`, of the half angle: the quaternion factor needs (sin, cos)(theta/2) and the
+/// momentum rotation gets sin theta = 2 s c and cos theta = 1 - 2 s^2 from it (within an ulp of
+/// the library values; half the trigonometric calls of a NO_SQUISH step). The product with the
+/// axis quaternion skips its three zero components.
+/// `K` is a constant so the component selections fold away.
+#[inline(always)]
+fn principal_rotation<const K: usize>(q: DQuat, lb: DVec3, inertia: DVec3, h: f64) -> (DQuat, DVec3) {
+    let k = K;
     let theta = lb[k] / inertia[k] * h;
-    let (s, c) = theta.sin_cos();
+    let (sh, ch) = (0.5 * theta).sin_cos();
+    let s = 2.0 * sh * ch;
+    let c = 1.0 - 2.0 * sh * sh;
     let (a, b) = ((k + 1) % 3, (k + 2) % 3);
     let mut out = lb;
     out[a] = c * lb[a] + s * lb[b];
     out[b] = -s * lb[a] + c * lb[b];
-    let axis = [DVec3::X, DVec3::Y, DVec3::Z][k];
-    (q * DQuat::from_axis_angle(axis, theta), out)
+    // q * (sh e_k, ch): the Hamilton product with a quaternion whose other vector parts are 0.
+    let (qv, qw) = (DVec3::new(q.x, q.y, q.z), q.w);
+    let mut v = qv * ch;
+    v[k] += qw * sh;
+    // + qv x (sh e_k)
+    v[a] += qv[b] * sh;
+    v[b] -= qv[a] * sh;
+    let w = qw * ch - qv[k] * sh;
+    (DQuat::from_xyzw(v.x, v.y, v.z, w), out)
 }
 
 /// One NO_SQUISH free-rotor step of length h: the new orientation.
 pub fn no_squish(q: DQuat, inertia: DVec3, l: DVec3, h: f64) -> DQuat {
-    let mut lb = q.inverse() * l;
-    let mut q = q;
-    for (k, f) in [(2usize, 0.5), (1, 0.5), (0, 1.0), (1, 0.5), (2, 0.5)] {
-        (q, lb) = principal_rotation(q, lb, inertia, k, f * h);
-    }
+    let lb = q.inverse() * l;
+    let (q, lb) = principal_rotation::<2>(q, lb, inertia, 0.5 * h);
+    let (q, lb) = principal_rotation::<1>(q, lb, inertia, 0.5 * h);
+    let (q, lb) = principal_rotation::<0>(q, lb, inertia, h);
+    let (q, lb) = principal_rotation::<1>(q, lb, inertia, 0.5 * h);
+    let (q, _) = principal_rotation::<2>(q, lb, inertia, 0.5 * h);
     q.normalize()
 }
 
@@ -107,42 +124,83 @@ pub fn liggghts_richardson(q: DQuat, inertia: DVec3, l: DVec3, dt: f64) -> (DQua
     (q_new, w_h)
 }
 
+/// Bodies per rayon task in the body loops (below this a loop runs on one thread: a dispatch
+/// costs about as much as integrating a few hundred bodies).
+const BODY_CHUNK: usize = 256;
+
 /// First half kick, drift and rotation of every body; `w` gets the spin the contacts will see.
+/// Each body on its own, so the result does not depend on the thread count.
 pub fn bodies_first_half(b: &mut Bodies, dt: f64, gravity: DVec3, scheme: RotationScheme) {
-    let n = b.len();
-    let (x, v, q, l, w) = (&mut b.x, &mut b.v, &mut b.q, &mut b.l, &mut b.w);
     let (f, t, m, inertia) = (&b.f, &b.t, &b.mass, &b.inertia);
-    (0..n).for_each(|k| {
-        v[k] += 0.5 * dt * (f[k] / m[k] + gravity);
-        x[k] += dt * v[k];
-        l[k] += 0.5 * dt * t[k];
-        match scheme {
-            RotationScheme::NoSquish => {
-                q[k] = no_squish(q[k], inertia[k], l[k], dt);
-                w[k] = spin_from_momentum(q[k], inertia[k], l[k]);
+    b.x.par_iter_mut()
+        .zip(b.v.par_iter_mut())
+        .zip(b.q.par_iter_mut())
+        .zip(b.l.par_iter_mut())
+        .zip(b.w.par_iter_mut())
+        .enumerate()
+        .with_min_len(BODY_CHUNK)
+        .for_each(|(k, ((((x, v), q), l), w))| {
+            *v += 0.5 * dt * (f[k] / m[k] + gravity);
+            *x += dt * *v;
+            *l += 0.5 * dt * t[k];
+            match scheme {
+                RotationScheme::NoSquish => {
+                    *q = no_squish(*q, inertia[k], *l, dt);
+                    *w = spin_from_momentum(*q, inertia[k], *l);
+                }
+                RotationScheme::Liggghts => {
+                    let (qn, wh) = liggghts_richardson(*q, inertia[k], *l, dt);
+                    *q = qn;
+                    *w = wh;
+                }
             }
-            RotationScheme::Liggghts => {
-                let (qn, wh) = liggghts_richardson(q[k], inertia[k], l[k], dt);
-                q[k] = qn;
-                w[k] = wh;
-            }
-        }
-    });
+        });
+}
+
+/// Raw access to a sphere array for the body loops, where each body writes only its own
+/// spheres `first..first + count` (disjoint ranges, one grain each).
+#[derive(Clone, Copy)]
+struct Disjoint(*mut DVec3);
+unsafe impl Send for Disjoint {}
+unsafe impl Sync for Disjoint {}
+impl Disjoint {
+    /// # Safety
+    /// No two threads may write the same index; `s` must be in bounds.
+    #[inline(always)]
+    unsafe fn set(self, s: usize, value: DVec3) {
+        *self.0.add(s) = value;
+    }
+}
+
+/// Check once per call that the bodies' sphere ranges lie in bounds and do not overlap (they
+/// are laid out contiguously, in body order, by `Simulation::add_clump`).
+fn check_ranges(b: &Bodies, n: usize) {
+    let mut end = 0usize;
+    for k in 0..b.len() {
+        let (first, count) = (b.first[k] as usize, b.count[k] as usize);
+        assert!(first >= end && first + count <= n, "body {k}: sphere range {first}..{} overlaps another body or is out of bounds", first + count);
+        end = first + count;
+    }
 }
 
 /// Place each clump sphere from its body: x = x_b + R d, v = v_b + w x (R d), spin w.
 pub fn place_body_spheres(b: &Bodies, sp: &mut Spheres) {
-    let (x, v, w) = (&mut sp.x, &mut sp.v, &mut sp.w);
+    check_ranges(b, sp.len());
+    let (x, v, w) = (Disjoint(sp.x.as_mut_ptr()), Disjoint(sp.v.as_mut_ptr()), Disjoint(sp.w.as_mut_ptr()));
     let offset = &sp.offset;
-    for k in 0..b.len() {
+    (0..b.len()).into_par_iter().with_min_len(BODY_CHUNK).for_each(|k| {
         let (first, count) = (b.first[k] as usize, b.count[k] as usize);
+        let (q, xb, vb, wb) = (b.q[k], b.x[k], b.v[k], b.w[k]);
         for s in first..first + count {
-            let r = b.q[k] * offset[s];
-            x[s] = b.x[k] + r;
-            v[s] = b.v[k] + b.w[k].cross(r);
-            w[s] = b.w[k];
+            let r = q * offset[s];
+            // SAFETY: body k alone writes first..first + count (check_ranges).
+            unsafe {
+                x.set(s, xb + r);
+                v.set(s, vb + wb.cross(r));
+                w.set(s, wb);
+            }
         }
-    }
+    });
 }
 
 /// Sum sphere forces and torques into their bodies, in sphere order: F = sum f_s,
@@ -164,15 +222,22 @@ pub fn sum_body_forces(b: &mut Bodies, sp: &Spheres) {
 
 /// Second half kick of every body, and the spin and sphere velocities at the end of the step.
 pub fn bodies_second_half(b: &mut Bodies, sp: &mut Spheres, dt: f64, gravity: DVec3) {
-    for k in 0..b.len() {
-        b.v[k] += 0.5 * dt * (b.f[k] / b.mass[k] + gravity);
-        b.l[k] += 0.5 * dt * b.t[k];
-        b.w[k] = spin_from_momentum(b.q[k], b.inertia[k], b.l[k]);
-        let (first, count) = (b.first[k] as usize, b.count[k] as usize);
-        for s in first..first + count {
-            let r = b.q[k] * sp.offset[s];
-            sp.v[s] = b.v[k] + b.w[k].cross(r);
-            sp.w[s] = b.w[k];
+    check_ranges(b, sp.len());
+    let (v, w) = (Disjoint(sp.v.as_mut_ptr()), Disjoint(sp.w.as_mut_ptr()));
+    let offset = &sp.offset;
+    let (f, t, m, q, inertia, first, count) = (&b.f, &b.t, &b.mass, &b.q, &b.inertia, &b.first, &b.count);
+    b.v.par_iter_mut().zip(b.l.par_iter_mut()).zip(b.w.par_iter_mut()).enumerate().with_min_len(BODY_CHUNK).for_each(|(k, ((bv, bl), bw))| {
+        *bv += 0.5 * dt * (f[k] / m[k] + gravity);
+        *bl += 0.5 * dt * t[k];
+        *bw = spin_from_momentum(q[k], inertia[k], *bl);
+        let (s0, n) = (first[k] as usize, count[k] as usize);
+        for s in s0..s0 + n {
+            let r = q[k] * offset[s];
+            // SAFETY: body k alone writes s0..s0 + n (check_ranges).
+            unsafe {
+                v.set(s, *bv + bw.cross(r));
+                w.set(s, *bw);
+            }
         }
-    }
+    });
 }
