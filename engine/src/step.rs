@@ -78,10 +78,12 @@ impl Simulation {
         Ok(())
     }
 
-    /// Re-choose the kernel after a change of box or law, keeping forces and history: the next
-    /// step continues the Verlet scheme with the forces of the last one.
+    /// Re-choose the kernel after a change of box or law, or after the state was deserialised,
+    /// keeping forces and history: the next step continues the Verlet scheme with the forces of
+    /// the last one, so a resumed run is bit-identical to an uninterrupted one. A simulation that
+    /// never ran gets the full [`Simulation::setup`].
     fn refresh(&mut self) -> Result<(), StepError> {
-        if self.kernel.is_none() {
+        if self.list.builds == 0 {
             return self.setup();
         }
         self.kernel = Some(self.law.kernel(self.domain.boundary()));

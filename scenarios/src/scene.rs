@@ -79,6 +79,17 @@ pub enum LawName {
     LiggghtsHertzStiffness,
 }
 
+impl LawName {
+    /// The name as written in a scene file.
+    pub fn name(self) -> &'static str {
+        match self {
+            LawName::Paper => "paper",
+            LawName::LiggghtsHertz => "liggghts-hertz",
+            LawName::LiggghtsHertzStiffness => "liggghts-hertz-stiffness",
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum TangentialName {
@@ -300,7 +311,7 @@ impl Scene {
         let unused = |names: &[(&str, Option<f64>)]| -> Result<(), SceneError> {
             for (n, v) in names {
                 if v.is_some() {
-                    return err(format!("contact.{n} is not a parameter of law \"{:?}\"", c.law));
+                    return err(format!("contact.{n} is not a parameter of law \"{}\"", c.law.name()));
                 }
             }
             Ok(())

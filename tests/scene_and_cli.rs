@@ -1,0 +1,103 @@
+//! Scene files and the command line: clear errors for bad input, the plain-run outputs, and a
+//! serialised state that resumes bit for bit.
+use granalign::scenarios::scene::Scene;
+use std::path::Path;
+use std::process::Command;
+
+const TWO_SPHERES: &str = r#"
+[domain]
+lo = [-0.01, -0.01, -0.01]
+hi = [0.01, 0.01, 0.01]
+[contact]
+law = "paper"
+[time]
+steps = 1000
+[output]
+every = 100
+[[particle]]
+radius = 7.5e-4
+x = [-8.0e-4, 0.0, 0.0]
+v = [0.25, 0.0, 0.0]
+[[particle]]
+radius = 7.5e-4
+x = [8.0e-4, 0.0, 0.0]
+v = [-0.25, 0.0, 0.0]
+"#;
+
+fn build_err(text: &str) -> String {
+    match Scene::from_toml(text).and_then(|s| s.build().map(|_| ())) {
+        Ok(()) => panic!("scene should have been refused"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_scenes_are_refused_with_the_field_and_the_limit() {
+    let e = build_err(&TWO_SPHERES.replace("[output]", "[output]\nevry = 3"));
+    assert!(e.contains("evry"), "unknown key not named: {e}");
+    let e = build_err(&TWO_SPHERES.replacen("radius = 7.5e-4", "radius = -7.5e-4", 1));
+    assert!(e.contains("particle[0].radius") && e.contains("positive"), "{e}");
+    let e = build_err(&TWO_SPHERES.replace("steps = 1000", "steps = 1000\ndt = 1e-4"));
+    assert!(e.contains("time.dt") && e.contains("stability limit"), "{e}");
+    let e = build_err(&TWO_SPHERES.replace("law = \"paper\"", "law = \"paper\"\nmu = -1.0"));
+    assert!(e.contains("contact.mu"), "{e}");
+    let e = build_err(&TWO_SPHERES.replace("law = \"paper\"", "law = \"paper\"\nrestitution = 0.5"));
+    assert!(e.contains("contact.restitution") && e.contains("paper"), "{e}");
+    let e = build_err(&TWO_SPHERES.replace("hi = [0.01, 0.01, 0.01]", "hi = [0.01, -0.02, 0.01]"));
+    assert!(e.contains("domain.hi[1]"), "{e}");
+    let e = build_err(&TWO_SPHERES.replace("x = [8.0e-4, 0.0, 0.0]", "x = [8.0e-4, nan, 0.0]"));
+    assert!(e.contains("particle[1].x"), "{e}");
+    let e = build_err("[domain]\nlo = [0, 0, 0]\n");
+    assert!(e.contains("hi") || e.contains("time"), "missing tables not named: {e}");
+    let shear = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
+    let scene = Scene::from_toml(&shear.replace("shape_ratio = 0.6", "shape_ratio = 1.3")).unwrap();
+    let e = granalign::scenarios::shear_run::run_shear(&scene, &std::env::temp_dir().join("granalign-never"), true).err().unwrap().to_string();
+    assert!(e.contains("shear.shape_ratio") && e.contains("(-1, 1)"), "{e}");
+}
+
+#[test]
+fn run_writes_the_trajectory_and_summary_and_fails_cleanly() {
+    let dir = std::env::temp_dir().join(format!("granalign-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("two.toml");
+    std::fs::write(&scene, TWO_SPHERES).unwrap();
+    let out = dir.join("out");
+    let st = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["run"]).arg(&scene).arg("--out").arg(&out).arg("--quiet").status().unwrap();
+    assert!(st.success());
+    let traj = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let mut lines = traj.lines();
+    assert_eq!(lines.next().unwrap(), "step,time,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz");
+    // 11 output steps (0, 100, ..., 1000) of 2 particles.
+    assert_eq!(lines.clone().count(), 22);
+    let last: Vec<f64> = traj.lines().last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(last[0], 1000.0);
+    assert!(last[6] > 0.0, "particle 1 should have bounced back (+x): vx = {}", last[6]);
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 1000);
+    assert!(summary["kinetic_energy_end"].as_f64().unwrap() < summary["kinetic_energy_start"].as_f64().unwrap());
+    // Malformed input: exit status 1, a message naming the problem, no panic.
+    std::fs::write(&scene, "[domain\nlo = 3").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["run"]).arg(&scene).arg("--out").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("error") && err.contains("two.toml") && !err.contains("panicked"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_serialised_state_resumes_bit_for_bit() {
+    // Two rods with friction colliding off-centre: history, spin and the neighbour list matter.
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/cases/two_rods.toml")).unwrap();
+    let scene = Scene::from_toml(&text).unwrap();
+    let (mut a, _) = scene.build().unwrap();
+    let (mut b, _) = scene.build().unwrap();
+    a.setup().unwrap();
+    b.setup().unwrap();
+    a.run(1500).unwrap();
+    b.run(700).unwrap();
+    assert!(b.contacts().0 > 0, "the rods should be touching at the checkpoint");
+    let json = serde_json::to_string(&b).unwrap();
+    let mut c: granalign::engine::Simulation = serde_json::from_str(&json).unwrap();
+    c.run(800).unwrap();
+    assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&c).unwrap());
+}
