@@ -101,3 +101,15 @@ fn a_serialised_state_resumes_bit_for_bit() {
     c.run(800).unwrap();
     assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&c).unwrap());
 }
+
+#[test]
+fn the_model_subcommands_are_mounted() {
+    let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["model", "steady", "--rg", "0.6", "--json"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let lib = granalign::model::steady_shear(1.0, &granalign::model::Params::from_rg(0.6).unwrap()).unwrap();
+    assert!((v["zeta"].as_f64().unwrap() - granalign::model::invariants(&lib.a).zeta).abs() < 1e-12);
+    let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["model", "steady", "--rg", "1.5"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("rg"));
+}

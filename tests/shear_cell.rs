@@ -76,6 +76,15 @@ fn common_checks(s: &ShearSummary, rows: &[HashMap<String, f64>]) {
         let last = rows.iter().filter(|r| r["direction"] == leg.direction).last().unwrap();
         assert!((last["model_zeta"] - ml.paper_zeta).abs() < 5e-3, "model zeta {} at the end of leg {} vs its steady {}", last["model_zeta"], leg.direction, ml.paper_zeta);
     }
+    // `granalign model fit` reads this run's summary and fits both legs; the fitted model's
+    // steady states are those reported side by side.
+    let v = serde_json::to_value(s).unwrap();
+    let fit = granalign::model::cli::fit_json(&v, false, None).unwrap();
+    let joint = &fit["joint"];
+    let lambda = joint["lambda"]["value"].as_f64().unwrap();
+    let summary_fit = s.model.fit.as_ref().expect("the run's own fit succeeded");
+    assert!((lambda - summary_fit.lambda.value).abs() < 1e-6, "fit from summary.json {lambda} vs the run's {}", summary_fit.lambda.value);
+    assert!(summary_fit.lambda.value.signum() == s.rg.signum(), "lambda must have the sign of r_g: {}", summary_fit.lambda.value);
     // Reversal transient: zeta drops after the reversal, then recovers.
     let before: Vec<f64> = rows.iter().filter(|r| r["direction"] > 0.0).map(|r| r["zeta"]).collect();
     let after: Vec<&HashMap<String, f64>> = rows.iter().filter(|r| r["direction"] < 0.0).collect();
