@@ -197,3 +197,80 @@ fn sticking_impact_reverses_the_tangential_contact_velocity() {
         assert!((v.z - vn).abs() / vn < 1e-3, "normal rebound {} vs {vn}", v.z);
     }
 }
+
+/// Independent reference for a sphere striking a flat, frozen wall under the paper's law with
+/// the strict Coulomb cap, written from the equations (not from the engine): normal overlap
+/// delta, tangential contact-point stretch xi, centre velocity (u, -vn) and spin w_y, lever arm
+/// c = r - delta/2; RK2 midpoint steps of `h` with the cap applied after each step (the
+/// continuous law's slip condition). Returns the rebound (v_x, v_z, w_y).
+fn oblique_reference(vn0: f64, vt0: f64, kn: f64, kt: f64, gamma: f64, mu: f64, h: f64) -> (f64, f64, f64) {
+    let m = sphere_mass();
+    let inertia = 0.4 * m * R * R;
+    // state: delta, d(delta)/dt, u, w, xi
+    let (mut d, mut dd, mut u, mut w, mut xi) = (0.0f64, vn0, vt0, 0.0f64, 0.0f64);
+    let forces = |d: f64, dd: f64, u: f64, w: f64, xi: f64| -> (f64, f64, f64) {
+        let dp = d.max(0.0);
+        let fnorm = (kn * dp.powf(1.5) + gamma * dp.powf(0.25) * dd).max(0.0);
+        let c = R - 0.5 * dp;
+        let vt = u - c * w;
+        let mut ft = -kt * dp.sqrt() * xi - gamma * dp.powf(0.25) * vt;
+        if ft.abs() > mu * fnorm {
+            ft = mu * fnorm * ft.signum();
+        }
+        (fnorm, ft, vt)
+    };
+    let mut t = 0.0;
+    loop {
+        let (fnorm, ft, vt) = forces(d, dd, u, w, xi);
+        let c = R - 0.5 * d.max(0.0);
+        let (d1, dd1, u1, w1, xi1) = (d + 0.5 * h * dd, dd - 0.5 * h * fnorm / m, u + 0.5 * h * ft / m, w - 0.5 * h * c * ft / inertia, xi + 0.5 * h * vt);
+        let (fnorm, ft, vt) = forces(d1, dd1, u1, w1, xi1);
+        let c = R - 0.5 * d1.max(0.0);
+        d += h * dd1;
+        dd -= h * fnorm / m;
+        u += h * ft / m;
+        w -= h * c * ft / inertia;
+        xi += h * vt;
+        // Strict cap on the stored stretch, as the law says: reset to the capped force.
+        let (fnorm, ft_now, vt_now) = forces(d, dd, u, w, xi);
+        let kts = kt * d.max(0.0).sqrt();
+        let trial = -kts * xi - gamma * d.max(0.0).powf(0.25) * vt_now;
+        if trial.abs() > mu * fnorm && kts > 0.0 {
+            xi = -(ft_now + gamma * d.max(0.0).powf(0.25) * vt_now) / kts;
+        }
+        t += h;
+        if d < 0.0 && t > h {
+            return (u, -dd, w);
+        }
+        assert!(t < 1.0);
+    }
+}
+
+#[test]
+fn oblique_rebound_follows_the_reference_curve_from_sticking_to_sliding() {
+    // The rebound tangential velocity and spin against the incidence ratio vt/vn, over the
+    // sticking (small ratio: the contact-point velocity reverses), transitional and gross-sliding
+    // (ratio > 3.5 mu (1 + e)) branches, as in Maw, Barber & Fawcett (1976, Wear 38:101) and Chung &
+    // Ooi (2011, Granular Matter 13:643, test 6). The reference integrates the same law with a
+    // step 20 times finer; 1% of the incident tangential speed covers the engine's O(dt^2) error at
+    // t_c/400 and the reference's O(h) error at the stick-slip switches (seen: 1e-4 relative).
+    // Undamped, as Maw et al.'s elastic spheres: with gamma > 0 the delta^(1/4) damping makes the
+    // onset of contact singular (F_t/F_n -> vt/vn as delta -> 0, so every impact starts sliding)
+    // and neither scheme converges smoothly in the step.
+    let (vn, kn, kt, gamma, mu) = (0.05, 81e3, 86e3, 0.0, 0.5);
+    let tc = hertz_contact_time(sphere_mass(), kn, vn);
+    let mut reversed = 0;
+    for ratio in [0.1, 0.3, 0.6, 1.0, 1.5, 2.5, 4.0] {
+        let vt = ratio * vn;
+        let (v, w) = oblique(vn, vt, law(kn, kt, gamma, mu), 400.0);
+        let (ux, uz, wy) = oblique_reference(vn, vt, kn, kt, gamma, mu, tc / 8000.0);
+        assert!((v.x - ux).abs() < 0.01 * vt, "vt/vn = {ratio}: v_x {} vs reference {ux}", v.x);
+        assert!((v.z - uz).abs() < 0.01 * vn, "vt/vn = {ratio}: v_z {} vs reference {uz}", v.z);
+        assert!((w.y - wy).abs() * R < 0.01 * vt, "vt/vn = {ratio}: w_y {} vs reference {wy}", w.y);
+        if v.x - w.y * R < 0.0 {
+            reversed += 1;
+        }
+    }
+    // The sticking branch exists: at small incidence the contact point leaves moving backwards.
+    assert!(reversed >= 1, "no incidence ratio reversed the contact-point velocity");
+}
