@@ -51,7 +51,25 @@ impl Domain {
 /// How a pair separation is mapped to its minimum image. Implemented by zero-sized or tiny types
 /// so the force loop is specialised per boundary kind and has no per-contact branch on it.
 pub trait Boundary: Copy + Send + Sync + 'static {
+    /// Whether any direction is periodic (if not, the kernel never reads image counts).
+    const PERIODIC: bool;
     fn image(&self, d: DVec3) -> DVec3;
+    /// The image `d - n L` for counts `n` found by [`image_counts`] when the pair was listed:
+    /// bit for bit `image(d)` for every pair that can touch before the next rebuild (see
+    /// `neighbor`), without the rounding.
+    fn shifted(&self, d: DVec3, n: [i8; 3]) -> DVec3;
+}
+
+/// The image counts `round(d / L)` along the periodic directions of `domain` (0 elsewhere).
+pub fn image_counts(domain: &Domain, d: DVec3) -> [i8; 3] {
+    let l = domain.length();
+    let mut n = [0i8; 3];
+    for k in 0..3 {
+        if domain.periodic[k] {
+            n[k] = round_image(d[k] * (1.0 / l[k])) as i8;
+        }
+    }
+    n
 }
 
 /// `t.round()` (half away from zero, signed zero kept) for the image counts of a minimum image,
@@ -76,8 +94,13 @@ pub fn round_image(t: f64) -> f64 {
 #[derive(Clone, Copy, Debug)]
 pub struct Open;
 impl Boundary for Open {
+    const PERIODIC: bool = false;
     #[inline(always)]
     fn image(&self, d: DVec3) -> DVec3 {
+        d
+    }
+    #[inline(always)]
+    fn shifted(&self, d: DVec3, _n: [i8; 3]) -> DVec3 {
         d
     }
 }
@@ -91,6 +114,11 @@ pub struct PeriodicXY {
     inv_ly: f64,
 }
 impl Boundary for PeriodicXY {
+    const PERIODIC: bool = true;
+    #[inline(always)]
+    fn shifted(&self, d: DVec3, n: [i8; 3]) -> DVec3 {
+        DVec3::new(d.x - self.lx * n[0] as f64, d.y - self.ly * n[1] as f64, d.z)
+    }
     #[inline(always)]
     fn image(&self, d: DVec3) -> DVec3 {
         DVec3::new(d.x - self.lx * round_image(d.x * self.inv_lx), d.y - self.ly * round_image(d.y * self.inv_ly), d.z)
@@ -105,6 +133,11 @@ pub struct General {
     mask: DVec3,
 }
 impl Boundary for General {
+    const PERIODIC: bool = true;
+    #[inline(always)]
+    fn shifted(&self, d: DVec3, n: [i8; 3]) -> DVec3 {
+        d - self.mask * self.l * DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64)
+    }
     #[inline(always)]
     fn image(&self, d: DVec3) -> DVec3 {
         let t = d * self.inv_l;

@@ -21,6 +21,14 @@ pub struct NeighborList {
     pub j: Vec<u32>,
     /// Tangential stretch per pair (m), as seen from i.
     pub xi: Vec<DVec3>,
+    /// Image counts of each pair at the build, `round((x_i - x_j) / L)` per periodic axis: the
+    /// kernels use `x_i - x_j - n L` instead of rounding every step. Between rebuilds every
+    /// sphere moves less than skin/2 and the box is at least twice the cutoff 2 r_max + skin
+    /// long, so for any pair that can touch (|d| < r_i + r_j) the counts stay the rounding's
+    /// (two images of one pair are L apart, and L >= 2 cutoff > (cutoff + skin) + 2 r_max)
+    /// and the separation is bit for bit the minimum image.
+    #[serde(default)]
+    pub shift: Vec<[i8; 3]>,
     /// First pair of sphere i in (i, j): pairs of i are `start[i]..start[i+1]`.
     start: Vec<u32>,
     /// Incident pairs of each sphere: `inc[inc_start[s]..inc_start[s+1]]`, entries `pair << 1 | side`
@@ -222,6 +230,11 @@ impl NeighborList {
             new_i.extend(std::iter::repeat_n(i as u32, js.len()));
             new_j.extend_from_slice(js);
         }
+        let shift: Vec<[i8; 3]> = (0..npairs)
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|p| crate::domain::image_counts(domain, sp.x[new_i[p] as usize] - sp.x[new_j[p] as usize]))
+            .collect();
         let mut new_xi = vec![DVec3::ZERO; npairs];
         if !self.xi.is_empty() && self.start.len() == n + 1 {
             let (old_start, old_j, old_xi) = (&self.start, &self.j, &self.xi);
@@ -258,6 +271,7 @@ impl NeighborList {
         self.i = new_i;
         self.j = new_j;
         self.xi = new_xi;
+        self.shift = shift;
         self.start = start;
         self.inc_start = inc_start;
         self.inc = inc;

@@ -145,7 +145,8 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
         let n = list.i.len();
         out.resize(n);
         let (x, v, w, r, m) = (&sp.x[..], &sp.v[..], &sp.w[..], &sp.radius[..], &sp.contact_mass[..]);
-        let (li, lj) = (&list.i[..], &list.j[..]);
+        let (li, lj, sh) = (&list.i[..], &list.j[..], &list.shift[..]);
+        assert_eq!(sh.len(), n, "neighbour list without image counts");
         out.f
             .par_chunks_mut(CHUNK)
             .zip(out.ti.par_chunks_mut(CHUNK))
@@ -157,7 +158,7 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
                 let base = c * CHUNK;
                 for k in 0..f.len() {
                     let (i, j) = (li[base + k] as usize, lj[base + k] as usize);
-                    let d = self.b.image(x[i] - x[j]);
+                    let d = if B::PERIODIC { self.b.shifted(x[i] - x[j], sh[base + k]) } else { x[i] - x[j] };
                     let rsum = r[i] + r[j];
                     let d2 = d.length_squared();
                     if d2 >= rsum * rsum {
@@ -170,6 +171,8 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
                         dl[k] = 0.0;
                         continue;
                     }
+                    // The stored image counts give the minimum image of every pair that can touch.
+                    debug_assert!(d == self.b.image(x[i] - x[j]), "pair ({i}, {j}): stale image counts");
                     let dist = d2.sqrt();
                     let en = d / dist;
                     let delta = rsum - dist;
