@@ -31,14 +31,20 @@ pub enum RotationScheme {
     Liggghts,
 }
 
+/// Half kick of free sphere `s`: v += (dt/2)(F/m + g), w += (dt/2) T/I with I = (2/5) m r^2.
+#[inline]
+fn half_kick_sphere(sp: &mut Spheres, s: usize, dt: f64, gravity: DVec3) {
+    let m = sp.mass[s];
+    let inertia = 0.4 * m * sp.radius[s] * sp.radius[s];
+    sp.v[s] += 0.5 * dt * (sp.f[s] / m + gravity);
+    sp.w[s] += 0.5 * dt * sp.t[s] / inertia;
+}
+
 /// First half kick and drift of the free spheres (indices in `free`).
 pub fn free_first_half(sp: &mut Spheres, free: &[u32], dt: f64, gravity: DVec3) {
     for &s in free {
         let s = s as usize;
-        let m = sp.mass[s];
-        let inertia = 0.4 * m * sp.radius[s] * sp.radius[s];
-        sp.v[s] += 0.5 * dt * (sp.f[s] / m + gravity);
-        sp.w[s] += 0.5 * dt * sp.t[s] / inertia;
+        half_kick_sphere(sp, s, dt, gravity);
         sp.x[s] += dt * sp.v[s];
     }
 }
@@ -46,11 +52,7 @@ pub fn free_first_half(sp: &mut Spheres, free: &[u32], dt: f64, gravity: DVec3) 
 /// Second half kick of the free spheres.
 pub fn free_second_half(sp: &mut Spheres, free: &[u32], dt: f64, gravity: DVec3) {
     for &s in free {
-        let s = s as usize;
-        let m = sp.mass[s];
-        let inertia = 0.4 * m * sp.radius[s] * sp.radius[s];
-        sp.v[s] += 0.5 * dt * (sp.f[s] / m + gravity);
-        sp.w[s] += 0.5 * dt * sp.t[s] / inertia;
+        half_kick_sphere(sp, s as usize, dt, gravity);
     }
 }
 
