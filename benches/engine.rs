@@ -27,7 +27,7 @@ fn contact(c: &mut Criterion) {
             let pool = common::pool(threads);
             let (mut f, mut t) = (sim.spheres.f.clone(), sim.spheres.t.clone());
             g.bench_with_input(BenchmarkId::new(format!("{name}-gather"), threads), &threads, |b, _| {
-                pool.install(|| b.iter(|| granalign::engine::contact::gather(&sim.list, &sim.pair, &mut f, &mut t)))
+                pool.install(|| b.iter(|| granalign::engine::contact::gather(&sim.list, &sim.pair, &sim.spheres.radius, &mut f, &mut t)))
             });
         }
     }

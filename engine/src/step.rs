@@ -101,7 +101,7 @@ impl Simulation {
     fn forces(&mut self, dt: f64) {
         let kernel = self.kernel.as_ref().expect("kernel chosen in setup");
         kernel.compute(&self.spheres, &mut self.list, &mut self.pair, dt);
-        contact::gather(&self.list, &self.pair, &mut self.spheres.f, &mut self.spheres.t);
+        contact::gather(&self.list, &self.pair, &self.spheres.radius, &mut self.spheres.f, &mut self.spheres.t);
         integrate::sum_body_forces(&mut self.bodies, &self.spheres);
         for w in &mut self.walls {
             w.gather_force(&self.spheres);

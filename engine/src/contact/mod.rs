@@ -98,13 +98,14 @@ impl LawSpec {
 }
 
 /// Per-pair results of one force evaluation, aligned with the neighbour list's pairs.
+/// Only pairs with `delta > 0` are written: `f` and `tor` of a pair that is apart are stale.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct PairForces {
     /// Force on sphere i (N); sphere j gets the opposite.
     pub f: Vec<DVec3>,
-    /// Torque on i and on j (N m).
-    pub ti: Vec<DVec3>,
-    pub tj: Vec<DVec3>,
+    /// e_n x F_t (N): the torque on i is -c_i e_n x F_t and on j -c_j e_n x F_t, with the lever
+    /// arms c = r - delta/2 recomputed where they are summed.
+    pub tor: Vec<DVec3>,
     /// Overlap (m), 0 when apart.
     pub delta: Vec<f64>,
 }
@@ -112,8 +113,7 @@ pub struct PairForces {
 impl PairForces {
     pub fn resize(&mut self, n: usize) {
         self.f.resize(n, DVec3::ZERO);
-        self.ti.resize(n, DVec3::ZERO);
-        self.tj.resize(n, DVec3::ZERO);
+        self.tor.resize(n, DVec3::ZERO);
         self.delta.resize(n, 0.0);
     }
 }
@@ -149,12 +149,11 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
         assert_eq!(sh.len(), n, "neighbour list without image counts");
         out.f
             .par_chunks_mut(CHUNK)
-            .zip(out.ti.par_chunks_mut(CHUNK))
-            .zip(out.tj.par_chunks_mut(CHUNK))
+            .zip(out.tor.par_chunks_mut(CHUNK))
             .zip(out.delta.par_chunks_mut(CHUNK))
             .zip(list.xi.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(c, ((((f, ti), tj), dl), xi))| {
+            .for_each(|(c, (((f, tq), dl), xi))| {
                 let base = c * CHUNK;
                 for k in 0..f.len() {
                     let (i, j) = (li[base + k] as usize, lj[base + k] as usize);
@@ -165,9 +164,6 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
                         if T::HAS_HISTORY {
                             xi[k] = DVec3::ZERO;
                         }
-                        f[k] = DVec3::ZERO;
-                        ti[k] = DVec3::ZERO;
-                        tj[k] = DVec3::ZERO;
                         dl[k] = 0.0;
                         continue;
                     }
@@ -179,6 +175,7 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
                     let rstar = r[i] * r[j] / rsum;
                     let mstar = if S::USES_MSTAR { m[i] * m[j] / (m[i] + m[j]) } else { 0.0 };
                     let mstar = if S::USES_MSTAR && !mstar.is_finite() { m[i].min(m[j]) } else { mstar };
+                    // Lever arms to the contact point (the same expression is used in `gather`).
                     let ci = r[i] - 0.5 * delta;
                     let cj = r[j] - 0.5 * delta;
                     let vr = v[i] - v[j];
@@ -190,10 +187,8 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
                         fnorm = fnorm.max(0.0);
                     }
                     let ft = self.t.force(&mut xi[k], en, vt, c.kt, c.gt, fnorm.abs(), self.mu, dt);
-                    let tor = en.cross(ft);
                     f[k] = fnorm * en + ft;
-                    ti[k] = -ci * tor;
-                    tj[k] = -cj * tor;
+                    tq[k] = en.cross(ft);
                     dl[k] = delta;
                 }
             });
@@ -201,20 +196,26 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
 }
 
 /// Sum the pair results into per-sphere forces and torques, each sphere in a fixed order (its
-/// incident pairs as listed), so the result does not depend on the thread count.
-pub fn gather(list: &NeighborList, pf: &PairForces, f: &mut [DVec3], t: &mut [DVec3]) {
+/// incident pairs as listed), so the result does not depend on the thread count. Pairs that
+/// are apart are skipped; the torque on sphere s from pair p is -c_s (e_n x F_t) with
+/// c_s = r_s - delta_p/2, the lever arm of the kernel.
+pub fn gather(list: &NeighborList, pf: &PairForces, radius: &[f64], f: &mut [DVec3], t: &mut [DVec3]) {
     f.par_iter_mut().zip(t.par_iter_mut()).enumerate().for_each(|(s, (fs, ts))| {
         let mut fa = DVec3::ZERO;
         let mut ta = DVec3::ZERO;
         for &e in list.incident(s) {
             let p = (e >> 1) as usize;
+            let delta = pf.delta[p];
+            if delta <= 0.0 {
+                continue;
+            }
+            let c = radius[s] - 0.5 * delta;
             if e & 1 == 0 {
                 fa += pf.f[p];
-                ta += pf.ti[p];
             } else {
                 fa -= pf.f[p];
-                ta += pf.tj[p];
             }
+            ta += -c * pf.tor[p];
         }
         *fs = fa;
         *ts = ta;
