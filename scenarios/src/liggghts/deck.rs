@@ -41,12 +41,12 @@ fn err<T>(s: impl Into<String>) -> Result<T, SceneError> {
 
 /// A double written so that LIGGGHTS's strtod gives the same double back (shortest round-trip
 /// form, exponent notation).
-fn num(x: f64) -> String {
+pub(crate) fn num(x: f64) -> String {
     format!("{x:e}")
 }
 
 /// The next double above x (x finite).
-fn next_up(x: f64) -> f64 {
+pub(crate) fn next_up(x: f64) -> f64 {
     if x == 0.0 {
         return f64::from_bits(1);
     }
@@ -64,7 +64,7 @@ fn primes_from(start: u64, n: usize) -> Vec<u64> {
 const DUMP_FORMAT_ATOMS_TQ: usize = 19;
 const DUMP_FORMAT_ATOMS: usize = 16;
 
-fn fmt_line(ints: usize, doubles: usize) -> String {
+pub(crate) fn fmt_line(ints: usize, doubles: usize) -> String {
     let mut v = vec!["%d"; ints];
     v.extend(std::iter::repeat("%.17g").take(doubles));
     v.join(" ")
