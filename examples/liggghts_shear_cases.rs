@@ -1,0 +1,116 @@
+//! Writes the initial states and LIGGGHTS decks of the shear-box validation cases (issue 5, (e)
+//! and (f)); see validation/liggghts/shear_box/case.md and quick_rods/case.md.
+//!
+//!     cargo run --release --example liggghts_shear_cases -- e DIR
+use granalign::scenarios::liggghts::shear_box::{deck_text, BoxState, DeckOutput, Leg};
+use granalign::scenarios::scene::Scene;
+use granalign::scenarios::shear::{add_walls, prepare};
+use granalign_engine::integrate::RotationScheme;
+use granalign_engine::shape::ClumpTemplate;
+use std::path::PathBuf;
+use granalign_engine::glam::DVec3;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let which = args.get(1).expect("case: e").as_str();
+    let dir = PathBuf::from(args.get(2).expect("output dir"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let val = granalign::scenarios::validate::validation_dir().unwrap();
+    let scene = Scene::from_file(&val.join("cases/quick_rods_liggghts.toml")).unwrap();
+    let law = scene.law().unwrap();
+    let rho = scene.material.density;
+    match which {
+        "e" => {
+            let mut spec = scene.shear.clone().unwrap();
+            spec.grains = 48;
+            spec.seed = 7;
+            let tpl = ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).unwrap();
+            let dt = 5e-6;
+            let (mut sim, prep) = prepare(&spec, law, RotationScheme::Liggghts, scene.neighbor.skin, &tpl, dt, |_| {}).unwrap();
+            eprintln!("prepared: {} steps, p = {}, phi = {}", prep.steps, prep.pressure, prep.solid_fraction);
+            let (b, t) = add_walls(&mut sim, &spec, rho);
+            sim.set_law(law);
+            sim.run(4000).unwrap();
+            sim.walls[t].vx = 0.5 * spec.velocity;
+            sim.walls[b].vx = -0.5 * spec.velocity;
+            sim.run(4000).unwrap();
+            eprintln!("wall forces {:?} {:?}, load {}", sim.walls[b].force, sim.walls[t].force, sim.walls[t].load);
+            let mut state = BoxState::from_sim(&sim, b, t, &scene.contact, rho);
+            // The exact union values of validation/liggghts/two_rods/case.md (granalign's union
+            // integral gives the same to 1 ulp), and the sphere offsets as exact literals.
+            state.template.spheres = [-2.25e-3, -1.5e-3, -7.5e-4, 0.0, 7.5e-4, 1.5e-3, 2.25e-3].map(|x| [x, 0.0, 0.0, 7.5e-4]).to_vec();
+            state.template.mass = 2.2641556429192065e-05;
+            state.template.inertia = [5.7233781934005705e-12, 6.2122339020499139e-11, 6.2122339020499139e-11];
+            std::fs::write(dir.join("state.json"), serde_json::to_string_pretty(&state).unwrap()).unwrap();
+            let legs = [Leg { steps: granalign::scenarios::liggghts::shear_box::SHEAR_BOX_STEPS, vx: [state.walls[0].v[0], state.walls[1].v[0]] }];
+            let (deck, tplf) = deck_text(&state, &legs, &DeckOutput { thermo_every: 1, body_every: 1, atom_every: 1 }, "granalign case (e) shear_box: 48 r_g = 0.6 rods between two load-controlled sphere walls, sheared").unwrap();
+            std::fs::write(dir.join("in.deck"), deck).unwrap();
+            std::fs::write(dir.join("rod.multisphere"), tplf).unwrap();
+            eprintln!("mass {:e} inertia {:?}", tpl.mass, tpl.principal_moments);
+        }
+        "e-probe" => {
+            use granalign::scenarios::liggghts::shear_box::{compare_steps, BoxReference};
+            let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
+            let r = BoxReference::read(&dir).unwrap();
+            let steps: u64 = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(4000);
+            let c = compare_steps("shear_box", &state, &r, steps, steps, 1e-6).unwrap();
+            print!("{}", granalign::scenarios::validate::format_table(&c.rows));
+            println!("horizon {}", c.horizon);
+            for (s, d) in &c.per_step {
+                if s % 50 == 0 || *s < 20 {
+                    println!("{s} {d:.3e}");
+                }
+            }
+        }
+        "e-pairs" => {
+            let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
+            let mut sim = state.build().unwrap();
+            let bodies: Vec<u32> = args[3].split(',').map(|s| s.parse::<u32>().unwrap() - 1).collect();
+            let upto: u64 = args[4].parse().unwrap();
+            while sim.step <= upto {
+                if sim.step + 3 >= upto {
+                    for p in 0..sim.list.i.len() {
+                        let (i, j) = (sim.list.i[p] as usize, sim.list.j[p] as usize);
+                        let (bi, bj) = (sim.spheres.body[i], sim.spheres.body[j]);
+                        if (bodies.contains(&bi) || bodies.contains(&bj)) && sim.pair.delta[p] > 0.0 {
+                            println!("step {} pair atoms {} {} bodies {} {} delta {:e} f {:?} xi {:?} shift {:?}", sim.step, i + 1, j + 1, bi as i64 + 1, bj as i64 + 1, sim.pair.delta[p], sim.pair.f[p], sim.list.xi[p], sim.list.shift[p]);
+                        }
+                    }
+                }
+                sim.step().unwrap();
+            }
+        }
+        "e-onsets" => {
+            // New contacts (touching now, not in the previous step) in the first steps, and whether
+            // their tangential force sits at the Coulomb cap.
+            let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
+            let mut sim = state.build().unwrap();
+            let upto: u64 = args[3].parse().unwrap();
+            let mut prev: std::collections::HashSet<(u32, u32)> = std::collections::HashSet::new();
+            while sim.step <= upto {
+                let mut now = std::collections::HashSet::new();
+                for p in 0..sim.list.i.len() {
+                    if sim.pair.delta[p] > 0.0 {
+                        let (i, j) = (sim.list.i[p], sim.list.j[p]);
+                        now.insert((i, j));
+                        if sim.step > 0 && !prev.contains(&(i, j)) && sim.spheres.body[i as usize] != sim.spheres.body[j as usize] {
+                            let f = sim.pair.f[p];
+                            let d = sim.spheres.x[i as usize] - sim.spheres.x[j as usize];
+                            let n = (d - DVec3::new(sim.domain.length().x * sim.list.shift[p][0] as f64, sim.domain.length().y * sim.list.shift[p][1] as f64, 0.0)).normalize();
+                            let fn_ = f.dot(n);
+                            let ft = (f - fn_ * n).length();
+                            println!("step {} new contact {} {} delta {:.3e} |Ft|/(mu Fn) = {:.6}", sim.step, i + 1, j + 1, sim.pair.delta[p], ft / (0.5 * fn_.abs()));
+                        }
+                    }
+                }
+                prev = now;
+                sim.step().unwrap();
+            }
+        }
+        "e-rows" => {
+            let (rows, _) = granalign::scenarios::liggghts::shear_box::case_e_rows(&dir).unwrap();
+            print!("{}", granalign::scenarios::validate::format_table(&rows));
+        }
+        _ => panic!("unknown case {which}"),
+    }
+}

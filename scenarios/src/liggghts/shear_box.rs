@@ -1,0 +1,745 @@
+//! Sheared boxes of clumps between two load-controlled sphere walls, in both engines (issue 5,
+//! cases (e) `shear_box` and (f) `quick_rods`).
+//!
+//! A [`BoxState`] is a complete initial state that both engines can start from exactly: the box
+//! (periodic in x and y), the law, the clump template (mass and principal moments as literals),
+//! every body's centre of mass, velocity, spin and orientation, and the two walls (sphere centres,
+//! velocity, mass for the normal motion, load). The tangential stretch is not part of it: both
+//! engines start with none.
+//!
+//! * granalign: [`BoxState::build`] (walls first, so sphere index + 1 = LIGGGHTS atom id; clumps
+//!   after, in body order);
+//! * LIGGGHTS: [`deck_text`] writes the deck: `fix multisphere` first, the wall spheres with
+//!   `create_atoms`, one exact `insert/pack` per body (as `deck.rs` does for plain scenes) in a
+//!   1-step insertion run with every pair excluded (so nothing acts on the new bodies), then the
+//!   walls get `fix move linear vx vy NULL` (x, y imposed, z integrated) and
+//!   `fix aveforce NULL NULL load/N` (every wall sphere gets the wall's mean contact force plus
+//!   its share of the load) -- the rigid-wall dynamics of granalign's `Wall` (see
+//!   docs/validation.md for the check), and one `run` per leg.
+//!
+//! Outputs of the deck (LIGGGHTS 3.8.0 prints the thermo headers without the `f_`/`c_` prefixes:
+//! `awb[1]`, `zb`, ...): `thermo` every `thermo_every` steps with the wall contact-force sums
+//! (`fix aveforce`'s global vector: the group's force before it is replaced), the walls' mean z
+//! and v_z, all `%.17g`; `dump local` of the bodies (`compute multisphere`) every `body_every`
+//! steps; optionally `dump custom` of every atom every `atom_every` steps.
+use crate::scene::{ContactSpec, SceneError};
+use granalign_engine::contact::LawSpec;
+use granalign_engine::domain::Domain;
+use granalign_engine::glam::{DQuat, DVec3};
+use granalign_engine::integrate::RotationScheme;
+use granalign_engine::state::spin_from_momentum;
+use granalign_engine::{BodyShape, MemberSphere, Simulation};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+
+/// The clump template: spheres `[x, y, z, r]` in the principal frame about the COM (m), mass
+/// (kg), principal moments about body x, y, z (kg m^2), symmetry axis (body frame).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TemplateState {
+    pub spheres: Vec<[f64; 4]>,
+    pub mass: f64,
+    pub inertia: [f64; 3],
+    pub axis: [f64; 3],
+}
+
+/// One body: COM (m), velocity (m/s), spin (rad/s, space frame), orientation [w, x, y, z].
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct BodyState {
+    pub x: [f64; 3],
+    pub v: [f64; 3],
+    pub w: [f64; 3],
+    pub q: [f64; 4],
+}
+
+/// One wall: sphere centres (m), radius (m), velocity (m/s: x, y imposed, z the initial normal
+/// velocity), mass of the normal motion (kg) and load (N along +z).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct WallState {
+    pub spheres: Vec<[f64; 3]>,
+    pub radius: f64,
+    pub v: [f64; 3],
+    pub mass: f64,
+    pub load: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct BoxState {
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    pub density: f64,
+    pub contact: ContactSpec,
+    pub dt: f64,
+    pub skin: f64,
+    pub template: TemplateState,
+    pub bodies: Vec<BodyState>,
+    /// [bottom, top].
+    pub walls: [WallState; 2],
+}
+
+fn q_of(q: [f64; 4]) -> DQuat {
+    DQuat::from_xyzw(q[1], q[2], q[3], q[0])
+}
+
+impl BoxState {
+    /// The state of `sim` (a shear cell from `shear::prepare` + `add_walls`): body COMs wrapped
+    /// into the box in x and y, wall spheres too; no tangential history.
+    pub fn from_sim(sim: &Simulation, bottom: usize, top: usize, contact: &ContactSpec, density: f64) -> Self {
+        let d = sim.domain;
+        let b = &sim.bodies;
+        let sp = &sim.spheres;
+        let first = b.first[0] as usize;
+        let template = TemplateState {
+            spheres: (first..first + b.count[0] as usize).map(|s| [sp.offset[s].x, sp.offset[s].y, sp.offset[s].z, sp.radius[s]]).collect(),
+            mass: b.mass[0],
+            inertia: b.inertia[0].to_array(),
+            axis: b.axis[0].to_array(),
+        };
+        let bodies = (0..b.len())
+            .map(|k| {
+                let q = b.q[k];
+                BodyState { x: d.wrap(b.x[k]).to_array(), v: b.v[k].to_array(), w: spin_from_momentum(q, b.inertia[k], b.l[k]).to_array(), q: [q.w, q.x, q.y, q.z] }
+            })
+            .collect();
+        let wall = |w: usize| {
+            let wl = &sim.walls[w];
+            let r = wl.first as usize..(wl.first + wl.count) as usize;
+            WallState {
+                spheres: sp.x[r.clone()].iter().map(|x| d.wrap(*x).to_array()).collect(),
+                radius: sp.radius[wl.first as usize],
+                v: [wl.vx, wl.vy, wl.vz],
+                mass: wl.mass,
+                load: wl.load,
+            }
+        };
+        Self { lo: d.lo.to_array(), hi: d.hi.to_array(), density, contact: contact.clone(), dt: sim.dt, skin: sim.list.skin, template, bodies, walls: [wall(bottom), wall(top)] }
+    }
+
+    pub fn law(&self) -> Result<LawSpec, SceneError> {
+        crate::scene::Scene { contact: self.contact.clone(), ..crate::scene::Scene::from_toml("[domain]\nlo=[0,0,0]\nhi=[1,1,1]\n[time]\n").expect("minimal scene") }.law()
+    }
+
+    pub fn shape(&self) -> BodyShape {
+        BodyShape {
+            spheres: self.template.spheres.iter().map(|s| MemberSphere { offset: DVec3::new(s[0], s[1], s[2]), radius: s[3] }).collect(),
+            mass: self.template.mass,
+            inertia: DVec3::from_array(self.template.inertia),
+            axis: DVec3::from_array(self.template.axis),
+        }
+    }
+
+    /// The granalign simulation of this state (set up: forces of the initial state evaluated).
+    /// Walls are walls 0 (bottom) and 1 (top); wall spheres come first (sphere index + 1 =
+    /// LIGGGHTS atom id), then the bodies' spheres in body order.
+    pub fn build(&self) -> Result<Simulation, SceneError> {
+        let domain = Domain::new(DVec3::from_array(self.lo), DVec3::from_array(self.hi), [true, true, false]);
+        let mut sim = Simulation::new(domain, self.law()?, RotationScheme::Liggghts, self.skin);
+        for w in &self.walls {
+            let c: Vec<DVec3> = w.spheres.iter().map(|x| DVec3::from_array(*x)).collect();
+            let k = sim.add_wall(&c, w.radius, self.density, w.mass, w.load);
+            let wl = &mut sim.walls[k];
+            (wl.vx, wl.vy, wl.vz) = (w.v[0], w.v[1], w.v[2]);
+            let v = DVec3::from_array(w.v);
+            for s in wl.first..wl.first + wl.count {
+                sim.spheres.v[s as usize] = v;
+            }
+        }
+        let shape = self.shape();
+        for b in &self.bodies {
+            sim.add_clump(&shape, DVec3::from_array(b.x), DVec3::from_array(b.v), DVec3::from_array(b.w), q_of(b.q));
+        }
+        sim.dt = self.dt;
+        sim.setup().map_err(|e| SceneError(format!("setup: {e}")))?;
+        Ok(sim)
+    }
+
+    /// Number of wall spheres (LIGGGHTS atom ids 1..=n_wall; the bottom wall first).
+    pub fn n_wall(&self) -> usize {
+        self.walls[0].spheres.len() + self.walls[1].spheres.len()
+    }
+}
+
+/// A shear leg of the deck: `steps` steps with the walls' x velocities (bottom, top).
+#[derive(Clone, Debug)]
+pub struct Leg {
+    pub steps: u64,
+    pub vx: [f64; 2],
+}
+
+/// What the deck writes.
+#[derive(Clone, Debug)]
+pub struct DeckOutput {
+    pub thermo_every: u64,
+    pub body_every: u64,
+    /// 0: no atom dump.
+    pub atom_every: u64,
+}
+
+use crate::liggghts::deck::{fmt_line, next_up, num};
+
+fn fmt_all(n: usize) -> String {
+    fmt_line(0, n)
+}
+
+/// The LIGGGHTS deck and its template file (`rod.multisphere`) for `state`, run in `legs`.
+pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) -> Result<(String, String), SceneError> {
+    let c = &state.contact;
+    use crate::scene::{LawName, TangentialName, TensileName};
+    if c.law != LawName::LiggghtsHertz || c.tangential == Some(TangentialName::Rotate) || c.tensile == Some(TensileName::Clip) {
+        return Err(SceneError("shear box decks need law = \"liggghts-hertz\", tangential = \"project\", tensile = \"allow\"".into()));
+    }
+    let (y, nu, e) = (c.youngs_modulus.unwrap_or(5e6), c.poisson_ratio.unwrap_or(0.45), c.restitution.unwrap_or(0.82));
+    let mut d = String::new();
+    let w = &mut d;
+    let _ = writeln!(w, "# {title}");
+    let _ = writeln!(w, "# LIGGGHTS-PUBLIC 3.8.0 deck written by granalign (scenarios/src/liggghts/shear_box.rs). SI units, serial: liggghts -in in.deck");
+    let _ = writeln!(w, "atom_style      sphere\natom_modify     map array sort 0 0\nboundary        p p f\nnewton          off\ncommunicate     single vel yes\nprocessors      1 1 1\nunits           si\n");
+    let (lo, hi) = (state.lo, state.hi);
+    let _ = writeln!(w, "region          box block {} {} {} {} {} {} units box", num(lo[0]), num(hi[0]), num(lo[1]), num(hi[1]), num(lo[2]), num(hi[2]));
+    let _ = writeln!(w, "create_box      1 box\n");
+    let _ = writeln!(w, "neighbor        {} bin\nneigh_modify    delay 0\n", num(state.skin));
+    let _ = writeln!(w, "fix m1 all property/global youngsModulus peratomtype {}", num(y));
+    let _ = writeln!(w, "fix m2 all property/global poissonsRatio peratomtype {}", num(nu));
+    let _ = writeln!(w, "fix m3 all property/global coefficientRestitution peratomtypepair 1 {}", num(e));
+    let _ = writeln!(w, "fix m4 all property/global coefficientFriction peratomtypepair 1 {}\n", num(c.mu));
+    let _ = writeln!(w, "pair_style      gran model hertz tangential history\npair_coeff      * *\n");
+    let _ = writeln!(w, "timestep        {}\n", num(state.dt));
+    let _ = writeln!(w, "# fix multisphere must exist before any atom does (walls included)\nfix             ms all multisphere allow_group_and_set yes\n");
+    // Walls: atoms 1..n_bottom, then the top wall.
+    let _ = writeln!(w, "# wall spheres (bottom wall first)");
+    for wl in &state.walls {
+        for x in &wl.spheres {
+            let _ = writeln!(w, "create_atoms    1 single {} {} {} units box", num(x[0]), num(x[1]), num(x[2]));
+        }
+    }
+    let nb = state.walls[0].spheres.len();
+    let nw = state.n_wall();
+    let _ = writeln!(w, "group           wbot id 1:{nb}\ngroup           wtop id {}:{nw}\ngroup           walls union wbot wtop", nb + 1);
+    let _ = writeln!(w, "set             group walls diameter {} density {}", num(2.0 * state.walls[0].radius), num(state.density));
+    // Template and insertion.
+    let t = &state.template;
+    let mut file = format!("# {} spheres x y z r (m), body frame (principal, about the centre of mass)\n", t.spheres.len());
+    for s in &t.spheres {
+        let _ = writeln!(file, "{} {} {} {}", num(s[0]), num(s[1]), num(s[2]), num(s[3]));
+    }
+    let _ = writeln!(
+        w,
+        "\n# template: mass and principal moments as 17-digit literals (${{var}} keeps only 15 digits)\nfix             pts all particletemplate/multisphere 15485863 atom_type 1 density constant {} nspheres {} ntry 1000000 &\n                spheres file rod.multisphere scale 1.0 type 1 mass {} inertia_tensor {} 0.0 0.0 {} 0.0 {} use_density",
+        num(state.density),
+        t.spheres.len(),
+        num(t.mass),
+        num(t.inertia[0]),
+        num(t.inertia[1]),
+        num(t.inertia[2])
+    );
+    let _ = writeln!(w, "fix             pdd all particledistribution/discrete 15485867 1 pts 1.0");
+    let _ = writeln!(w, "\n# one insertion per body into a one-ulp box at its centre of mass");
+    let mut seed = 15485900u64;
+    let mut next_prime = || {
+        loop {
+            seed += 1;
+            if (2..).take_while(|k: &u64| k * k <= seed).all(|k| seed % k != 0) {
+                return seed;
+            }
+        }
+    };
+    for (k, b) in state.bodies.iter().enumerate() {
+        let iv: Vec<String> = b.x.iter().map(|a| format!("{} {}", num(*a), num(if a.abs() < 1e-80 { a + 1e-99 } else { next_up(*a) }))).collect();
+        let _ = writeln!(w, "region          rb{k} block {} units box volume_limit 1e-300", iv.join(" "));
+        let _ = writeln!(
+            w,
+            "fix             ins{k} all insert/pack seed {} distributiontemplate pdd insert_every once overlapcheck no vel constant {} {} {} omega constant {} {} {} orientation constant {} {} {} {} region rb{k} particles_in_region 1 ntry_mc 1000",
+            next_prime(),
+            num(b.v[0]),
+            num(b.v[1]),
+            num(b.v[2]),
+            num(b.w[0]),
+            num(b.w[1]),
+            num(b.w[2]),
+            num(b.q[0]),
+            num(b.q[1]),
+            num(b.q[2]),
+            num(b.q[3])
+        );
+    }
+    let _ = writeln!(w, "\nthermo_style    custom step atoms\nthermo          1\nthermo_modify   norm no");
+    let _ = writeln!(w, "# insertion run with every pair excluded: the bodies appear in step 1 after its drift and nothing acts on them");
+    let _ = writeln!(w, "neigh_modify    exclude type 1 1\nrun             1");
+    for k in 0..state.bodies.len() {
+        let _ = writeln!(w, "unfix           ins{k}");
+    }
+    let _ = writeln!(w, "reset_timestep  0\nneigh_modify    exclude none\n# the spheres of a wall never interact (granalign: one grain per wall)\nneigh_modify    exclude group walls walls\n");
+    // Walls: velocity, imposed x, y motion, integrated z with the load.
+    for (k, name) in ["wbot", "wtop"].iter().enumerate() {
+        let v = state.walls[k].v;
+        let _ = writeln!(w, "set             group {name} vx {} vy {} vz {}", num(v[0]), num(v[1]), num(v[2]));
+    }
+    let per_atom = |k: usize| state.walls[k].load / state.walls[k].spheres.len() as f64;
+    for (k, name) in ["b", "t"].iter().enumerate() {
+        let _ = writeln!(w, "fix             aw{name} w{} aveforce NULL NULL {}", if k == 0 { "bot" } else { "top" }, num(per_atom(k)));
+    }
+    let _ = writeln!(w, "\ncompute         zb wbot reduce ave z\ncompute         zt wtop reduce ave z\ncompute         vzb wbot reduce ave vz\ncompute         vzt wtop reduce ave vz");
+    for (c, prop) in [("bid", "id_multisphere"), ("bx", "xcm"), ("bv", "vcm"), ("bq", "quat"), ("bL", "angmom"), ("bw", "omega"), ("bf", "fcm"), ("bt", "torque")] {
+        let _ = writeln!(w, "compute         {c:<4} all multisphere property {prop}");
+    }
+    let _ = writeln!(w, "thermo_style    custom step f_awb[1] f_awb[2] f_awb[3] f_awt[1] f_awt[2] f_awt[3] c_zb c_zt c_vzb c_vzt\nthermo_modify   norm no format float %.17g\nthermo          {}", out.thermo_every);
+    let cols = "c_bid c_bx[1] c_bx[2] c_bx[3] c_bv[1] c_bv[2] c_bv[3] c_bq[1] c_bq[2] c_bq[3] c_bq[4] c_bL[1] c_bL[2] c_bL[3] c_bw[1] c_bw[2] c_bw[3] c_bf[1] c_bf[2] c_bf[3] c_bt[1] c_bt[2] c_bt[3]";
+    let _ = writeln!(w, "dump            db all local {} dump.bodies.liggghts {cols}\ndump_modify     db format \"{}\"", out.body_every, fmt_all(23));
+    if out.atom_every > 0 {
+        let _ = writeln!(w, "dump            da all custom {} dump.atoms.liggghts id x y z vx vy vz fx fy fz\ndump_modify     da sort id format \"%d {}\"", out.atom_every, fmt_all(9));
+    }
+    for (k, leg) in legs.iter().enumerate() {
+        let _ = writeln!(w, "\n# leg {k}: walls at vx = {} (bottom), {} (top)", num(leg.vx[0]), num(leg.vx[1]));
+        for (i, name) in ["b", "t"].iter().enumerate() {
+            let g = if i == 0 { "wbot" } else { "wtop" };
+            if k > 0 {
+                let _ = writeln!(w, "unfix           mv{name}");
+            }
+            let _ = writeln!(w, "fix             mv{name} {g} move linear {} {} NULL", num(leg.vx[i]), num(state.walls[i].v[1]));
+        }
+        let _ = writeln!(w, "run             {}", leg.steps);
+    }
+    Ok((d, file))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case (e): step-by-step comparison with the LIGGGHTS run of the same state
+// ---------------------------------------------------------------------------------------------
+
+use crate::liggghts::dump::{read_dump_file, read_thermo_log, DumpFrame, ThermoBlock};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The reference outputs of a shear-box run: the thermo table of the sheared run (wall forces,
+/// mean z and v_z of each wall, every step), body frames and atom frames by step.
+pub struct BoxReference {
+    pub thermo: ThermoBlock,
+    pub bodies: BTreeMap<u64, DumpFrame>,
+    pub atoms: BTreeMap<u64, DumpFrame>,
+}
+
+impl BoxReference {
+    /// The thermo table of the sheared run in `dir/log.liggghts`.
+    pub fn read_thermo(dir: &Path) -> Result<ThermoBlock, String> {
+        let log = std::fs::read_to_string(dir.join("log.liggghts")).map_err(|e| format!("{}: {e}", dir.join("log.liggghts").display()))?;
+        let thermo = read_thermo_log(&log)
+            .map_err(|e| format!("{}: {e}", dir.join("log.liggghts").display()))?
+            .into_iter()
+            .filter(|b| b.columns.iter().any(|c| c == "awb[1]"))
+            .collect::<Vec<_>>();
+        thermo.into_iter().next().ok_or_else(|| format!("{}: no thermo table with the wall forces", dir.display()))
+    }
+
+    pub fn read(dir: &Path) -> Result<Self, String> {
+        let thermo = Self::read_thermo(dir)?;
+        let frames = |f: &str| -> Result<BTreeMap<u64, DumpFrame>, String> {
+            let p = dir.join(f);
+            if !p.exists() {
+                return Ok(BTreeMap::new());
+            }
+            Ok(read_dump_file(&p).map_err(|e| format!("{}: {e}", p.display()))?.into_iter().map(|fr| (fr.step, fr)).collect())
+        };
+        Ok(Self { thermo, bodies: frames("dump.bodies.liggghts")?, atoms: frames("dump.atoms.liggghts")? })
+    }
+}
+
+/// Largest relative difference of one quantity, with where it is.
+#[derive(Clone, Debug)]
+pub struct Worst {
+    pub quantity: String,
+    pub scale: f64,
+    pub diff: f64,
+    pub g: f64,
+    pub l: f64,
+    pub at: String,
+    pub count: usize,
+}
+
+impl Worst {
+    pub fn new(quantity: &str, scale: f64) -> Self {
+        Self { quantity: quantity.into(), scale, diff: 0.0, g: f64::NAN, l: f64::NAN, at: String::new(), count: 0 }
+    }
+    /// Add components (granalign g, LIGGGHTS l, difference d = g - l already reduced, e.g. by
+    /// the minimum image); returns the largest relative difference added.
+    pub fn add(&mut self, g: f64, l: f64, d: f64, at: impl FnOnce() -> String) -> f64 {
+        let r = (d.abs() / self.scale).max(if d.is_nan() { f64::INFINITY } else { 0.0 });
+        if self.count == 0 || r > self.diff {
+            self.diff = r;
+            self.g = g;
+            self.l = l;
+            self.at = at();
+        }
+        self.count += 1;
+        r
+    }
+    pub fn row(&self, case: &str, tol: f64) -> crate::validate::Row {
+        crate::validate::Row {
+            name: case.into(),
+            quantity: self.quantity.clone(),
+            granalign: self.g,
+            liggghts: self.l,
+            diff: self.diff,
+            tol,
+            pass: self.count > 0 && self.diff <= tol,
+            at: format!("{} ({} values)", self.at, self.count),
+            scale: self.scale,
+        }
+    }
+}
+
+/// The per-step comparison of case (e).
+pub struct StepComparison {
+    /// Rows over the steps up to the test horizon.
+    pub rows: Vec<crate::validate::Row>,
+    /// (step, largest relative difference over every compared quantity at that step).
+    pub per_step: Vec<(u64, f64)>,
+    /// Last step up to which every compared value agrees within `tol`.
+    pub horizon: u64,
+    /// granalign's wall forces per step (bottom, top) and kinetic energy at the body frames, for
+    /// the statistics.
+    pub g_walls: Vec<[DVec3; 2]>,
+    pub g_ke: Vec<(u64, f64)>,
+}
+
+/// Largest |f| of a wall sphere over the reference atom frames.
+fn wall_f_scale(reference: &BoxReference, n_wall: usize) -> Result<f64, String> {
+    let mut m = 0.0f64;
+    for fr in reference.atoms.values() {
+        let (ci, cf) = (fr.column_index("id").ok_or("atom dump has no id")?, fr.column_index("fx").ok_or("atom dump has no fx")?);
+        for r in fr.rows.iter().filter(|r| (r[ci] as usize) <= n_wall) {
+            m = m.max(DVec3::new(r[cf], r[cf + 1], r[cf + 2]).length());
+        }
+    }
+    Ok(m)
+}
+
+fn image_1(d: f64, l: f64) -> f64 {
+    d - l * (d / l).round()
+}
+
+fn max_abs(it: impl Iterator<Item = f64>) -> f64 {
+    it.fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// Kinetic energy of a LIGGGHTS body frame (J): sum of M v^2/2 + w.L/2.
+pub fn frame_kinetic_energy(fr: &DumpFrame, mass: f64) -> f64 {
+    let c = |n: &str| fr.column_index(n).expect("body dump column");
+    let (cv, cw, cl) = (c("c_bv[1]"), c("c_bw[1]"), c("c_bL[1]"));
+    fr.rows.iter().map(|r| 0.5 * mass * (r[cv] * r[cv] + r[cv + 1] * r[cv + 1] + r[cv + 2] * r[cv + 2]) + 0.5 * (r[cw] * r[cl] + r[cw + 1] * r[cl + 1] + r[cw + 2] * r[cl + 2])).sum()
+}
+
+/// Run `state` in granalign for `steps` steps and compare with `reference` at every step it
+/// holds: wall contact forces, mean z and v_z of each wall (thermo, every step), every body's
+/// COM (minimum image), velocity, spin, angular momentum, quaternion, force and torque, and every
+/// sphere's position, velocity and force (wall spheres: x, y of the force; z as the wall's mean
+/// force plus its load share, which is what `fix aveforce` leaves on each). Differences are
+/// relative to the largest magnitude of the quantity in the reference (as in `validate`); rows
+/// cover the steps up to `test_horizon`; `horizon` is where agreement within `tol` first breaks.
+pub fn compare_steps(case: &str, state: &BoxState, reference: &BoxReference, steps: u64, test_horizon: u64, tol: f64) -> Result<StepComparison, String> {
+    let mut sim = state.build().map_err(|e| e.to_string())?;
+    let th = &reference.thermo;
+    let tcol = |n: &str| th.columns.iter().position(|c| c == n).ok_or_else(|| format!("thermo has no column {n}"));
+    let (cs, cfb, cft, czb, czt, cvb, cvt) = (tcol("Step")?, tcol("awb[1]")?, tcol("awt[1]")?, tcol("zb")?, tcol("zt")?, tcol("vzb")?, tcol("vzt")?);
+    let thermo: BTreeMap<u64, &Vec<f64>> = th.rows.iter().map(|r| (r[cs] as u64, r)).collect();
+    // Scales from the reference.
+    let f_scale = max_abs(th.rows.iter().flat_map(|r| (0..3).flat_map(move |k| [r[cfb + k], r[cft + k]])));
+    let z_scale = max_abs(th.rows.iter().flat_map(|r| [r[czb], r[czt]]));
+    let vz_scale = max_abs(th.rows.iter().flat_map(|r| [r[cvb], r[cvt]]));
+    let bcol = |fr: &DumpFrame, n: &str| fr.column_index(n).ok_or_else(|| format!("body dump has no column {n}"));
+    let bscale = |n: &str| -> Result<f64, String> {
+        let mut m = 0.0f64;
+        for fr in reference.bodies.values() {
+            let i = bcol(fr, n)?;
+            for r in &fr.rows {
+                m = m.max(DVec3::new(r[i], r[i + 1], r[i + 2]).length());
+            }
+        }
+        Ok(m)
+    };
+    let acol = |fr: &DumpFrame, n: &str| fr.column_index(n).ok_or_else(|| format!("atom dump has no column {n}"));
+    let ascale = |n: &str| -> Result<f64, String> {
+        let mut m = 0.0f64;
+        for fr in reference.atoms.values() {
+            let i = acol(fr, n)?;
+            for r in &fr.rows {
+                m = m.max(DVec3::new(r[i], r[i + 1], r[i + 2]).length());
+            }
+        }
+        Ok(m)
+    };
+    let mut w_f = Worst::new("wall contact force", f_scale);
+    let mut w_z = Worst::new("wall mean z", z_scale);
+    let mut w_vz = Worst::new("wall v_z", vz_scale);
+    let mut b = [
+        Worst::new("body position", bscale("c_bx[1]")?),
+        Worst::new("body velocity", bscale("c_bv[1]")?),
+        Worst::new("body spin", bscale("c_bw[1]")?),
+        Worst::new("body angular momentum", bscale("c_bL[1]")?),
+        Worst::new("body quaternion", 1.0),
+        Worst::new("body force", bscale("c_bf[1]")?),
+        Worst::new("body torque", bscale("c_bt[1]")?),
+    ];
+    let has_atoms = !reference.atoms.is_empty();
+    let mut a = [
+        Worst::new("sphere position", if has_atoms { ascale("x")? } else { 1.0 }),
+        Worst::new("sphere velocity", if has_atoms { ascale("vx")? } else { 1.0 }),
+        Worst::new("wall sphere force", if has_atoms { wall_f_scale(reference, state.n_wall())? } else { 1.0 }),
+    ];
+    let l = sim.domain.length();
+    let n_wall = state.n_wall();
+    let nb = state.walls[0].spheres.len();
+    let mut per_step = Vec::new();
+    let mut g_walls = Vec::new();
+    let mut g_ke = Vec::new();
+    let xyz = ["x", "y", "z"];
+    loop {
+        let step = sim.step;
+        let counted = step <= test_horizon;
+        // Scratch accumulators for steps beyond the test horizon (only the per-step maximum).
+        let scratch = |w: &Worst| Worst::new(&w.quantity, w.scale);
+        let mut worst_here = 0.0f64;
+        macro_rules! put {
+            ($w:expr, $g:expr, $l:expr, $d:expr, $at:expr) => {{
+                let r = if counted { $w.add($g, $l, $d, $at) } else { scratch(&$w).add($g, $l, $d, $at) };
+                worst_here = worst_here.max(r);
+            }};
+        }
+        g_walls.push([sim.walls[0].force, sim.walls[1].force]);
+        if let Some(r) = thermo.get(&step) {
+            for (k, c) in [cfb, cft].iter().enumerate() {
+                let f = sim.walls[k].force;
+                for i in 0..3 {
+                    put!(w_f, f[i], r[c + i], f[i] - r[c + i], || format!("step {step}, wall {k}, F{}", xyz[i]));
+                }
+                let z = sim.walls[k].z(&sim.spheres);
+                let zl = r[if k == 0 { czb } else { czt }];
+                put!(w_z, z, zl, z - zl, || format!("step {step}, wall {k}"));
+                let vl = r[if k == 0 { cvb } else { cvt }];
+                put!(w_vz, sim.walls[k].vz, vl, sim.walls[k].vz - vl, || format!("step {step}, wall {k}"));
+            }
+        }
+        if let Some(fr) = reference.bodies.get(&step) {
+            let c: Vec<usize> = ["c_bid", "c_bx[1]", "c_bv[1]", "c_bw[1]", "c_bL[1]", "c_bq[1]", "c_bf[1]", "c_bt[1]"].iter().map(|n| bcol(fr, n)).collect::<Result<_, _>>()?;
+            let bd = &sim.bodies;
+            for r in &fr.rows {
+                let id = r[c[0]] as usize;
+                let k = id.checked_sub(1).filter(|k| *k < bd.len()).ok_or_else(|| format!("body id {id} out of range"))?;
+                let wb = spin_from_momentum(bd.q[k], bd.inertia[k], bd.l[k]);
+                let vals = [bd.x[k], bd.v[k], wb, bd.l[k]];
+                for (j, g) in vals.iter().enumerate() {
+                    for i in 0..3 {
+                        let lv = r[c[1 + j] + i];
+                        let d = if j == 0 && i < 2 { image_1(g[i] - lv, l[i]) } else { g[i] - lv };
+                        put!(b[j], g[i], lv, d, || format!("step {step}, body {id}, {}", xyz[i]));
+                    }
+                }
+                let q = bd.q[k];
+                let mut gq = [q.w, q.x, q.y, q.z];
+                let lq = [r[c[5]], r[c[5] + 1], r[c[5] + 2], r[c[5] + 3]];
+                if gq.iter().zip(&lq).map(|(x, y)| x * y).sum::<f64>() < 0.0 {
+                    gq = gq.map(|x| -x);
+                }
+                for i in 0..4 {
+                    put!(b[4], gq[i], lq[i], gq[i] - lq[i], || format!("step {step}, body {id}, q{i}"));
+                }
+                for (j, g) in [bd.f[k], bd.t[k]].iter().enumerate() {
+                    for i in 0..3 {
+                        let lv = r[c[6 + j] + i];
+                        put!(b[5 + j], g[i], lv, g[i] - lv, || format!("step {step}, body {id}, {}", xyz[i]));
+                    }
+                }
+            }
+            g_ke.push((step, sim.kinetic_energy()));
+        }
+        if let Some(fr) = reference.atoms.get(&step) {
+            let (ci, cx, cv, cf) = (acol(fr, "id")?, acol(fr, "x")?, acol(fr, "vx")?, acol(fr, "fx")?);
+            let sp = &sim.spheres;
+            for r in &fr.rows {
+                let id = r[ci] as usize;
+                let s = id.checked_sub(1).filter(|s| *s < sp.len()).ok_or_else(|| format!("atom id {id} out of range"))?;
+                let wall = (s >= nb) as usize;
+                let f_g = if s < n_wall {
+                    let wl = &sim.walls[wall];
+                    DVec3::new(sp.f[s].x, sp.f[s].y, (wl.force.z + wl.load) / wl.count as f64)
+                } else {
+                    sp.f[s]
+                };
+                for i in 0..3 {
+                    let d = image_1(sp.x[s][i] - r[cx + i], if i < 2 { l[i] } else { f64::INFINITY });
+                    let d = if i == 2 { sp.x[s][i] - r[cx + i] } else { d };
+                    put!(a[0], sp.x[s][i], r[cx + i], d, || format!("step {step}, atom {id}, {}", xyz[i]));
+                    put!(a[1], sp.v[s][i], r[cv + i], sp.v[s][i] - r[cv + i], || format!("step {step}, atom {id}, v{}", xyz[i]));
+                    // A clump sphere's dumped force includes the forces between the overlapping
+                    // spheres of its own body (LIGGGHTS does not exclude those pairs; they cancel
+                    // in the body sums, which are compared): only wall spheres' forces here.
+                    if s < n_wall {
+                        put!(a[2], f_g[i], r[cf + i], f_g[i] - r[cf + i], || format!("step {step}, atom {id}, f{}", xyz[i]));
+                    }
+                }
+            }
+        }
+        per_step.push((step, worst_here));
+        if step >= steps {
+            break;
+        }
+        sim.step().map_err(|e| format!("{case}: step {}: {e}", sim.step))?;
+    }
+    let horizon = per_step.iter().find(|(_, d)| *d > tol).map(|(s, _)| s.saturating_sub(1)).unwrap_or(steps);
+    let mut rows = vec![w_f.row(case, tol), w_z.row(case, tol), w_vz.row(case, tol)];
+    rows.extend(b.iter().map(|w| w.row(case, tol)));
+    if has_atoms {
+        rows.extend(a.iter().map(|w| w.row(case, tol)));
+    }
+    Ok(StepComparison { rows, per_step, horizon, g_walls, g_ke })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case (e): the committed case, its statistics and its rows
+// ---------------------------------------------------------------------------------------------
+
+/// Steps of case (e) (one leg of shear from the committed state).
+pub const SHEAR_BOX_STEPS: u64 = 4000;
+/// Last step up to which case (e) agrees within [`crate::validate::TOLERANCE`] everywhere (measured:
+/// steps 0..17 agree to 1.4e-13 of the scales; at step 18 a new contact's first-step tangential
+/// force differs, see docs/validation.md). The test requires this horizon.
+pub const SHEAR_BOX_HORIZON: u64 = 17;
+/// Blocks of the statistics over the run (500 steps each: longer than the wall-force
+/// correlation time, about 100 steps here).
+pub const SHEAR_BOX_BLOCKS: usize = 8;
+
+/// Mean and standard error of the block means of `v` (consecutive, equal blocks).
+pub fn block_stat(v: &[f64], blocks: usize) -> crate::steady::Stat {
+    let n = v.len() / blocks;
+    let means: Vec<f64> = (0..blocks).map(|b| v[b * n..(b + 1) * n].iter().sum::<f64>() / n as f64).collect();
+    let m = means.iter().sum::<f64>() / blocks as f64;
+    let var = means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (blocks as f64 - 1.0);
+    crate::steady::Stat { mean: m, se: (var / blocks as f64).sqrt() }
+}
+
+fn stat_row(case: &str, quantity: &str, g: crate::steady::Stat, l: crate::steady::Stat, k_se: f64, rel_floor: f64) -> crate::validate::Row {
+    let scale = l.mean.abs();
+    let tol = (k_se * (g.se * g.se + l.se * l.se).sqrt() / scale).max(rel_floor);
+    let diff = (g.mean - l.mean).abs() / scale;
+    crate::validate::Row {
+        name: case.into(),
+        quantity: quantity.into(),
+        granalign: g.mean,
+        liggghts: l.mean,
+        diff,
+        tol,
+        pass: diff <= tol,
+        at: format!("s.e. {:.2e} (granalign), {:.2e} (liggghts); tol = max({k_se} combined s.e., {rel_floor:e}) relative", g.se, l.se),
+        scale,
+    }
+}
+
+/// The statistics rows of a shear-box run: mean wall normal stress sigma = (F_z,top -
+/// F_z,bottom)/(2A), shear stress tau = (F_x,bottom - F_x,top)/(2A) and mu_eff = tau/sigma from
+/// every step's wall contact forces (steps 1..=steps), and the mean kinetic energy at the body
+/// frames that are multiples of 100 steps. Each within 2 combined standard errors of the
+/// block means (about 95% for independent runs; the two runs are the same trajectory for the
+/// first few hundred steps and independent realisations after that, so this is conservative).
+pub fn statistics_rows(case: &str, state: &BoxState, reference: &BoxReference, cmp: &StepComparison, steps: u64) -> Result<Vec<crate::validate::Row>, String> {
+    let area = (state.hi[0] - state.lo[0]) * (state.hi[1] - state.lo[1]);
+    let th = &reference.thermo;
+    let tcol = |n: &str| th.columns.iter().position(|c| c == n).ok_or_else(|| format!("thermo has no column {n}"));
+    let (cs, cfb, cft) = (tcol("Step")?, tcol("awb[1]")?, tcol("awt[1]")?);
+    let l_rows: Vec<&Vec<f64>> = th.rows.iter().filter(|r| r[cs] >= 1.0 && r[cs] <= steps as f64).collect();
+    if l_rows.len() != steps as usize || cmp.g_walls.len() != steps as usize + 1 {
+        return Err(format!("{case}: {} thermo rows and {} granalign steps for {steps} steps", l_rows.len(), cmp.g_walls.len() - 1));
+    }
+    let sig = |fb_z: f64, ft_z: f64| (ft_z - fb_z) / (2.0 * area);
+    let tau = |fb_x: f64, ft_x: f64| (fb_x - ft_x) / (2.0 * area);
+    let l_sig: Vec<f64> = l_rows.iter().map(|r| sig(r[cfb + 2], r[cft + 2])).collect();
+    let l_tau: Vec<f64> = l_rows.iter().map(|r| tau(r[cfb], r[cft])).collect();
+    let g_sig: Vec<f64> = cmp.g_walls[1..].iter().map(|w| sig(w[0].z, w[1].z)).collect();
+    let g_tau: Vec<f64> = cmp.g_walls[1..].iter().map(|w| tau(w[0].x, w[1].x)).collect();
+    let mu_stat = |s: &[f64], t: &[f64]| {
+        let n = s.len() / SHEAR_BOX_BLOCKS;
+        let per: Vec<f64> = (0..SHEAR_BOX_BLOCKS).map(|b| t[b * n..(b + 1) * n].iter().sum::<f64>() / s[b * n..(b + 1) * n].iter().sum::<f64>()).collect();
+        block_stat(&per, SHEAR_BOX_BLOCKS)
+    };
+    let mass = state.template.mass;
+    let ke_steps: Vec<u64> = (1..=steps).filter(|s| s % 100 == 0).collect();
+    let mut l_ke = Vec::new();
+    let mut g_ke = Vec::new();
+    for s in &ke_steps {
+        let fr = reference.bodies.get(s).ok_or_else(|| format!("{case}: no body frame at step {s}"))?;
+        l_ke.push(frame_kinetic_energy(fr, mass));
+        g_ke.push(cmp.g_ke.iter().find(|(t, _)| t == s).ok_or_else(|| format!("{case}: granalign kinetic energy missing at step {s}"))?.1);
+    }
+    // 2 combined standard errors; no relative floor (the runs are long enough for the s.e.).
+    Ok(vec![
+        stat_row(case, "mean wall normal stress (Pa)", block_stat(&g_sig, SHEAR_BOX_BLOCKS), block_stat(&l_sig, SHEAR_BOX_BLOCKS), 2.0, 0.0),
+        stat_row(case, "mean wall shear stress (Pa)", block_stat(&g_tau, SHEAR_BOX_BLOCKS), block_stat(&l_tau, SHEAR_BOX_BLOCKS), 2.0, 0.0),
+        stat_row(case, "mu_eff = tau/sigma", mu_stat(&g_sig, &g_tau), mu_stat(&l_sig, &l_tau), 2.0, 0.0),
+        stat_row(case, "mean kinetic energy (J)", block_stat(&g_ke, SHEAR_BOX_BLOCKS), block_stat(&l_ke, SHEAR_BOX_BLOCKS), 2.0, 0.0),
+    ])
+}
+
+/// `fix aveforce` + `fix move ... NULL` keep a LIGGGHTS wall rigid: in every reference atom
+/// frame all spheres of a wall have the same v_z and the same z displacement from the initial
+/// state (what granalign's one-body wall assumes). Row: the largest spread, relative to the
+/// largest wall |v_z| (resp. the sphere diameter), tolerance 1e-12.
+pub fn wall_rigidity_rows(case: &str, state: &BoxState, reference: &BoxReference) -> Result<Vec<crate::validate::Row>, String> {
+    let nb = state.walls[0].spheres.len();
+    let (mut vz_spread, mut dz_spread, mut vmax, mut frames) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    for fr in reference.atoms.values() {
+        let (ci, cz, cv) = (fr.column_index("id").ok_or("no id")?, fr.column_index("z").ok_or("no z")?, fr.column_index("vz").ok_or("no vz")?);
+        for (k, range) in [(0usize, 1..=nb), (1, nb + 1..=state.n_wall())].into_iter() {
+            let mut vz = Vec::new();
+            let mut dz = Vec::new();
+            for id in range {
+                let r = fr.rows.iter().find(|r| r[ci] as usize == id).ok_or_else(|| format!("{case}: atom {id} missing at step {}", fr.step))?;
+                let s = id - 1 - if k == 0 { 0 } else { nb };
+                vz.push(r[cv]);
+                dz.push(r[cz] - state.walls[k].spheres[s][2]);
+            }
+            let spread = |v: &[f64]| v.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - v.iter().cloned().fold(f64::INFINITY, f64::min);
+            vz_spread = vz_spread.max(spread(&vz));
+            dz_spread = dz_spread.max(spread(&dz));
+            vmax = vmax.max(max_abs(vz.iter().cloned()));
+        }
+        frames += 1;
+    }
+    let d = 2.0 * state.walls[0].radius;
+    let row = |q: &str, spread: f64, scale: f64| crate::validate::Row {
+        name: case.into(),
+        quantity: q.into(),
+        granalign: f64::NAN,
+        liggghts: spread,
+        diff: spread / scale,
+        tol: 1e-12,
+        pass: frames > 0 && spread / scale <= 1e-12,
+        at: format!("largest spread over a wall's spheres in {frames} LIGGGHTS atom frames"),
+        scale,
+    };
+    Ok(vec![row("LIGGGHTS wall rigidity: v_z spread", vz_spread, vmax), row("LIGGGHTS wall rigidity: z-shift spread", dz_spread, d)])
+}
+
+/// Every row of case (e) against the reference in `ref_dir` (which holds state.json too).
+pub fn case_e_rows(ref_dir: &Path) -> Result<(Vec<crate::validate::Row>, StepComparison), String> {
+    let case = "shear_box";
+    let state: BoxState = serde_json::from_str(&std::fs::read_to_string(ref_dir.join("state.json")).map_err(|e| format!("{}: {e}", ref_dir.join("state.json").display()))?).map_err(|e| format!("state.json: {e}"))?;
+    let reference = BoxReference::read(ref_dir)?;
+    let tol = crate::validate::TOLERANCE;
+    let cmp = compare_steps(case, &state, &reference, SHEAR_BOX_STEPS, SHEAR_BOX_HORIZON, tol)?;
+    let mut rows: Vec<crate::validate::Row> = cmp.rows.iter().cloned().map(|mut r| {
+        r.quantity = format!("{} (steps 0-{SHEAR_BOX_HORIZON})", r.quantity);
+        r
+    }).collect();
+    let growth: Vec<String> = [SHEAR_BOX_HORIZON + 1, 100, 1000, 2000, SHEAR_BOX_STEPS].iter().filter_map(|s| cmp.per_step.iter().find(|(t, _)| t == s).map(|(t, d)| format!("{d:.1e} at {t}"))).collect();
+    rows.push(crate::validate::Row {
+        name: case.into(),
+        quantity: "1e-6 agreement horizon (steps)".into(),
+        granalign: cmp.horizon as f64,
+        liggghts: f64::NAN,
+        diff: 0.0,
+        tol: SHEAR_BOX_HORIZON as f64,
+        pass: cmp.horizon >= SHEAR_BOX_HORIZON,
+        at: format!("required >= {SHEAR_BOX_HORIZON}; largest difference {}", growth.join(", ")),
+        scale: 1.0,
+    });
+    rows.extend(wall_rigidity_rows(case, &state, &reference)?);
+    rows.extend(statistics_rows(case, &state, &reference, &cmp, SHEAR_BOX_STEPS)?);
+    Ok((rows, cmp))
+}
