@@ -449,6 +449,38 @@ pub fn run_cases(args: &ValidateArgs) -> Result<Vec<Row>, String> {
             rows.extend(compare_case(c, &val, &committed, args.quick)?);
         }
     }
+    rows.extend(shear_box_rows(&val, args.liggghts)?);
+    Ok(rows)
+}
+
+/// Case (e), `shear_box` (scenarios/src/liggghts/shear_box.rs): the same dense sheared box of rods
+/// in both engines, step by step up to the agreement horizon, then its statistics. With
+/// `liggghts`, the committed deck is re-run first and a row says whether the fresh thermo table
+/// (every step's wall forces, z and v_z at %.17g) is identical to the committed one.
+pub fn shear_box_rows(val: &Path, liggghts: bool) -> Result<Vec<Row>, String> {
+    let committed = val.join("liggghts").join("shear_box");
+    let (mut rows, _) = crate::liggghts::shear_box::case_e_rows(&committed)?;
+    if liggghts {
+        let dir = temp_dir("liggghts-shear_box")?;
+        for f in ["in.deck", "rod.multisphere"] {
+            std::fs::copy(committed.join(f), dir.join(f)).map_err(|e| format!("copying {}: {e}", committed.join(f).display()))?;
+        }
+        run_liggghts(&dir)?;
+        let table = |p: &Path| -> Result<Vec<Vec<f64>>, String> { Ok(crate::liggghts::shear_box::BoxReference::read_thermo(p)?.rows) };
+        let same = table(&dir)? == table(&committed)?;
+        rows.push(Row {
+            name: "shear_box".into(),
+            quantity: "fresh LIGGGHTS thermo == committed".into(),
+            granalign: f64::NAN,
+            liggghts: same as u8 as f64,
+            diff: (!same) as u8 as f64,
+            tol: 0.0,
+            pass: same,
+            at: "every step's wall forces, mean z and v_z (%.17g)".into(),
+            scale: 1.0,
+        });
+        let _ = std::fs::remove_dir_all(&dir);
+    }
     Ok(rows)
 }
 
@@ -489,7 +521,7 @@ pub fn run(args: &ValidateArgs) -> Result<bool, String> {
         format_json(&rows) + "\n"
     } else {
         let failed = rows.iter().filter(|r| !r.pass).count();
-        format!("{}{} of {} comparisons pass (tolerance {:e} relative)\n", format_table(&rows), rows.len() - failed, rows.len(), TOLERANCE)
+        format!("{}{} of {} comparisons pass (tolerance {:e} relative per step; statistics rows: their own tol column)\n", format_table(&rows), rows.len() - failed, rows.len(), TOLERANCE)
     };
     // A closed pipe (e.g. `| head`) is not an error of the validation.
     let _ = std::io::stdout().lock().write_all(text.as_bytes());
