@@ -113,3 +113,40 @@ fn the_model_subcommands_are_mounted() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("rg"));
 }
+
+#[test]
+fn vtk_frames_are_well_formed_legacy_polydata() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/cases/two_rods.toml")).unwrap();
+    let mut scene = Scene::from_toml(&text).unwrap();
+    scene.time.steps = 20;
+    scene.output.every = 0;
+    scene.output.vtk_every = 10;
+    let dir = std::env::temp_dir().join(format!("granalign-vtk-{}", std::process::id()));
+    granalign::scenarios::run::run_plain(&scene, &dir, true).unwrap();
+    let spheres = std::fs::read_to_string(dir.join("vtk/spheres_0000000020.vtk")).unwrap();
+    let grains = std::fs::read_to_string(dir.join("vtk/grains_0000000020.vtk")).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    // Legacy VTK: header, POINTS n, VERTICES n 2n, POINT_DATA n with one value (or vector) per point.
+    for (text, n, arrays) in [(&spheres, 14usize, vec!["SCALARS radius", "SCALARS body_id", "VECTORS orientation"]), (&grains, 2, vec!["VECTORS orientation"])] {
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "# vtk DataFile Version 3.0");
+        assert_eq!(lines[2], "ASCII");
+        assert_eq!(lines[3], "DATASET POLYDATA");
+        assert_eq!(lines[4], format!("POINTS {n} double"));
+        assert_eq!(lines[5 + n], format!("VERTICES {n} {}", 2 * n));
+        assert_eq!(lines[6 + 2 * n], format!("POINT_DATA {n}"));
+        for a in arrays {
+            let at = lines.iter().position(|l| l.starts_with(a)).unwrap_or_else(|| panic!("{a} missing"));
+            let skip = if a.starts_with("SCALARS") { 2 } else { 1 };
+            let vals = &lines[at + skip..at + skip + n];
+            let width = if a.starts_with("VECTORS") { 3 } else { 1 };
+            assert!(vals.iter().all(|l| l.split_whitespace().count() == width && l.split_whitespace().all(|v| v.parse::<f64>().is_ok())), "{a}");
+        }
+        // Orientation vectors are unit vectors (the clumps' symmetry axes).
+        let at = lines.iter().position(|l| l.starts_with("VECTORS orientation")).unwrap();
+        for l in &lines[at + 1..at + 1 + n] {
+            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            assert!(((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() - 1.0).abs() < 1e-12);
+        }
+    }
+}

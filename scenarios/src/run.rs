@@ -63,6 +63,9 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
         if every > 0 && sim.step % every == 0 {
             write_trajectory_rows(&sim, &mut traj).map_err(io)?;
         }
+        if scene.output.vtk_every > 0 && sim.step % scene.output.vtk_every == 0 {
+            crate::vtk::write_frame(&sim, &out_dir.join("vtk"), sim.step).map_err(io)?;
+        }
     }
     traj.flush().map_err(io)?;
     let wall_s = t0.elapsed().as_secs_f64();
