@@ -105,6 +105,13 @@ fn halves_agree(rows: &[&Row], block: f64, dir: f64) -> bool {
 
 /// Analyse one leg's rows (see the module doc).
 pub fn analyse_leg(rows: &[&Row], dir: f64, obs: &ObserveSpec, profiles: &[&Profile], exclusion: f64) -> LegSummary {
+    analyse_leg_from(rows, dir, obs, profiles, exclusion, None)
+}
+
+/// [`analyse_leg`] with the statistics taken from strain `from` after the leg start when given
+/// (e.g. a window common to two runs); `steady` and the detection are unchanged, and
+/// `steady_from_strain` reports the start used.
+pub fn analyse_leg_from(rows: &[&Row], dir: f64, obs: &ObserveSpec, profiles: &[&Profile], exclusion: f64, from: Option<f64>) -> LegSummary {
     let block = obs.block_strain;
     let start = if rows.len() > 1 { rows[0].strain - (rows[1].strain - rows[0].strain) } else { rows.first().map(|r| r.strain).unwrap_or(0.0) };
     let end = rows.last().map(|r| r.strain).unwrap_or(start);
@@ -120,7 +127,7 @@ pub fn analyse_leg(rows: &[&Row], dir: f64, obs: &ObserveSpec, profiles: &[&Prof
         s_c += block;
     }
     let steady = steady_from.is_some();
-    let s0 = steady_from.unwrap_or(0.5 * leg_strain);
+    let s0 = from.unwrap_or(steady_from.unwrap_or(0.5 * leg_strain));
     let after: Vec<&Row> = rows.iter().copied().filter(|r| r.strain - start >= s0).collect();
     let bl = blocks(&after, block);
     let mut stats = BTreeMap::new();
@@ -254,19 +261,28 @@ pub fn compare_with_model(legs: &[LegSummary], rg: f64, _pressure: f64) -> Model
     ModelComparison { paper_lambda: p.lambda, paper_psi: p.psi, fit, fit_error, legs: out_legs }
 }
 
+/// A standard error for the table: "n/a" when there were too few blocks to estimate it.
+fn se_text(se: f64, digits: usize) -> String {
+    if se.is_finite() {
+        format!("{se:.digits$}")
+    } else {
+        "n/a".into()
+    }
+}
+
 /// The side-by-side table printed at the end of a shear run.
 pub fn side_by_side_table(legs: &[LegSummary], m: &ModelComparison, pressure: f64) -> String {
     let mut s = String::new();
     s += &format!("{:>4} {:>7} {:>16} {:>16} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8}\n", "leg", "steady", "DEM zeta", "DEM alpha", "paper z", "paper a", "fit z", "fit a", "mu_eff", "sigma/P");
     for (l, ml) in legs.iter().zip(&m.legs) {
         s += &format!(
-            "{:>4} {:>7} {:>8.4}+-{:<6.4} {:>8.2}+-{:<6.2} {:>9.4} {:>9.2} {:>9} {:>9} {:>7.4} {:>8}\n",
+            "{:>4} {:>7} {:>8.4}+-{:<6} {:>8.2}+-{:<6} {:>9.4} {:>9.2} {:>9} {:>9} {:>7.4} {:>8}\n",
             if l.direction > 0.0 { "+1" } else { "-1" },
             if l.steady { format!("{:.1}", l.steady_from_strain) } else { "no".into() },
             ml.dem_zeta.mean,
-            ml.dem_zeta.se,
+            se_text(ml.dem_zeta.se, 4),
             ml.dem_alpha_deg.mean,
-            ml.dem_alpha_deg.se,
+            se_text(ml.dem_alpha_deg.se, 2),
             ml.paper_zeta,
             ml.paper_alpha_deg,
             ml.fitted_zeta.map(|z| format!("{z:.4}")).unwrap_or("-".into()),
