@@ -57,6 +57,10 @@ pub struct Simulation {
     pub step: u64,
     pub time: f64,
     next_grain: u32,
+    /// Keep the damped paper kernel when gamma_n = gamma_t = 0 instead of the undamped
+    /// specialisation (see [`LawSpec::kernel_with`]; for tests and benchmarks). Not saved.
+    #[serde(skip)]
+    pub keep_damping_terms: bool,
     #[serde(skip)]
     pub(crate) kernel: Option<Box<dyn ForceKernel>>,
     #[serde(skip)]
@@ -82,6 +86,7 @@ impl Simulation {
             step: 0,
             time: 0.0,
             next_grain: 0,
+            keep_damping_terms: false,
             kernel: None,
             ready: false,
         }

@@ -71,7 +71,7 @@ impl Simulation {
         if !(self.dt > 0.0) {
             return Err(StepError::NotReady("time step not set: call choose_dt first".into()));
         }
-        self.kernel = Some(self.law.kernel(self.domain.boundary()));
+        self.kernel = Some(self.law.kernel_with(self.domain.boundary(), self.keep_damping_terms));
         self.rebuild()?;
         self.forces(0.0);
         self.ready = true;
@@ -86,7 +86,7 @@ impl Simulation {
         if self.list.builds == 0 {
             return self.setup();
         }
-        self.kernel = Some(self.law.kernel(self.domain.boundary()));
+        self.kernel = Some(self.law.kernel_with(self.domain.boundary(), self.keep_damping_terms));
         self.ready = true;
         Ok(())
     }

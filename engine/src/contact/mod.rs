@@ -15,7 +15,7 @@
 pub mod stiffness;
 pub mod tangential;
 
-pub use stiffness::{Coefficients, LiggghtsHertz, LiggghtsHertzStiffness, PaperHertz, Stiffness};
+pub use stiffness::{Coefficients, LiggghtsHertz, LiggghtsHertzStiffness, PaperHertz, PaperHertzUndamped, Stiffness};
 pub use tangential::{Frictionless, ProjectLiggghts, RotateStrict, Tangential};
 
 use crate::domain::{Boundary, BoundaryKind};
@@ -70,8 +70,15 @@ impl LawSpec {
         }
     }
 
-    /// The one `match` that picks the specialised kernel for this law and boundary.
+    /// The one `match` that picks the specialised kernel for this law and boundary; the paper law
+    /// with gamma_n = gamma_t = 0 gets the undamped stiffness ([`PaperHertzUndamped`]).
     pub fn kernel(&self, boundary: BoundaryKind) -> Box<dyn ForceKernel> {
+        self.kernel_with(boundary, false)
+    }
+
+    /// As [`LawSpec::kernel`]; `keep_damping_terms` keeps the damped paper stiffness even when
+    /// gamma_n = gamma_t = 0 (for the test and the benchmark of that skip).
+    pub fn kernel_with(&self, boundary: BoundaryKind, keep_damping_terms: bool) -> Box<dyn ForceKernel> {
         fn with_boundary<S: Stiffness, T: Tangential>(s: S, t: T, law: &LawSpec, b: BoundaryKind) -> Box<dyn ForceKernel> {
             let (mu, clip) = (law.mu, law.clip_tensile);
             match b {
@@ -90,6 +97,7 @@ impl LawSpec {
             }
         }
         match self.stiffness {
+            StiffnessSpec::Paper(s) if s.gamma_n == 0.0 && s.gamma_t == 0.0 && !keep_damping_terms => with_tangential(PaperHertzUndamped { kn: s.kn, kt: s.kt }, self, boundary),
             StiffnessSpec::Paper(s) => with_tangential(s, self, boundary),
             StiffnessSpec::LiggghtsHertz(s) => with_tangential(s, self, boundary),
             StiffnessSpec::LiggghtsHertzStiffness(s) => with_tangential(s, self, boundary),
@@ -124,6 +132,8 @@ pub trait ForceKernel: Send + Sync {
     fn compute(&self, spheres: &Spheres, list: &mut NeighborList, out: &mut PairForces, dt: f64);
     /// Whether this kernel keeps tangential history.
     fn has_history(&self) -> bool;
+    /// Whether this kernel evaluates damping terms.
+    fn damped(&self) -> bool;
 }
 
 struct Kernel<S, T, B> {
@@ -140,6 +150,9 @@ const CHUNK: usize = 1024;
 impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
     fn has_history(&self) -> bool {
         T::HAS_HISTORY
+    }
+    fn damped(&self) -> bool {
+        S::DAMPED
     }
     fn compute(&self, sp: &Spheres, list: &mut NeighborList, out: &mut PairForces, dt: f64) {
         let n = list.i.len();
@@ -182,7 +195,7 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
                     let vn = vr.dot(en);
                     let vt = vr - vn * en - (ci * w[i] + cj * w[j]).cross(en);
                     let c = self.s.coefficients(delta, rstar, mstar);
-                    let mut fnorm = c.kn * delta - c.gn * vn;
+                    let mut fnorm = if S::DAMPED { c.kn * delta - c.gn * vn } else { c.kn * delta };
                     if self.clip {
                         fnorm = fnorm.max(0.0);
                     }

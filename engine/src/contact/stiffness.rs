@@ -25,6 +25,9 @@ pub struct Coefficients {
 pub trait Stiffness: Copy + Send + Sync + 'static {
     /// Whether the law reads m* (if not, the kernel does not load the masses).
     const USES_MSTAR: bool;
+    /// Whether the law has damping terms (if not, the kernel skips gamma_n,eff v_n; gamma_t,eff
+    /// is then 0 and still passed to the tangential part).
+    const DAMPED: bool = true;
     fn coefficients(&self, delta: f64, rstar: f64, mstar: f64) -> Coefficients;
     /// The Hertz prefactor K of F = K delta^(3/2) for this pair (N m^-3/2), for contact-time estimates.
     fn hertz_prefactor(&self, rstar: f64) -> f64;
@@ -61,6 +64,29 @@ impl Stiffness for PaperHertz {
         let s = delta.sqrt();
         let q = s.sqrt();
         Coefficients { kn: self.kn * s, gn: self.gamma_n * q, kt: self.kt * s, gt: self.gamma_t * q }
+    }
+    fn hertz_prefactor(&self, _rstar: f64) -> f64 {
+        self.kn
+    }
+}
+
+/// The paper law with gamma_n = gamma_t = 0, chosen by [`crate::contact::LawSpec::kernel`] at
+/// set-up for such a scene: no delta^(1/4) (one square root less per touching pair) and no normal
+/// damping product. Bit for bit the damped law at gamma = 0: there gamma_n,eff = 0 delta^(1/4) = +0
+/// and k_n,eff delta - (+-0) = k_n,eff delta exactly (delta > 0), and gamma_t,eff = +0 in both.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PaperHertzUndamped {
+    pub kn: f64,
+    pub kt: f64,
+}
+
+impl Stiffness for PaperHertzUndamped {
+    const USES_MSTAR: bool = false;
+    const DAMPED: bool = false;
+    #[inline(always)]
+    fn coefficients(&self, delta: f64, _rstar: f64, _mstar: f64) -> Coefficients {
+        let s = delta.sqrt();
+        Coefficients { kn: self.kn * s, gn: 0.0, kt: self.kt * s, gt: 0.0 }
     }
     fn hertz_prefactor(&self, _rstar: f64) -> f64 {
         self.kn
