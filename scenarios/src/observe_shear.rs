@@ -96,6 +96,58 @@ impl Row {
     }
 }
 
+/// Read back a timeseries written by [`Row::write`] (header [`TIMESERIES_HEADER`]); the leg
+/// index (not a column) counts the changes of `direction`.
+pub fn read_timeseries(text: &str) -> Result<Vec<Row>, String> {
+    let mut lines = text.lines();
+    if lines.next() != Some(TIMESERIES_HEADER) {
+        return Err("timeseries: the first line is not TIMESERIES_HEADER".into());
+    }
+    let mut rows: Vec<Row> = Vec::new();
+    for (n, l) in lines.enumerate() {
+        let v: Vec<f64> = l.split(',').map(|t| t.parse::<f64>()).collect::<Result<_, _>>().map_err(|e| format!("timeseries line {}: {e}", n + 2))?;
+        if v.len() != 41 {
+            return Err(format!("timeseries line {}: {} values, the header names 41", n + 2, v.len()));
+        }
+        let sym = |k: usize| [[v[k], v[k + 3], v[k + 4]], [v[k + 3], v[k + 1], v[k + 5]], [v[k + 4], v[k + 5], v[k + 2]]];
+        let leg = match rows.last() {
+            Some(p) if p.direction != v[31] => p.leg + 1,
+            Some(p) => p.leg,
+            None => 0,
+        };
+        rows.push(Row {
+            step: v[0] as u64,
+            time: v[1],
+            strain: v[2],
+            gap: v[3],
+            solid_fraction: v[4],
+            inertial_number: v[5],
+            mu_eff: v[6],
+            coordination: v[7],
+            kinetic_energy: v[8],
+            max_overlap: v[9],
+            a: sym(10),
+            zeta: v[16],
+            zeta1: v[17],
+            alpha_deg: v[18],
+            a_all: sym(19),
+            zeta_all: v[25],
+            alpha_all_deg: v[26],
+            normal_stress: v[27],
+            shear_stress: v[28],
+            gamma_dot: v[29],
+            core_shear_rate: v[30],
+            direction: v[31],
+            core_grains: v[32] as usize,
+            leg,
+            model_a: sym(33),
+            model_zeta: v[39],
+            model_alpha_deg: v[40],
+        });
+    }
+    Ok(rows)
+}
+
 /// Averaged v_x(z) of one window.
 #[derive(Clone, Debug)]
 pub struct Profile {
@@ -265,6 +317,16 @@ impl Observer {
             model_zeta: 0.0,
             model_alpha_deg: 0.0,
         }
+    }
+
+    /// The observation row of a state whose wall forces come from elsewhere (a LIGGGHTS run read
+    /// back into `sim`, see `liggghts::shear_box`): `f_top`, `f_bottom` are the walls' contact
+    /// forces averaged over the steps since the last row (N). The rest is [`Observer::row`].
+    pub fn row_with_wall_forces(&mut self, sim: &Simulation, f_top: DVec3, f_bottom: DVec3, strain: f64, direction: f64, leg: usize) -> Row {
+        self.f_top = f_top;
+        self.f_bottom = f_bottom;
+        self.n_acc = 1;
+        self.row(sim, strain, direction, leg)
     }
 
     /// Add this observation to the profile window; write and keep it when the window is full.

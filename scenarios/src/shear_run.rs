@@ -187,7 +187,7 @@ pub struct Settle {
 /// Walls at rest in x until the wall normal stress, averaged over 200 steps, is within 2% of P
 /// (at most 0.05 s of simulated time): the walls start just off the packing and must first take
 /// up the load, so no observation sees an unloaded wall.
-fn settle_walls(sim: &mut granalign_engine::Simulation, observer: &mut Observer, spec: &crate::shear::ShearSpec) -> Result<Settle, SceneError> {
+pub fn settle_walls(sim: &mut granalign_engine::Simulation, observer: &mut Observer, spec: &crate::shear::ShearSpec) -> Result<Settle, SceneError> {
     let start = sim.step;
     let t_end = sim.time + 0.05;
     let mut sigma = 0.0;
