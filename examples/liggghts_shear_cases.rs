@@ -43,7 +43,7 @@ fn main() {
             state.template.inertia = [5.7233781934005705e-12, 6.2122339020499139e-11, 6.2122339020499139e-11];
             std::fs::write(dir.join("state.json"), serde_json::to_string_pretty(&state).unwrap()).unwrap();
             let legs = [Leg { steps: granalign::scenarios::liggghts::shear_box::SHEAR_BOX_STEPS, vx: [state.walls[0].v[0], state.walls[1].v[0]] }];
-            let (deck, tplf) = deck_text(&state, &legs, &DeckOutput { thermo_every: 1, body_every: 1, atom_every: 1 }, "granalign case (e) shear_box: 48 r_g = 0.6 rods between two load-controlled sphere walls, sheared").unwrap();
+            let (deck, tplf) = deck_text(&state, &legs, &DeckOutput { thermo_every: 1, body_every: 1, atom_every: 1, wall_avg_every: 0 }, "granalign case (e) shear_box: 48 r_g = 0.6 rods between two load-controlled sphere walls, sheared").unwrap();
             std::fs::write(dir.join("in.deck"), deck).unwrap();
             std::fs::write(dir.join("rod.multisphere"), tplf).unwrap();
             eprintln!("mass {:e} inertia {:?}", tpl.mass, tpl.principal_moments);
@@ -107,10 +107,69 @@ fn main() {
                 sim.step().unwrap();
             }
         }
+        "f-state" => {
+            // f-state DIR [SEED]
+            let mut scene = scene.clone();
+            if let Some(seed) = args.get(3) {
+                scene.shear.as_mut().unwrap().seed = seed.parse().unwrap();
+            }
+            let (state, sim) = granalign::scenarios::liggghts::shear_box::prepared_start(&scene).unwrap();
+            eprintln!("prepared start at step {}: {} bodies, {} wall spheres, dt {:e}", sim.step, state.bodies.len(), state.n_wall(), state.dt);
+            std::fs::write(dir.join("state.json"), serde_json::to_string_pretty(&state).unwrap()).unwrap();
+        }
+        "f-deck" => {
+            let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
+            let legs = quick_rods_legs(&scene, &args);
+            let (deck, tplf) = deck_text(&state, &legs, &granalign::scenarios::liggghts::shear_box::QUICK_RODS_OUTPUT, granalign::scenarios::liggghts::shear_box::QUICK_RODS_TITLE).unwrap();
+            std::fs::write(dir.join("in.deck"), deck).unwrap();
+            std::fs::write(dir.join("rod.multisphere"), tplf).unwrap();
+        }
+        "f-process" => {
+            // f-process DIR RUN_DIR N1 N2: LIGGGHTS's output in RUN_DIR through granalign's rows and legs.
+            let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
+            let run = PathBuf::from(&args[3]);
+            let legs = quick_rods_legs(&scene, &args[1..].to_vec());
+            let (rows, legs) = granalign::scenarios::liggghts::shear_box::liggghts_shear_rows(&scene, &state, &run, &legs).unwrap();
+            let mut ts = Vec::new();
+            use std::io::Write;
+            writeln!(ts, "{}", granalign::scenarios::observe_shear::TIMESERIES_HEADER).unwrap();
+            for r in &rows {
+                r.write(&mut ts).unwrap();
+            }
+            std::fs::write(dir.join("liggghts_timeseries.csv"), ts).unwrap();
+            std::fs::write(dir.join("liggghts_summary.json"), serde_json::to_string_pretty(&serde_json::json!({ "legs": legs })).unwrap()).unwrap();
+            eprintln!("{} rows; legs steady: {:?}", rows.len(), legs.iter().map(|l| (l.steady, l.steady_from_strain)).collect::<Vec<_>>());
+        }
+        "f-seeds" => {
+            // f-seeds DIR g:SEED:SUMMARY ... l:SEED:SUMMARY ...: seeds.json from the runs' summaries
+            // (granalign's summary.json; LIGGGHTS's liggghts_summary.json from f-process).
+            use granalign::scenarios::liggghts::shear_box::{RunSpread, SeedSpread};
+            let pick = |e: &str| -> RunSpread {
+                let (seeds, texts): (Vec<u64>, Vec<String>) = args[3..].iter().filter_map(|a| a.strip_prefix(e)).map(|a| {
+                    let (s, p) = a.split_once(':').unwrap();
+                    (s.parse::<u64>().unwrap(), std::fs::read_to_string(p).unwrap())
+                }).unzip();
+                RunSpread::from_summaries(&seeds, &texts).unwrap()
+            };
+            let spread = SeedSpread { granalign: pick("g:"), liggghts: pick("l:") };
+            std::fs::write(dir.join("seeds.json"), serde_json::to_string_pretty(&spread).unwrap()).unwrap();
+        }
+        "f-rows" => {
+            // f-rows: the committed comparison (granalign_timeseries.csv, liggghts_timeseries.csv)
+            let rows = granalign::scenarios::liggghts::shear_box::case_f_rows(&val, false, false).unwrap();
+            print!("{}", granalign::scenarios::validate::format_table(&rows));
+        }
         "e-rows" => {
             let (rows, _) = granalign::scenarios::liggghts::shear_box::case_e_rows(&dir).unwrap();
             print!("{}", granalign::scenarios::validate::format_table(&rows));
         }
         _ => panic!("unknown case {which}"),
     }
+}
+
+/// The legs of case (f): steps of each leg (args[3], args[4]: from granalign's run of the same scene).
+fn quick_rods_legs(scene: &Scene, args: &[String]) -> Vec<Leg> {
+    let n1: u64 = args[3].parse().unwrap();
+    let n2: u64 = args[4].parse().unwrap();
+    granalign::scenarios::liggghts::shear_box::quick_rods_legs(scene, [n1, n2])
 }

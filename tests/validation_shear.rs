@@ -62,10 +62,85 @@ fn shear_box_deck_is_the_committed_one() {
     let d = dir();
     let state: BoxState = serde_json::from_str(&std::fs::read_to_string(d.join("state.json")).unwrap()).unwrap();
     let legs = [Leg { steps: SHEAR_BOX_STEPS, vx: [state.walls[0].v[0], state.walls[1].v[0]] }];
-    let (deck, tpl) = deck_text(&state, &legs, &DeckOutput { thermo_every: 1, body_every: 1, atom_every: 1 }, "granalign case (e) shear_box: 48 r_g = 0.6 rods between two load-controlled sphere walls, sheared").unwrap();
+    let (deck, tpl) = deck_text(&state, &legs, &DeckOutput { thermo_every: 1, body_every: 1, atom_every: 1, wall_avg_every: 0 }, "granalign case (e) shear_box: 48 r_g = 0.6 rods between two load-controlled sphere walls, sheared").unwrap();
     assert_eq!(deck, std::fs::read_to_string(d.join("in.deck")).unwrap());
     assert_eq!(tpl, std::fs::read_to_string(d.join("rod.multisphere")).unwrap());
     for key in ["fix             ms all multisphere allow_group_and_set yes", "move linear -2e-1 0e0 NULL", "aveforce NULL NULL", "neigh_modify    exclude group walls walls", "thermo_modify   norm no format float %.17g"] {
         assert!(deck.contains(key), "deck lacks {key}");
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case (f) `quick_rods`: validation/cases/quick_rods_liggghts.toml (the quick rod preset with
+// LIGGGHTS's law) in granalign and in LIGGGHTS from granalign's prepared start
+// (validation/liggghts/quick_rods), LIGGGHTS's output read back through granalign's observer and
+// steady-state code; per leg A (6), zeta, alpha, mu_eff, solid fraction within max(2%, 2
+// combined standard errors, 2 sqrt2 run-to-run s.d.) over a common window, and the seed
+// ensembles (granalign seeds 1-4, LIGGGHTS 1-3) within max(2%, 2 s.e. of the difference)
+// (scenarios/src/liggghts/shear_box.rs). The forward leg's alignment angle differs (documented).
+// ---------------------------------------------------------------------------------------------
+
+/// Every row passes except the documented forward-leg alignment difference
+/// (`shear_box::QUICK_RODS_KNOWN`, docs/validation.md difference 12), which must still show in
+/// the seed-ensemble rows (so a fix, or a new difference, makes this test fail and the docs get
+/// updated).
+fn assert_all_pass(rows: &[validate::Row]) {
+    use granalign::scenarios::liggghts::shear_box::is_known_difference;
+    print!("{}", validate::format_table(rows));
+    assert_eq!(rows.len(), 42, "2 legs x (window + 10 quantities) for seed 1, 2 legs x 10 seed means");
+    for r in rows.iter().filter(|r| !is_known_difference(&r.quantity)) {
+        assert!(r.pass, "{}: {} differs by {:e} (tolerance {:e}) at {}", r.name, r.quantity, r.diff, r.tol, r.at);
+    }
+    let known_failing = rows.iter().filter(|r| r.quantity.starts_with("seed mean") && is_known_difference(&r.quantity) && !r.pass).count();
+    assert_eq!(known_failing, 3, "the forward-leg alignment difference (A13, A33, alpha over the seed ensembles) changed: update docs/validation.md");
+}
+
+#[test]
+fn quick_rods_committed_runs_agree() {
+    let val = validate::validation_dir().unwrap();
+    assert_all_pass(&granalign::scenarios::liggghts::shear_box::case_f_rows(&val, false, false).unwrap());
+}
+
+/// granalign's side re-run (about 2.5 minutes on 2 cores), against the committed LIGGGHTS statistics.
+#[test]
+fn quick_rods_granalign_rerun_agrees() {
+    let val = validate::validation_dir().unwrap();
+    assert_all_pass(&granalign::scenarios::liggghts::shear_box::case_f_rows(&val, true, false).unwrap());
+}
+
+#[test]
+fn quick_rods_comparison_can_fail() {
+    use granalign::scenarios::liggghts::shear_box::quick_rods_rows;
+    use granalign::scenarios::observe_shear::read_timeseries;
+    let val = validate::validation_dir().unwrap();
+    let scene = granalign::scenarios::scene::Scene::from_file(&val.join("cases/quick_rods_liggghts.toml")).unwrap();
+    let d = val.join("liggghts/quick_rods");
+    let g = read_timeseries(&std::fs::read_to_string(d.join("granalign_timeseries.csv")).unwrap()).unwrap();
+    let l = read_timeseries(&std::fs::read_to_string(d.join("liggghts_timeseries.csv")).unwrap()).unwrap();
+    let spread: granalign::scenarios::liggghts::shear_box::SeedSpread = serde_json::from_str(&std::fs::read_to_string(d.join("seeds.json")).unwrap()).unwrap();
+    // mu_eff 15% higher in LIGGGHTS: above 2 sqrt2 run-to-run s.d. (0.05 of 0.54) and 2 s.e.
+    let mut l2 = l.clone();
+    l2.iter_mut().for_each(|r| r.mu_eff *= 1.15);
+    let rows = quick_rods_rows(&scene, &g, &l2, &spread).unwrap();
+    assert!(rows.iter().any(|r| r.quantity.ends_with("mu_eff") && !r.pass), "a 15% mu_eff shift is not detected");
+    // solid fraction 5% higher (0.027 against a tolerance of 0.021)
+    let mut l3 = l.clone();
+    l3.iter_mut().for_each(|r| r.solid_fraction *= 1.05);
+    let rows = quick_rods_rows(&scene, &g, &l3, &spread).unwrap();
+    assert!(rows.iter().any(|r| r.quantity.ends_with("solid_fraction") && !r.pass), "a 5% solid fraction shift is not detected");
+    // the unmodified data pass these rows
+    let rows = quick_rods_rows(&scene, &g, &l, &spread).unwrap();
+    assert!(rows.iter().filter(|r| r.quantity.ends_with("mu_eff") || r.quantity.ends_with("solid_fraction")).all(|r| r.pass));
+}
+
+#[test]
+fn quick_rods_deck_is_the_committed_one() {
+    use granalign::scenarios::liggghts::shear_box::{quick_rods_legs, QUICK_RODS_LEG_STEPS, QUICK_RODS_OUTPUT, QUICK_RODS_TITLE};
+    let val = validate::validation_dir().unwrap();
+    let scene = granalign::scenarios::scene::Scene::from_file(&val.join("cases/quick_rods_liggghts.toml")).unwrap();
+    let d = val.join("liggghts/quick_rods");
+    let state: BoxState = serde_json::from_str(&std::fs::read_to_string(d.join("state.json")).unwrap()).unwrap();
+    let (deck, tpl) = deck_text(&state, &quick_rods_legs(&scene, QUICK_RODS_LEG_STEPS), &QUICK_RODS_OUTPUT, QUICK_RODS_TITLE).unwrap();
+    assert_eq!(deck, std::fs::read_to_string(d.join("in.deck")).unwrap());
+    assert_eq!(tpl, std::fs::read_to_string(d.join("rod.multisphere")).unwrap());
 }

@@ -172,6 +172,9 @@ pub struct DeckOutput {
     pub body_every: u64,
     /// 0: no atom dump.
     pub atom_every: u64,
+    /// >0: `fix ave/time 1 N N` of the wall contact forces into `walls.avg` (the mean over the
+    /// N steps up to each multiple of N, as granalign's observer averages them between rows).
+    pub wall_avg_every: u64,
 }
 
 use crate::liggghts::deck::{fmt_line, next_up, num};
@@ -284,6 +287,10 @@ pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) 
     let _ = writeln!(w, "thermo_style    custom step f_awb[1] f_awb[2] f_awb[3] f_awt[1] f_awt[2] f_awt[3] c_zb c_zt c_vzb c_vzt\nthermo_modify   norm no format float %.17g\nthermo          {}", out.thermo_every);
     let cols = "c_bid c_bx[1] c_bx[2] c_bx[3] c_bv[1] c_bv[2] c_bv[3] c_bq[1] c_bq[2] c_bq[3] c_bq[4] c_bL[1] c_bL[2] c_bL[3] c_bw[1] c_bw[2] c_bw[3] c_bf[1] c_bf[2] c_bf[3] c_bt[1] c_bt[2] c_bt[3]";
     let _ = writeln!(w, "dump            db all local {} dump.bodies.liggghts {cols}\ndump_modify     db format \"{}\"", out.body_every, fmt_all(23));
+    if out.wall_avg_every > 0 {
+        let n = out.wall_avg_every;
+        let _ = writeln!(w, "fix             wavg all ave/time 1 {n} {n} f_awb[1] f_awb[2] f_awb[3] f_awt[1] f_awt[2] f_awt[3] file walls.avg");
+    }
     if out.atom_every > 0 {
         let _ = writeln!(w, "dump            da all custom {} dump.atoms.liggghts id x y z vx vy vz fx fy fz\ndump_modify     da sort id format \"%d {}\"", out.atom_every, fmt_all(9));
     }
@@ -318,7 +325,7 @@ pub struct BoxReference {
 }
 
 impl BoxReference {
-    /// The thermo table of the sheared run in `dir/log.liggghts`.
+    /// The thermo table of the sheared run in `dir/log.liggghts` (its legs' tables joined).
     pub fn read_thermo(dir: &Path) -> Result<ThermoBlock, String> {
         let log = std::fs::read_to_string(dir.join("log.liggghts")).map_err(|e| format!("{}: {e}", dir.join("log.liggghts").display()))?;
         let thermo = read_thermo_log(&log)
@@ -326,7 +333,15 @@ impl BoxReference {
             .into_iter()
             .filter(|b| b.columns.iter().any(|c| c == "awb[1]"))
             .collect::<Vec<_>>();
-        thermo.into_iter().next().ok_or_else(|| format!("{}: no thermo table with the wall forces", dir.display()))
+        // One table per `run` (one per leg): concatenated, the repeated first row of each later
+        // table (its set-up step, already the last row of the previous one) dropped.
+        let mut it = thermo.into_iter();
+        let mut first = it.next().ok_or_else(|| format!("{}: no thermo table with the wall forces", dir.display()))?;
+        for b in it {
+            let last = first.rows.last().map(|r| r[0]);
+            first.rows.extend(b.rows.into_iter().filter(|r| Some(r[0]) != last));
+        }
+        Ok(first)
     }
 
     pub fn read(dir: &Path) -> Result<Self, String> {
@@ -742,4 +757,352 @@ pub fn case_e_rows(ref_dir: &Path) -> Result<(Vec<crate::validate::Row>, StepCom
     rows.extend(wall_rigidity_rows(case, &state, &reference)?);
     rows.extend(statistics_rows(case, &state, &reference, &cmp, SHEAR_BOX_STEPS)?);
     Ok((rows, cmp))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case (f): the quick rod shear cell, statistics only
+// ---------------------------------------------------------------------------------------------
+
+/// The prepared start of a shear scene exactly as `shear_run::run_shear` shears from it:
+/// `prepare`, `add_walls`, the scene's law, `settle_walls` (same seeds, same step). Returns the
+/// state (walls at rest in x) and the granalign simulation at that point.
+pub fn prepared_start(scene: &crate::scene::Scene) -> Result<(BoxState, Simulation), SceneError> {
+    let spec = scene.shear.as_ref().ok_or_else(|| SceneError("the scene has no [shear] table".into()))?;
+    let obs = scene.observe.clone().unwrap_or_default();
+    let law = scene.law()?;
+    let rho = scene.material.density;
+    let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(e.to_string()))?;
+    let v_ref = scene.time.v_ref.unwrap_or(spec.velocity.max(0.1));
+    let choice = crate::scene::step_for_grains(&law, spec.sphere_diameter, rho, v_ref, scene.time.dt, scene.time.steps_per_contact)?;
+    let (mut sim, _) = crate::shear::prepare(spec, law, scene.rotation(), scene.neighbor.skin, &tpl, choice.dt, |_| {}).map_err(SceneError)?;
+    let (bottom, top) = crate::shear::add_walls(&mut sim, spec, rho);
+    sim.set_law(law);
+    let (l_axis, _) = tpl.extents();
+    let mut observer = crate::observe_shear::Observer::new(&sim, bottom, top, spec.core_exclusion.unwrap_or(l_axis), spec, &tpl, rho, &obs)?;
+    crate::shear_run::settle_walls(&mut sim, &mut observer, spec)?;
+    Ok((BoxState::from_sim(&sim, bottom, top, &scene.contact, rho), sim))
+}
+
+/// The rows of a LIGGGHTS run of a shear scene read back through granalign's observer: at every
+/// body frame that is a multiple of `obs.every` steps after the start, the bodies (COM, velocity,
+/// spin, quaternion) and the walls (x from fix move's x0 + v t, z shifted by the thermo's mean
+/// wall z) are put into a granalign simulation of `state` (set up, so contacts, coordination and
+/// overlaps are evaluated), and `Observer::row_with_wall_forces` builds the row with the wall
+/// forces of `walls.avg`. Strain: V/(2H) summed per row interval. Returns the rows and the leg
+/// summaries (`steady::analyse_leg`, profiles as granalign's).
+pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &Path, legs: &[Leg]) -> Result<(Vec<crate::observe_shear::Row>, Vec<crate::steady::LegSummary>), String> {
+    use crate::observe_shear::Observer;
+    let spec = scene.shear.as_ref().ok_or("no [shear] table")?;
+    let obs = scene.observe.clone().unwrap_or_default();
+    let rho = scene.material.density;
+    let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| e.to_string())?;
+    let (l_axis, _) = tpl.extents();
+    let exclusion = spec.core_exclusion.unwrap_or(l_axis);
+    let thermo = BoxReference::read_thermo(dir)?;
+    let tc = |n: &str| thermo.columns.iter().position(|c| c == n).ok_or_else(|| format!("thermo has no {n}"));
+    let (cs, czb, czt) = (tc("Step")?, tc("zb")?, tc("zt")?);
+    let zmean: BTreeMap<u64, [f64; 2]> = thermo.rows.iter().map(|r| (r[cs] as u64, [r[czb], r[czt]])).collect();
+    // walls.avg: "# ..." comment lines, then "step v1 .. v6".
+    let avg_text = std::fs::read_to_string(dir.join("walls.avg")).map_err(|e| format!("{}: {e}", dir.join("walls.avg").display()))?;
+    let mut avg: BTreeMap<u64, [f64; 6]> = BTreeMap::new();
+    for l in avg_text.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty()) {
+        let v: Vec<f64> = l.split_whitespace().map(|t| t.parse::<f64>()).collect::<Result<_, _>>().map_err(|e| format!("walls.avg: {e}: {l}"))?;
+        if v.len() != 7 {
+            return Err(format!("walls.avg: expected 7 values: {l}"));
+        }
+        avg.insert(v[0] as u64, [v[1], v[2], v[3], v[4], v[5], v[6]]);
+    }
+    let bodies = read_dump_file(&dir.join("dump.bodies.liggghts")).map_err(|e| e.to_string())?;
+    let mut base = state.clone();
+    let z0 = [0, 1].map(|k| state.walls[k].spheres.iter().map(|x| x[2]).sum::<f64>() / state.walls[k].spheres.len() as f64);
+    let lx = state.hi[0] - state.lo[0];
+    let mut sim0 = base.build().map_err(|e| e.to_string())?;
+    let mut observer = Observer::new(&sim0, 0, 1, exclusion, spec, &tpl, rho, &obs).map_err(|e| e.to_string())?;
+    let mut rows = Vec::new();
+    let mut strain = 0.0;
+    let mut step0 = 0u64;
+    let mut shift_x = [0.0f64; 2];
+    let mut sink = std::io::sink();
+    for (leg, lg) in legs.iter().enumerate() {
+        let dirn = if lg.vx[1] > 0.0 { 1.0 } else { -1.0 };
+        let mut s = step0;
+        while s < step0 + lg.steps {
+            s += obs.every;
+            let fr = bodies.iter().find(|f| f.step == s).ok_or_else(|| format!("no body frame at step {s}"))?;
+            let zm = zmean.get(&s).ok_or_else(|| format!("no thermo row at step {s}"))?;
+            let fa = avg.get(&s).ok_or_else(|| format!("no walls.avg row at step {s}"))?;
+            let c = |n: &str| fr.column_index(n).ok_or_else(|| format!("body dump has no {n}"));
+            let (ci, cx, cv, cw, cq) = (c("c_bid")?, c("c_bx[1]")?, c("c_bv[1]")?, c("c_bw[1]")?, c("c_bq[1]")?);
+            let t_leg = (s - step0) as f64 * state.dt;
+            for r in &fr.rows {
+                let k = r[ci] as usize - 1;
+                base.bodies[k] = BodyState { x: [r[cx], r[cx + 1], r[cx + 2]], v: [r[cv], r[cv + 1], r[cv + 2]], w: [r[cw], r[cw + 1], r[cw + 2]], q: [r[cq], r[cq + 1], r[cq + 2], r[cq + 3]] };
+            }
+            for k in 0..2 {
+                let dx = shift_x[k] + lg.vx[k] * t_leg;
+                base.walls[k].spheres = state.walls[k].spheres.iter().map(|x| [state.lo[0] + (x[0] + dx - state.lo[0]).rem_euclid(lx), x[1], x[2] + zm[k] - z0[k]]).collect();
+                base.walls[k].v = [lg.vx[k], 0.0, 0.0];
+            }
+            let sim = base.build().map_err(|e| e.to_string())?;
+            let gap = observer.gap(&sim);
+            strain += spec.velocity / (2.0 * gap) * obs.every as f64 * state.dt;
+            let row = observer.row_with_wall_forces(&sim, DVec3::new(fa[3], fa[4], fa[5]), DVec3::new(fa[0], fa[1], fa[2]), strain, dirn, leg);
+            observer.profile_window(&sim, strain, leg, &mut sink).map_err(|e| e.to_string())?;
+            rows.push(row);
+            sim0 = sim;
+        }
+        for k in 0..2 {
+            shift_x[k] += lg.vx[k] * lg.steps as f64 * state.dt;
+        }
+        step0 += lg.steps;
+    }
+    let _ = sim0;
+    let summaries = legs
+        .iter()
+        .enumerate()
+        .map(|(k, lg)| {
+            let leg_rows: Vec<&crate::observe_shear::Row> = rows.iter().filter(|r| r.leg == k).collect();
+            crate::steady::analyse_leg(&leg_rows, if lg.vx[1] > 0.0 { 1.0 } else { -1.0 }, &obs, &observer.profiles_of_leg(k), observer.exclusion())
+        })
+        .collect();
+    Ok((rows, summaries))
+}
+
+/// Steps of case (f)'s two legs in LIGGGHTS: granalign's run of validation/cases/quick_rods_liggghts.toml
+/// shears 1961 rows of 100 steps forward (to strain 14 by its own gap) and 1360 reversed (to 24).
+pub const QUICK_RODS_LEG_STEPS: [u64; 2] = [196100, 136000];
+
+/// The two legs of a shear scene with the given step counts (top wall +V/2, then -V/2).
+pub fn quick_rods_legs(scene: &crate::scene::Scene, steps: [u64; 2]) -> Vec<Leg> {
+    let v = 0.5 * scene.shear.as_ref().map(|s| s.velocity).unwrap_or(0.0);
+    vec![Leg { steps: steps[0], vx: [-v, v] }, Leg { steps: steps[1], vx: [v, -v] }]
+}
+
+/// The deck outputs of case (f).
+pub const QUICK_RODS_OUTPUT: DeckOutput = DeckOutput { thermo_every: 100, body_every: 100, atom_every: 0, wall_avg_every: 100 };
+pub const QUICK_RODS_TITLE: &str = "granalign case (f) quick_rods: validation/cases/quick_rods_liggghts.toml from granalign's prepared start";
+
+/// Case (f) rows. LIGGGHTS: `validation/liggghts/quick_rods/liggghts_timeseries.csv` (its run read
+/// back by [`liggghts_shear_rows`]), or, with `fresh_liggghts`, a new LIGGGHTS run of the
+/// committed deck processed the same way (about 8 minutes). granalign: with `rerun`, a new run
+/// of the scene (about 2.5 minutes), else the committed `granalign_timeseries.csv`.
+pub fn case_f_rows(val: &Path, rerun: bool, fresh_liggghts: bool) -> Result<Vec<crate::validate::Row>, String> {
+    let scene = crate::scene::Scene::from_file(&val.join("cases/quick_rods_liggghts.toml")).map_err(|e| e.to_string())?;
+    let dir = val.join("liggghts/quick_rods");
+    let read = |p: &Path| -> Result<Vec<crate::observe_shear::Row>, String> {
+        crate::observe_shear::read_timeseries(&std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?).map_err(|e| format!("{}: {e}", p.display()))
+    };
+    let l_rows = if fresh_liggghts {
+        let run = crate::validate::temp_dir("liggghts-quick_rods")?;
+        for f in ["in.deck", "rod.multisphere"] {
+            std::fs::copy(dir.join(f), run.join(f)).map_err(|e| format!("copying {f}: {e}"))?;
+        }
+        crate::validate::run_liggghts(&run)?;
+        let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+        let (rows, _) = liggghts_shear_rows(&scene, &state, &run, &quick_rods_legs(&scene, QUICK_RODS_LEG_STEPS))?;
+        let _ = std::fs::remove_dir_all(&run);
+        rows
+    } else {
+        read(&dir.join("liggghts_timeseries.csv"))?
+    };
+    let g_rows = if rerun {
+        let out = crate::validate::temp_dir("granalign-quick_rods")?;
+        crate::shear_run::run_shear(&scene, &out, true).map_err(|e| e.to_string())?;
+        let rows = read(&out.join("timeseries.csv"))?;
+        let _ = std::fs::remove_dir_all(&out);
+        rows
+    } else {
+        read(&dir.join("granalign_timeseries.csv"))?
+    };
+    let seeds: SeedSpread = serde_json::from_str(&std::fs::read_to_string(dir.join("seeds.json")).map_err(|e| format!("seeds.json: {e}"))?).map_err(|e| format!("seeds.json: {e}"))?;
+    let mut rows = quick_rods_rows(&scene, &g_rows, &l_rows, &seeds)?;
+    rows.extend(seeds.rows()?);
+    for r in rows.iter_mut().filter(|r| is_known_difference(&r.quantity)) {
+        r.at = format!("KNOWN DIFFERENCE (docs/validation.md, difference 12); {}", r.at);
+    }
+    Ok(rows)
+}
+
+/// The rows of case (f) that differ beyond their tolerance, recorded as an open engine
+/// difference (docs/validation.md, difference 12): in the forward leg LIGGGHTS's rods lie closer
+/// to the flow direction (alpha 4.6 against 6.6 degrees over 3 and 4 seeds; A13 and A33 with
+/// it), while mu_eff, solid fraction, zeta and the reversed leg agree. The tests require every
+/// other row to pass and these to be the only failures.
+pub const QUICK_RODS_KNOWN: [&str; 3] = ["leg +1: A13", "leg +1: A33", "leg +1: alpha_deg"];
+
+/// Whether a case (f) row is one of [`QUICK_RODS_KNOWN`] (the seed-1 row or the seed-mean row).
+pub fn is_known_difference(quantity: &str) -> bool {
+    QUICK_RODS_KNOWN.iter().any(|k| quantity == *k || quantity == format!("seed mean, {k}"))
+}
+
+/// Run-to-run spread of case (f)'s leg statistics in one engine: per leg and quantity, the steady
+/// means of runs of the same scene with different seeds and their sample standard deviation. The block standard errors of one run
+/// underestimate the uncertainty of its mean several-fold in this small cell: the orientational
+/// state of 250 rods in an 8d x 8d cell decorrelates only over several strain units (A12 and A23,
+/// zero by symmetry, sit at +-0.03 for whole legs, ten block s.e. away).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunSpread {
+    pub seeds: Vec<u64>,
+    /// Per leg: quantity -> each seed's steady mean.
+    pub means: Vec<BTreeMap<String, Vec<f64>>>,
+    /// Per leg: quantity -> sample standard deviation over the seeds.
+    pub sd: Vec<BTreeMap<String, f64>>,
+}
+
+impl RunSpread {
+    /// From granalign `summary.json` texts of runs with the given seeds.
+    pub fn from_summaries(seeds: &[u64], summaries: &[String]) -> Result<Self, String> {
+        let mut means: Vec<BTreeMap<String, Vec<f64>>> = Vec::new();
+        for text in summaries {
+            let v: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
+            let legs = v.get("legs").and_then(|l| l.as_array()).ok_or("summary has no legs")?;
+            for (k, l) in legs.iter().enumerate() {
+                if means.len() <= k {
+                    means.push(BTreeMap::new());
+                }
+                for q in QUICK_RODS_QUANTITIES {
+                    let m = l.get(q).and_then(|s| s.get("mean")).and_then(|m| m.as_f64()).ok_or_else(|| format!("leg {k} has no {q}"))?;
+                    means[k].entry(q.to_string()).or_default().push(m);
+                }
+            }
+        }
+        let sd = means
+            .iter()
+            .map(|m| {
+                m.iter()
+                    .map(|(q, v)| {
+                        let n = v.len() as f64;
+                        let mean = v.iter().sum::<f64>() / n;
+                        (q.clone(), (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(Self { seeds: seeds.to_vec(), means, sd })
+    }
+}
+
+/// The seed ensembles of case (f) in both engines (`validation/liggghts/quick_rods/seeds.json`):
+/// granalign runs of the scene with seeds 1..4 and LIGGGHTS runs from granalign's prepared
+/// starts of seeds 1..3, each leg's steady means (`steady::analyse_leg`, each run its own window).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SeedSpread {
+    pub granalign: RunSpread,
+    pub liggghts: RunSpread,
+}
+
+impl SeedSpread {
+    /// Pooled run-to-run standard deviation of quantity `q` in leg `k` (both engines' seeds,
+    /// each about its own engine's mean).
+    pub fn pooled_sd(&self, k: usize, q: &str) -> Result<f64, String> {
+        let mut ss = 0.0;
+        let mut dof = 0.0;
+        for e in [&self.granalign, &self.liggghts] {
+            let v = e.means.get(k).and_then(|m| m.get(q)).ok_or_else(|| format!("no seed means for leg {k}, {q}"))?;
+            let n = v.len() as f64;
+            let m = v.iter().sum::<f64>() / n;
+            ss += v.iter().map(|x| (x - m).powi(2)).sum::<f64>();
+            dof += n - 1.0;
+        }
+        Ok((ss / dof).sqrt())
+    }
+
+    /// Per leg and quantity: the seed-averaged means of both engines, within max(2% of
+    /// |LIGGGHTS|, 2 standard errors of the difference of the two ensemble means (pooled s.d.,
+    /// sqrt(1/n_g + 1/n_l))).
+    pub fn rows(&self) -> Result<Vec<crate::validate::Row>, String> {
+        let mut out = Vec::new();
+        for k in 0..self.granalign.means.len().min(self.liggghts.means.len()) {
+            let leg = if k == 0 { "+1" } else { "-1" };
+            for q in QUICK_RODS_QUANTITIES {
+                let g = &self.granalign.means[k][q];
+                let l = &self.liggghts.means[k][q];
+                let (mg, ml) = (g.iter().sum::<f64>() / g.len() as f64, l.iter().sum::<f64>() / l.len() as f64);
+                let sd = self.pooled_sd(k, q)?;
+                let se = sd * (1.0 / g.len() as f64 + 1.0 / l.len() as f64).sqrt();
+                let tol = (0.02 * ml.abs()).max(2.0 * se);
+                let diff = (mg - ml).abs();
+                out.push(crate::validate::Row {
+                    name: "quick_rods".into(),
+                    quantity: format!("seed mean, leg {leg}: {q}"),
+                    granalign: mg,
+                    liggghts: ml,
+                    diff,
+                    tol,
+                    pass: diff <= tol,
+                    at: format!("absolute; seeds {:?} / {:?}, pooled run-to-run s.d. {sd:.1e}; tol = max(2% of |liggghts|, 2 s.e. of the difference)", self.granalign.seeds, self.liggghts.seeds),
+                    scale: 1.0,
+                });
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The quantities case (f) compares per leg.
+pub const QUICK_RODS_QUANTITIES: [&str; 10] = ["A11", "A22", "A33", "A12", "A13", "A23", "zeta", "alpha_deg", "mu_eff", "solid_fraction"];
+
+/// The rows of case (f) from the two engines' timeseries rows (granalign's `timeseries.csv`,
+/// LIGGGHTS's read back by [`liggghts_shear_rows`]): per leg, each engine's steady start is
+/// found by `steady::analyse_leg`, and both are then averaged over the same window, from the
+/// later of the two starts (`analyse_leg_from`). Every quantity of [`QUICK_RODS_QUANTITIES`]
+/// must agree within max(2% of |LIGGGHTS|, 2 combined standard errors) (2 s.e.: about 95% for
+/// independent runs; the block standard errors are themselves uncertain by about
+/// 1/sqrt(2 n_blocks), 10-15% here). A row per leg states the window and passes when it holds
+/// at least 4 blocks in both engines.
+pub fn quick_rods_rows(scene: &crate::scene::Scene, g_rows: &[crate::observe_shear::Row], l_rows: &[crate::observe_shear::Row], seeds: &SeedSpread) -> Result<Vec<crate::validate::Row>, String> {
+    use crate::steady::{analyse_leg, analyse_leg_from};
+    let obs = scene.observe.clone().unwrap_or_default();
+    let legs = |rows: &[crate::observe_shear::Row]| rows.iter().map(|r| r.leg).max().map(|m| m + 1).unwrap_or(0);
+    if legs(g_rows) != legs(l_rows) || legs(g_rows) == 0 {
+        return Err(format!("granalign has {} legs, LIGGGHTS {}", legs(g_rows), legs(l_rows)));
+    }
+    let mut out = Vec::new();
+    for k in 0..legs(g_rows) {
+        let g: Vec<&crate::observe_shear::Row> = g_rows.iter().filter(|r| r.leg == k).collect();
+        let l: Vec<&crate::observe_shear::Row> = l_rows.iter().filter(|r| r.leg == k).collect();
+        let dir = g[0].direction;
+        let (ga, la) = (analyse_leg(&g, dir, &obs, &[], 0.0), analyse_leg(&l, dir, &obs, &[], 0.0));
+        let s0 = ga.steady_from_strain.max(la.steady_from_strain);
+        let (gc, lc) = (analyse_leg_from(&g, dir, &obs, &[], 0.0, Some(s0)), analyse_leg_from(&l, dir, &obs, &[], 0.0, Some(s0)));
+        let leg = if dir > 0.0 { "+1" } else { "-1" };
+        out.push(crate::validate::Row {
+            name: "quick_rods".into(),
+            quantity: format!("leg {leg}: window from strain (blocks)"),
+            granalign: gc.blocks as f64,
+            liggghts: lc.blocks as f64,
+            diff: 0.0,
+            tol: 4.0,
+            pass: gc.blocks >= 4 && lc.blocks >= 4 && l[0].direction == dir,
+            at: format!(
+                "window from strain {s0} of the leg (steady from {} in granalign{}, {} in LIGGGHTS{}); leg strain {:.2} / {:.2}",
+                ga.steady_from_strain,
+                if ga.steady { "" } else { ": not steady, half leg" },
+                la.steady_from_strain,
+                if la.steady { "" } else { ": not steady, half leg" },
+                ga.leg_strain,
+                la.leg_strain
+            ),
+            scale: 1.0,
+        });
+        for q in QUICK_RODS_QUANTITIES {
+            let (a, b) = (gc.get(q), lc.get(q));
+            let se = (a.se * a.se + b.se * b.se).sqrt();
+            let sd = seeds.pooled_sd(k, q)?;
+            let tol_abs = (0.02 * b.mean.abs()).max(2.0 * se).max(2.0 * std::f64::consts::SQRT_2 * sd);
+            let diff = (a.mean - b.mean).abs();
+            out.push(crate::validate::Row {
+                name: "quick_rods".into(),
+                quantity: format!("leg {leg}: {q}"),
+                granalign: a.mean,
+                liggghts: b.mean,
+                diff,
+                tol: tol_abs,
+                pass: diff <= tol_abs,
+                at: format!("absolute; block s.e. {:.1e} / {:.1e}, run-to-run s.d. {:.1e}; tol = max(2% of |liggghts|, 2 combined s.e., 2 sqrt2 s.d.)", a.se, b.se, sd),
+                scale: 1.0,
+            });
+        }
+    }
+    Ok(out)
 }
