@@ -34,7 +34,8 @@ use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug, Clone, Default)]
 pub struct ValidateArgs {
-    /// Only the dumps sampled every 10 steps (skip the every-step dumps).
+    /// Only the dumps sampled every 10 steps (skip the every-step dumps), and case (f) from
+    /// granalign's committed run instead of a new one.
     #[arg(long)]
     pub quick: bool,
     /// Print JSON instead of a table.
@@ -450,6 +451,10 @@ pub fn run_cases(args: &ValidateArgs) -> Result<Vec<Row>, String> {
         }
     }
     rows.extend(shear_box_rows(&val, args.liggghts)?);
+    // Case (f), statistics of the quick rod cell: without --quick granalign's side is re-run
+    // (about 2.5 minutes); --quick uses its committed timeseries; --liggghts re-runs LIGGGHTS too
+    // (about 8 minutes).
+    rows.extend(crate::liggghts::shear_box::case_f_rows(&val, !args.quick, args.liggghts)?);
     Ok(rows)
 }
 
