@@ -33,6 +33,8 @@ enum Command {
     /// The kinematic model of the orientation tensor (Eq. 3).
     #[command(subcommand)]
     Model(granalign_model::cli::ModelCommand),
+    /// Time the quick rod shear cell in granalign (and with --vs-liggghts in LIGGGHTS) at 1 and 2 threads/ranks.
+    Bench(crate::bench::BenchArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -48,6 +50,7 @@ pub fn main() -> ExitCode {
             Err(e) => Err(e),
         },
         Command::Model(cmd) => granalign_model::cli::run(&cmd).map_err(|e| e.to_string()),
+        Command::Bench(args) => crate::bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,4 +1,5 @@
 //! Scene files, presets, scenario builders and the command line.
+pub mod bench;
 pub mod cli;
 pub mod liggghts;
 pub mod observe_shear;

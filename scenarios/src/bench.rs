@@ -1,0 +1,260 @@
+//! `granalign bench [--vs-liggghts] [--quick] [--json]`: the same scene in granalign and in
+//! LIGGGHTS, from the same start, for the same steps, at 1 and 2 threads / MPI ranks.
+//!
+//! Scene: the LIGGGHTS variant of the quick rod shear cell (validation/cases/quick_rods_liggghts.toml:
+//! 250 r_g = 0.6 rods of 7 spheres between two jittered sphere walls under 900 Pa, LIGGGHTS's
+//! `hertz` law with `tangential history`, dt = 1e-5 s, skin 0.2 mm). It is prepared once
+//! (`shear::prepare`, `shear::add_walls`, the walls settled at rest for `SETTLE_STEPS`), the walls
+//! are given +-V/2 and the state is written as a [`BoxState`]; granalign builds it
+//! ([`BoxState::build`]) and LIGGGHTS runs its deck ([`shear_box::deck_text`]; for 2 ranks
+//! `processors 1 1 2`: split across the gap, since a split along x gives sub-domains narrower
+//! than a rod and LIGGGHTS then loses bodies), no tangential history in either at the start.
+//!
+//! Timing: granalign, the `steps` steps after the build (rayon pool of 1 or 2 threads); LIGGGHTS,
+//! the "Loop time" of the sheared run in its log (its set-up and the body insertion excluded).
+//! Runs alternate (granalign 1, LIGGGHTS 1, granalign 2, LIGGGHTS 2, repeated), so a change of
+//! load on the machine hits both; the ratios are of the medians. LIGGGHTS's screen output goes to
+//! /dev/null (`-screen none` makes `fix particletemplate/multisphere` crash in 3.8.0).
+use crate::liggghts::shear_box::{deck_text, BoxState, DeckOutput, Leg};
+use crate::scene::{Scene, SceneError};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+const SETTLE_STEPS: u64 = 3000;
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Also run LIGGGHTS on the same start and print the ratios.
+    #[arg(long)]
+    pub vs_liggghts: bool,
+    /// Fewer steps and one repeat (a smoke test, not a measurement).
+    #[arg(long)]
+    pub quick: bool,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Steps per run (default 4000, 500 with --quick).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Alternating repeats (default 3, 1 with --quick).
+    #[arg(long)]
+    pub repeats: Option<usize>,
+    /// The LIGGGHTS executable.
+    #[arg(long, default_value = "liggghts")]
+    pub liggghts: String,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRun {
+    pub engine: String,
+    pub threads: usize,
+    pub spheres: usize,
+    pub steps: u64,
+    pub wall_s: f64,
+    pub sphere_steps_per_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    pub scene: String,
+    pub runs: Vec<BenchRun>,
+    /// granalign / LIGGGHTS, medians of sphere-steps/s, at 1 thread vs 1 rank and 2 vs 2.
+    pub ratio_1: Option<f64>,
+    pub ratio_2: Option<f64>,
+    /// granalign 2 threads over 1 thread (medians).
+    pub speedup_2: f64,
+    /// LIGGGHTS 2 ranks over 1 rank (medians).
+    pub liggghts_speedup_2: Option<f64>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+impl BenchReport {
+    pub fn median(&self, engine: &str, threads: usize) -> Option<f64> {
+        let v: Vec<f64> = self.runs.iter().filter(|r| r.engine == engine && r.threads == threads).map(|r| r.sphere_steps_per_s).collect();
+        if v.is_empty() {
+            None
+        } else {
+            Some(median(v))
+        }
+    }
+}
+
+/// The prepared, settled start with the walls moving at +-V/2.
+pub fn start_state() -> Result<(BoxState, String), SceneError> {
+    let path = crate::validate::validation_dir().map_err(SceneError)?.join("cases/quick_rods_liggghts.toml");
+    let scene = Scene::from_file(&path)?;
+    let spec = scene.shear.clone().ok_or_else(|| SceneError("quick_rods_liggghts.toml has no [shear] table".into()))?;
+    let law = scene.law()?;
+    let rho = scene.material.density;
+    let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(e.to_string()))?;
+    let dt = scene.time.dt.ok_or_else(|| SceneError("quick_rods_liggghts.toml sets no time.dt".into()))?;
+    let (mut sim, _) = crate::shear::prepare(&spec, law, scene.rotation(), scene.neighbor.skin, &tpl, dt, |_| {}).map_err(SceneError)?;
+    let (bottom, top) = crate::shear::add_walls(&mut sim, &spec, rho);
+    sim.set_law(law);
+    sim.run(SETTLE_STEPS).map_err(|e| SceneError(format!("settling: {e}")))?;
+    let mut state = BoxState::from_sim(&sim, bottom, top, &scene.contact, rho);
+    // LIGGGHTS's z boundary is fixed (atoms beyond it are lost) and the cell dilates under shear:
+    // give the walls 5 d of room on each side (granalign's box is open in z, so nothing changes).
+    state.lo[2] -= 5.0 * spec.sphere_diameter;
+    state.hi[2] += 5.0 * spec.sphere_diameter;
+    state.walls[0].v[0] = -0.5 * spec.velocity;
+    state.walls[1].v[0] = 0.5 * spec.velocity;
+    let name = format!(
+        "validation/cases/quick_rods_liggghts.toml: {} rods of r_g = {} ({} spheres each) + {} wall spheres, walls at +-{} m/s under {} Pa, dt = {:e} s, skin {:e} m, start after {} + {SETTLE_STEPS} steps",
+        state.bodies.len(),
+        spec.shape_ratio,
+        state.template.spheres.len(),
+        state.n_wall(),
+        0.5 * spec.velocity,
+        spec.pressure,
+        state.dt,
+        state.skin,
+        sim.step - SETTLE_STEPS
+    );
+    Ok((state, name))
+}
+
+fn spheres_of(state: &BoxState) -> usize {
+    state.n_wall() + state.bodies.len() * state.template.spheres.len()
+}
+
+fn run_granalign(state: &BoxState, threads: usize, steps: u64) -> Result<BenchRun, SceneError> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SceneError(format!("thread pool: {e}")))?;
+    pool.install(|| {
+        let mut sim = state.build()?;
+        let t = Instant::now();
+        sim.run(steps).map_err(|e| SceneError(format!("granalign run: {e}")))?;
+        let wall_s = t.elapsed().as_secs_f64();
+        let spheres = sim.spheres.len();
+        Ok(BenchRun { engine: "granalign".into(), threads, spheres, steps, wall_s, sphere_steps_per_s: spheres as f64 * steps as f64 / wall_s })
+    })
+}
+
+/// The last "Loop time of T on P procs for N steps with M atoms" of a LIGGGHTS log.
+fn loop_time(log: &str) -> Option<(f64, u64, usize)> {
+    let line = log.lines().filter(|l| l.starts_with("Loop time of")).last()?;
+    let w: Vec<&str> = line.split_whitespace().collect();
+    Some((w.get(3)?.parse().ok()?, w.get(8)?.parse().ok()?, w.get(11)?.parse().ok()?))
+}
+
+fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<BenchRun, SceneError> {
+    let d = dir.join(format!("np{ranks}"));
+    let mut cmd = if ranks == 1 {
+        std::process::Command::new(exe)
+    } else {
+        let mut c = std::process::Command::new("mpirun");
+        c.args(["--allow-run-as-root", "--oversubscribe", "-np", &ranks.to_string(), exe]);
+        c
+    };
+    let out = cmd
+        .args(["-in", "in.deck", "-log", "log.liggghts"])
+        .stdout(std::process::Stdio::null())
+        .current_dir(&d)
+        .env("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
+        .output()
+        .map_err(|e| SceneError(format!("cannot run {exe}: {e} (apt-get install -y liggghts)")))?;
+    let log = std::fs::read_to_string(d.join("log.liggghts")).unwrap_or_default();
+    if !out.status.success() {
+        let tail: Vec<&str> = log.lines().rev().take(8).collect();
+        return Err(SceneError(format!("LIGGGHTS ({ranks} ranks) failed: {}\n{}", out.status, tail.into_iter().rev().collect::<Vec<_>>().join("\n"))));
+    }
+    let (wall_s, n, atoms) = loop_time(&log).ok_or_else(|| SceneError(format!("no loop time in {}", d.join("log.liggghts").display())))?;
+    if n != steps {
+        return Err(SceneError(format!("LIGGGHTS ran {n} steps, not {steps}")));
+    }
+    Ok(BenchRun { engine: "liggghts".into(), threads: ranks, spheres: atoms, steps, wall_s, sphere_steps_per_s: atoms as f64 * steps as f64 / wall_s })
+}
+
+/// Prepare the start, write the decks, run everything alternating.
+pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<BenchReport, SceneError> {
+    let steps = args.steps.unwrap_or(if args.quick { 500 } else { 4000 });
+    let repeats = args.repeats.unwrap_or(if args.quick { 1 } else { 3 }).max(1);
+    let (state, scene) = start_state()?;
+    let dir: PathBuf = std::env::temp_dir().join(format!("granalign-bench-{}", std::process::id()));
+    if args.vs_liggghts {
+        let legs = [Leg { steps, vx: [state.walls[0].v[0], state.walls[1].v[0]] }];
+        let outp = DeckOutput { thermo_every: steps, body_every: steps, atom_every: 0, wall_avg_every: 0 };
+        let (deck, tplf) = deck_text(&state, &legs, &outp, "granalign bench --vs-liggghts: the quick rod shear cell (LIGGGHTS law)")?;
+        for ranks in [1, 2] {
+            let d = dir.join(format!("np{ranks}"));
+            std::fs::create_dir_all(&d).map_err(|e| SceneError(format!("{}: {e}", d.display())))?;
+            let deck = if ranks == 1 { deck.clone() } else { deck.replace("processors      1 1 1", &format!("processors      1 1 {ranks}")) };
+            std::fs::write(d.join("in.deck"), deck).map_err(|e| SceneError(e.to_string()))?;
+            std::fs::write(d.join("rod.multisphere"), &tplf).map_err(|e| SceneError(e.to_string()))?;
+        }
+    }
+    let mut runs = Vec::new();
+    for _ in 0..repeats {
+        for threads in [1, 2] {
+            let r = run_granalign(&state, threads, steps)?;
+            if r.spheres != spheres_of(&state) {
+                return Err(SceneError(format!("granalign built {} spheres, the state has {}", r.spheres, spheres_of(&state))));
+            }
+            progress(&r);
+            runs.push(r);
+            if args.vs_liggghts {
+                let r = run_liggghts(&dir, &args.liggghts, threads, steps)?;
+                if r.spheres != spheres_of(&state) {
+                    return Err(SceneError(format!("LIGGGHTS ran {} atoms, the state has {} spheres", r.spheres, spheres_of(&state))));
+                }
+                progress(&r);
+                runs.push(r);
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut rep = BenchReport { scene, runs, ratio_1: None, ratio_2: None, speedup_2: f64::NAN, liggghts_speedup_2: None };
+    let g1 = rep.median("granalign", 1).unwrap_or(f64::NAN);
+    let g2 = rep.median("granalign", 2).unwrap_or(f64::NAN);
+    rep.speedup_2 = g2 / g1;
+    if let (Some(l1), Some(l2)) = (rep.median("liggghts", 1), rep.median("liggghts", 2)) {
+        rep.ratio_1 = Some(g1 / l1);
+        rep.ratio_2 = Some(g2 / l2);
+        rep.liggghts_speedup_2 = Some(l2 / l1);
+    }
+    Ok(rep)
+}
+
+/// The `bench` subcommand.
+pub fn run(args: &BenchArgs) -> Result<(), String> {
+    let json = args.json;
+    let rep = measure(args, |r| {
+        if !json {
+            eprintln!("granalign bench: {:<9} {} thread(s): {:.3} s, {:.3e} sphere-steps/s", r.engine, r.threads, r.wall_s, r.sphere_steps_per_s);
+        }
+    })
+    .map_err(|e| e.to_string())?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?);
+        return Ok(());
+    }
+    println!("scene: {}", rep.scene);
+    println!("{:<10} {:>7} {:>8} {:>6} {:>10} {:>16}", "engine", "threads", "spheres", "steps", "wall_s", "sphere-steps/s");
+    for r in &rep.runs {
+        println!("{:<10} {:>7} {:>8} {:>6} {:>10.3} {:>16.3e}", r.engine, r.threads, r.spheres, r.steps, r.wall_s, r.sphere_steps_per_s);
+    }
+    for t in [1, 2] {
+        let g = rep.median("granalign", t).unwrap_or(f64::NAN);
+        match rep.median("liggghts", t) {
+            Some(l) => println!("median at {t}: granalign {g:.3e}, LIGGGHTS {l:.3e} sphere-steps/s: ratio {:.2}", g / l),
+            None => println!("median at {t}: granalign {g:.3e} sphere-steps/s"),
+        }
+    }
+    println!("granalign speed-up 1 -> 2 threads: {:.2}", rep.speedup_2);
+    if let Some(s) = rep.liggghts_speedup_2 {
+        println!("LIGGGHTS speed-up 1 -> 2 ranks: {s:.2}");
+    }
+    Ok(())
+}
