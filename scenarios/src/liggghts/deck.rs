@@ -46,6 +46,29 @@ pub(crate) fn num(x: f64) -> String {
 }
 
 /// The next double above x (x finite).
+/// One body inserted exactly: a one-ulp region at its centre of mass `x` (a lower bound of zero
+/// gets an upper bound of 1e-99) and an `insert/pack` of one particle of distribution `template`
+/// with velocity `v`, spin `omega` and orientation `q` = [w, x, y, z].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn exact_insertion(out: &mut String, k: usize, template: &str, seed: u64, x: [f64; 3], v: [f64; 3], omega: [f64; 3], q: [f64; 4]) {
+    let iv: Vec<String> = x.iter().map(|a| format!("{} {}", num(*a), num(if a.abs() < 1e-80 { a + 1e-99 } else { next_up(*a) }))).collect();
+    let _ = writeln!(out, "region          rb{k} block {} units box volume_limit 1e-300", iv.join(" "));
+    let _ = writeln!(
+        out,
+        "fix             ins{k} all insert/pack seed {seed} distributiontemplate {template} insert_every once overlapcheck no vel constant {} {} {} omega constant {} {} {} orientation constant {} {} {} {} region rb{k} particles_in_region 1 ntry_mc 1000",
+        num(v[0]),
+        num(v[1]),
+        num(v[2]),
+        num(omega[0]),
+        num(omega[1]),
+        num(omega[2]),
+        num(q[0]),
+        num(q[1]),
+        num(q[2]),
+        num(q[3])
+    );
+}
+
 pub(crate) fn next_up(x: f64) -> f64 {
     if x == 0.0 {
         return f64::from_bits(1);
@@ -266,27 +289,7 @@ pub fn deck_text(scene: &Scene) -> Result<DeckText, SceneError> {
             let k = used.iter().position(|n| Some(*n) == p.template.as_deref()).unwrap();
             let x = bodies.x[b];
             let q = bodies.q[b];
-            let mut iv = Vec::new();
-            for a in x.to_array() {
-                let hi = if a.abs() < 1e-80 { a + 1e-99 } else { next_up(a) };
-                iv.push(format!("{} {}", num(a), num(hi)));
-            }
-            let _ = writeln!(d, "region          rb{b} block {} units box volume_limit 1e-300", iv.join(" "));
-            let _ = writeln!(
-                d,
-                "fix             ins{b} all insert/pack seed {} distributiontemplate pdd{k} insert_every once overlapcheck no &\n                vel constant {} {} {} omega constant {} {} {} orientation constant {} {} {} {} &\n                region rb{b} particles_in_region 1 ntry_mc 1000",
-                seeds.next().unwrap(),
-                num(p.v[0]),
-                num(p.v[1]),
-                num(p.v[2]),
-                num(p.w[0]),
-                num(p.w[1]),
-                num(p.w[2]),
-                num(q.w),
-                num(q.x),
-                num(q.y),
-                num(q.z)
-            );
+            exact_insertion(&mut d, b, &format!("pdd{k}"), seeds.next().unwrap(), x.to_array(), p.v, p.w, [q.w, q.x, q.y, q.z]);
         }
         let _ = writeln!(d, "\nthermo_style    custom step atoms\nthermo          1000\nthermo_modify   norm no");
         let _ = writeln!(d, "# insertion run: bodies are created in step 1 (after that step's drift), then the clock is reset");

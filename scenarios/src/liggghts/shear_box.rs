@@ -177,7 +177,7 @@ pub struct DeckOutput {
     pub wall_avg_every: u64,
 }
 
-use crate::liggghts::deck::{fmt_line, next_up, num};
+use crate::liggghts::deck::{exact_insertion, fmt_line, num};
 
 fn fmt_all(n: usize) -> String {
     fmt_line(0, n)
@@ -246,23 +246,7 @@ pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) 
         }
     };
     for (k, b) in state.bodies.iter().enumerate() {
-        let iv: Vec<String> = b.x.iter().map(|a| format!("{} {}", num(*a), num(if a.abs() < 1e-80 { a + 1e-99 } else { next_up(*a) }))).collect();
-        let _ = writeln!(w, "region          rb{k} block {} units box volume_limit 1e-300", iv.join(" "));
-        let _ = writeln!(
-            w,
-            "fix             ins{k} all insert/pack seed {} distributiontemplate pdd insert_every once overlapcheck no vel constant {} {} {} omega constant {} {} {} orientation constant {} {} {} {} region rb{k} particles_in_region 1 ntry_mc 1000",
-            next_prime(),
-            num(b.v[0]),
-            num(b.v[1]),
-            num(b.v[2]),
-            num(b.w[0]),
-            num(b.w[1]),
-            num(b.w[2]),
-            num(b.q[0]),
-            num(b.q[1]),
-            num(b.q[2]),
-            num(b.q[3])
-        );
+        exact_insertion(w, k, "pdd", next_prime(), b.x, b.v, b.w, b.q);
     }
     let _ = writeln!(w, "\nthermo_style    custom step atoms\nthermo          1\nthermo_modify   norm no");
     let _ = writeln!(w, "# insertion run with every pair excluded: the bodies appear in step 1 after its drift and nothing acts on them");
