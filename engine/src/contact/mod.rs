@@ -105,8 +105,8 @@ impl LawSpec {
     }
 }
 
-/// Per-pair results of one force evaluation, aligned with the neighbour list's pairs.
-/// Only pairs with `delta > 0` are written: `f` and `tor` of a pair that is apart are stale.
+/// Per-pair results of one force evaluation, aligned with the neighbour list's pairs (zeros for
+/// pairs that are apart).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct PairForces {
     /// Force on sphere i (N); sphere j gets the opposite.
@@ -177,6 +177,8 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
                         if T::HAS_HISTORY {
                             xi[k] = DVec3::ZERO;
                         }
+                        f[k] = DVec3::ZERO;
+                        tq[k] = DVec3::ZERO;
                         dl[k] = 0.0;
                         continue;
                     }
@@ -209,20 +211,17 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
 }
 
 /// Sum the pair results into per-sphere forces and torques, each sphere in a fixed order (its
-/// incident pairs as listed), so the result does not depend on the thread count. Pairs that
-/// are apart are skipped; the torque on sphere s from pair p is -c_s (e_n x F_t) with
-/// c_s = r_s - delta_p/2, the lever arm of the kernel.
+/// incident pairs as listed), so the result does not depend on the thread count. The torque on
+/// sphere s from pair p is -c_s (e_n x F_t) with c_s = r_s - delta_p/2, the lever arm of the kernel.
 pub fn gather(list: &NeighborList, pf: &PairForces, radius: &[f64], f: &mut [DVec3], t: &mut [DVec3]) {
     f.par_iter_mut().zip(t.par_iter_mut()).enumerate().for_each(|(s, (fs, ts))| {
         let mut fa = DVec3::ZERO;
         let mut ta = DVec3::ZERO;
         for &e in list.incident(s) {
             let p = (e >> 1) as usize;
-            let delta = pf.delta[p];
-            if delta <= 0.0 {
-                continue;
-            }
-            let c = radius[s] - 0.5 * delta;
+            // Pairs that are apart hold zeros: adding them keeps the loop free of
+            // data-dependent branches.
+            let c = radius[s] - 0.5 * pf.delta[p];
             if e & 1 == 0 {
                 fa += pf.f[p];
             } else {
