@@ -118,6 +118,16 @@ fn quick_discs_shear_reverse_and_realign_clockwise() {
     // For discs k is the normal, a1 sits near -70 degrees; reversal mirrors it to about +70.
     let (a, b) = (s.legs[0].get("alpha_deg").mean, s.legs[1].get("alpha_deg").mean);
     assert!(a < -45.0 && b > 45.0, "disc normals should mirror: {a}, {b}");
+    // After the reversal the new steady state is the mirror image of the old one: zeta returns
+    // to its steady value and alpha changes sign, within two standard errors (the blocking-plateau
+    // ones: the 0.5-strain blocks are correlated and understate the error, see steady.rs).
+    let (l0, l1) = (&s.legs[0], &s.legs[1]);
+    assert!(l0.steady && l1.steady, "both disc legs should reach a steady state");
+    let tol = |k: &str| 2.0 * (l0.se_plateau[k].powi(2) + l1.se_plateau[k].powi(2)).sqrt();
+    let dz = (l0.get("zeta").mean - l1.get("zeta").mean).abs();
+    assert!(dz < tol("zeta"), "zeta {} vs {} after reversal (2 s.e. = {})", l0.get("zeta").mean, l1.get("zeta").mean, tol("zeta"));
+    let da = (l0.get("alpha_deg").mean + l1.get("alpha_deg").mean).abs();
+    assert!(da < tol("alpha_deg"), "alpha {} vs {} is not mirrored (2 s.e. = {})", a, b, tol("alpha_deg"));
     let (a0, end, max) = unwrapped_rotation(&rows);
     // Clockwise means alpha decreasing modulo 180: -70 -> -90 = +90 -> +70.
     assert!(end < a0 && a0 - end < 90.0, "rotation after reversal: from {a0} to {end}");

@@ -40,6 +40,10 @@ pub struct LegSummary {
     pub leg_strain: f64,
     #[serde(flatten)]
     pub stats: BTreeMap<String, Stat>,
+    /// A more honest standard error: the largest block standard error over block lengths
+    /// block_strain x 1, 2, 4, ... that still give at least six blocks (a blocking analysis,
+    /// Flyvbjerg & Petersen 1989: correlated blocks make the 1x value too small). Keys as `stats`.
+    pub se_plateau: BTreeMap<String, f64>,
     pub profile: Option<ProfileFit>,
 }
 
@@ -132,20 +136,7 @@ pub fn analyse_leg_from(rows: &[&Row], dir: f64, obs: &ObserveSpec, profiles: &[
     let bl = blocks(&after, block);
     let mut stats = BTreeMap::new();
     let names = ["A11", "A22", "A33", "A12", "A13", "A23"];
-    let block_a: Vec<[[f64; 3]; 3]> = bl
-        .iter()
-        .map(|b| {
-            let mut a = [[0.0; 3]; 3];
-            for r in b {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        a[i][j] += r.a[i][j] / b.len() as f64;
-                    }
-                }
-            }
-            a
-        })
-        .collect();
+    let block_a: Vec<[[f64; 3]; 3]> = bl.iter().map(|b| block_tensor(b)).collect();
     for (k, name) in names.iter().enumerate() {
         let v: Vec<f64> = block_a.iter().map(|a| sym6(a)[k]).collect();
         stats.insert(name.to_string(), mean_se(&v));
@@ -172,7 +163,51 @@ pub fn analyse_leg_from(rows: &[&Row], dir: f64, obs: &ObserveSpec, profiles: &[
     }
     let steady_profiles: Vec<&&Profile> = profiles.iter().filter(|p| p.strain - start >= s0).collect();
     let profile = fit_profile(&steady_profiles, exclusion);
-    LegSummary { direction: dir, steady, steady_from_strain: s0, block_strain: block, blocks: bl.len(), leg_strain, stats, profile }
+    let se_plateau = plateau_errors(&after, block);
+    LegSummary { direction: dir, steady, steady_from_strain: s0, block_strain: block, blocks: bl.len(), leg_strain, stats, se_plateau, profile }
+}
+
+/// Mean A of a block of rows.
+fn block_tensor(b: &[&Row]) -> [[f64; 3]; 3] {
+    let mut a = [[0.0; 3]; 3];
+    for r in b {
+        for i in 0..3 {
+            for j in 0..3 {
+                a[i][j] += r.a[i][j] / b.len() as f64;
+            }
+        }
+    }
+    a
+}
+
+/// The blocking-plateau standard errors of [`LegSummary::se_plateau`].
+fn plateau_errors(rows: &[&Row], base: f64) -> BTreeMap<String, f64> {
+    let names = ["A11", "A22", "A33", "A12", "A13", "A23"];
+    let mut out: BTreeMap<String, f64> = BTreeMap::new();
+    let mut len = base;
+    loop {
+        let bl = blocks(rows, len);
+        if bl.len() < 6 {
+            break;
+        }
+        let tens: Vec<[[f64; 3]; 3]> = bl.iter().map(|b| block_tensor(b)).collect();
+        let inv: Vec<model::Invariants> = tens.iter().map(|a| model::invariants(&model::Tensor(*a))).collect();
+        let mut put = |k: &str, v: Vec<f64>| {
+            let se = mean_se(&v).se;
+            let e = out.entry(k.to_string()).or_insert(0.0);
+            *e = e.max(se);
+        };
+        for (k, n) in names.iter().enumerate() {
+            put(n, tens.iter().map(|a| sym6(a)[k]).collect());
+        }
+        put("zeta", inv.iter().map(|i| i.zeta).collect());
+        put("alpha_deg", inv.iter().map(|i| i.alpha_deg).collect());
+        put("mu_eff", block_means(&bl, |r| r.mu_eff));
+        put("normal_stress", block_means(&bl, |r| r.normal_stress));
+        put("solid_fraction", block_means(&bl, |r| r.solid_fraction));
+        len *= 2.0;
+    }
+    out
 }
 
 /// Average the windows layer by layer and fit a line over the core layers.
