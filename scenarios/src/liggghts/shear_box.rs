@@ -444,27 +444,20 @@ pub fn compare_steps(case: &str, state: &BoxState, reference: &BoxReference, ste
     let z_scale = max_abs(th.rows.iter().flat_map(|r| [r[czb], r[czt]]));
     let vz_scale = max_abs(th.rows.iter().flat_map(|r| [r[cvb], r[cvt]]));
     let bcol = |fr: &DumpFrame, n: &str| fr.column_index(n).ok_or_else(|| format!("body dump has no column {n}"));
-    let bscale = |n: &str| -> Result<f64, String> {
-        let mut m = 0.0f64;
-        for fr in reference.bodies.values() {
-            let i = bcol(fr, n)?;
-            for r in &fr.rows {
-                m = m.max(DVec3::new(r[i], r[i + 1], r[i + 2]).length());
-            }
-        }
-        Ok(m)
-    };
     let acol = |fr: &DumpFrame, n: &str| fr.column_index(n).ok_or_else(|| format!("atom dump has no column {n}"));
-    let ascale = |n: &str| -> Result<f64, String> {
+    // Largest length of the 3-vector starting at column `n` over every frame of a dump.
+    let vec_scale = |frames: &BTreeMap<u64, DumpFrame>, n: &str, col: &dyn Fn(&DumpFrame, &str) -> Result<usize, String>| -> Result<f64, String> {
         let mut m = 0.0f64;
-        for fr in reference.atoms.values() {
-            let i = acol(fr, n)?;
+        for fr in frames.values() {
+            let i = col(fr, n)?;
             for r in &fr.rows {
                 m = m.max(DVec3::new(r[i], r[i + 1], r[i + 2]).length());
             }
         }
         Ok(m)
     };
+    let bscale = |n: &str| vec_scale(&reference.bodies, n, &bcol);
+    let ascale = |n: &str| vec_scale(&reference.atoms, n, &acol);
     let mut w_f = Worst::new("wall contact force", f_scale);
     let mut w_z = Worst::new("wall mean z", z_scale);
     let mut w_vz = Worst::new("wall v_z", vz_scale);
