@@ -57,10 +57,25 @@ fn main() {
             print!("{}", granalign::scenarios::validate::format_table(&c.rows));
             println!("horizon {}", c.horizon);
             for (s, d) in &c.per_step {
-                if s % 50 == 0 || *s < 20 {
+                if s % 250 == 0 || *s < 5 {
                     println!("{s} {d:.3e}");
                 }
             }
+        }
+        "f-step" => {
+            // f-step DIR STEPS: case (f)'s committed start sheared for STEPS steps with every-step
+            // thermo and body output, as case (e) (run LIGGGHTS in DIR, then e-probe DIR STEPS).
+            let fdir = val.join("liggghts/quick_rods");
+            let mut state: BoxState = serde_json::from_str(&std::fs::read_to_string(fdir.join("state.json")).unwrap()).unwrap();
+            let steps: u64 = args[3].parse().unwrap();
+            let v = 0.5 * scene.shear.as_ref().unwrap().velocity;
+            state.walls[0].v[0] = -v;
+            state.walls[1].v[0] = v;
+            let legs = [Leg { steps, vx: [-v, v] }];
+            let (deck, tplf) = deck_text(&state, &legs, &DeckOutput { thermo_every: 1, body_every: 1, atom_every: 0, wall_avg_every: 0 }, "case (f) start, per-step probe").unwrap();
+            std::fs::write(dir.join("state.json"), serde_json::to_string_pretty(&state).unwrap()).unwrap();
+            std::fs::write(dir.join("in.deck"), deck).unwrap();
+            std::fs::write(dir.join("rod.multisphere"), tplf).unwrap();
         }
         "e-pairs" => {
             let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
@@ -78,6 +93,55 @@ fn main() {
                     }
                 }
                 sim.step().unwrap();
+            }
+        }
+        "e-step" => {
+            // e-step DIR STEP ATOM_I ATOM_J: body force differences at STEP and the pair's force, with
+            // LIGGGHTS's implied pair force (granalign's plus the body-force difference of i's body).
+            use granalign::scenarios::liggghts::shear_box::BoxReference;
+            let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
+            let r = BoxReference::read(&dir).unwrap();
+            let mut sim = state.build().unwrap();
+            let s: u64 = args[3].parse().unwrap();
+            let (ai, aj): (u32, u32) = (args[4].parse::<u32>().unwrap() - 1, args[5].parse::<u32>().unwrap() - 1);
+            while sim.step < s {
+                sim.step().unwrap();
+            }
+            let fr = &r.bodies[&s];
+            let c = |n: &str| fr.column_index(n).unwrap();
+            let (cid, cf) = (c("c_bid"), c("c_bf[1]"));
+            let mut lf = std::collections::HashMap::new();
+            for row in &fr.rows {
+                lf.insert(row[cid] as usize - 1, DVec3::new(row[cf], row[cf + 1], row[cf + 2]));
+            }
+            let l = sim.domain.length();
+            for p in 0..sim.list.i.len() {
+                let (i, j) = (sim.list.i[p], sim.list.j[p]);
+                if (i, j) == (ai, aj) || (i, j) == (aj, ai) {
+                    let sh = sim.list.shift[p];
+                    let d = sim.spheres.x[i as usize] - sim.spheres.x[j as usize] - DVec3::new(l.x * sh[0] as f64, l.y * sh[1] as f64, 0.0);
+                    let n = d.normalize();
+                    let f = sim.pair.f[p];
+                    let fnv = f.dot(n) * n;
+                    let ft = f - fnv;
+                    let bi = sim.spheres.body[i as usize] as usize;
+                    let bj = sim.spheres.body[j as usize] as usize;
+                    let dfi = lf[&bi] - sim.bodies.f[bi];
+                    let dfj = lf[&bj] - sim.bodies.f[bj];
+                    println!("pair {} {} bodies {} {} delta {:e} shift {:?}", i + 1, j + 1, bi + 1, bj + 1, sim.pair.delta[p], sh);
+                    println!("granalign pair f {f:?} |fn| {:e} |ft| {:e}", fnv.length(), ft.length());
+                    println!("body {} dF (L - g) {dfi:?}; body {} dF {dfj:?}", bi + 1, bj + 1);
+                    let fl = f + dfi;
+                    let fln = fl.dot(n) * n;
+                    let flt = fl - fln;
+                    println!("implied LIGGGHTS pair f {fl:?} |fn| {:e} |ft| {:e} angle(ft) {:e} rad", fln.length(), flt.length(), (ft.dot(flt) / (ft.length() * flt.length())).min(1.0).acos());
+                    println!("vt dir check: xi {:?}", sim.list.xi[p]);
+                }
+            }
+            let mut worst: Vec<(f64, usize)> = (0..sim.bodies.len()).map(|b| ((lf[&b] - sim.bodies.f[b]).length(), b)).collect();
+            worst.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap());
+            for (d, b) in worst.iter().take(4) {
+                println!("body {} |dF| {d:e} |F| {:e}", b + 1, lf[b].length());
             }
         }
         "e-onsets" => {
@@ -99,7 +163,7 @@ fn main() {
                             let n = (d - DVec3::new(sim.domain.length().x * sim.list.shift[p][0] as f64, sim.domain.length().y * sim.list.shift[p][1] as f64, 0.0)).normalize();
                             let fn_ = f.dot(n);
                             let ft = (f - fn_ * n).length();
-                            println!("step {} new contact {} {} delta {:.3e} |Ft|/(mu Fn) = {:.6}", sim.step, i + 1, j + 1, sim.pair.delta[p], ft / (0.5 * fn_.abs()));
+                            println!("step {} new contact {} {} delta {:.3e} |Ft|/(mu Fn) = {:.6} shift {:?}", sim.step, i + 1, j + 1, sim.pair.delta[p], ft / (0.5 * fn_.abs()), sim.list.shift[p]);
                         }
                     }
                 }

@@ -3,10 +3,12 @@
 //! P = 900 Pa with LIGGGHTS's `model hertz tangential history`, from the same committed state
 //! in both engines (validation/liggghts/shear_box: state.json, in.deck, LIGGGHTS 3.8.0 outputs).
 //! The comparison is `granalign validate`'s (scenarios/src/liggghts/shear_box.rs):
-//! * every compared value within `validate::TOLERANCE` = 1e-6 of its scale at every step up to
-//!   the agreement horizon `SHEAR_BOX_HORIZON` = 17, which the test requires (measured 17: steps
-//!   0..17 agree to 1.5e-13, then the first new contact that starts at the Coulomb cap differs,
-//!   docs/validation.md);
+//! * every compared value within `validate::TOLERANCE` = 1e-6 of its scale at every step of the
+//!   4000 (`SHEAR_BOX_HORIZON` = `SHEAR_BOX_STEPS`; measured 1.5e-13 to step 100, 3.7e-8 at 4000,
+//!   round-off amplified by the flow's chaos). This needs LIGGGHTS's stretch lifetime (kept after
+//!   separation until the next list rebuild, docs/validation.md difference 11): with the stretch
+//!   reset at separation (`tangential = "project-reset"`) the run parts at step 18, which the
+//!   negative controls check;
 //! * LIGGGHTS's walls stay rigid (every wall sphere the same v_z and z shift, to 1e-12);
 //! * mean wall normal and shear stress, mu_eff and mean kinetic energy over the 4000 steps
 //!   within 2 combined standard errors of 8 block means (95% for independent runs).
@@ -27,9 +29,9 @@ fn shear_box_agrees_step_by_step_then_statistically() {
         assert!(r.pass, "shear_box: {} differs by {:e} (tolerance {:e}) at {}", r.quantity, r.diff, r.tol, r.at);
     }
     assert!(cmp.horizon >= SHEAR_BOX_HORIZON, "horizon {} below {SHEAR_BOX_HORIZON}", cmp.horizon);
-    // The comparison can fail: by the end the two trajectories differ by far more than 1e-6
-    // (chaos amplifies the step-18 difference), so the horizon is finite.
-    assert!(cmp.horizon < SHEAR_BOX_STEPS, "no divergence found: the per-step comparison is not looking");
+    // Round-off grows through the flow's chaos (measured 1e-13 early, 4e-8 at the end): a per-step
+    // difference of exactly zero everywhere would mean the comparison is not looking.
+    assert!(cmp.per_step.iter().any(|(_, d)| *d > 1e-12), "no difference at all: the per-step comparison is not looking");
 }
 
 #[test]
@@ -37,10 +39,21 @@ fn shear_box_negative_controls_fail() {
     let d = dir();
     let reference = BoxReference::read(&d).unwrap();
     let base: BoxState = serde_json::from_str(&std::fs::read_to_string(d.join("state.json")).unwrap()).unwrap();
+    // Each change must break the 1e-6 agreement within the first 20 steps.
+    const STEPS: u64 = 20;
     let fails = |s: &BoxState, what: &str| {
-        let c = compare_steps("shear_box", s, &reference, SHEAR_BOX_HORIZON, SHEAR_BOX_HORIZON, validate::TOLERANCE).unwrap();
-        assert!(c.rows.iter().any(|r| !r.pass), "{what} not detected within {SHEAR_BOX_HORIZON} steps");
+        let c = compare_steps("shear_box", s, &reference, STEPS, STEPS, validate::TOLERANCE).unwrap();
+        assert!(c.rows.iter().any(|r| !r.pass), "{what} not detected within {STEPS} steps");
+        c.horizon
     };
+    // The unchanged state passes these 20 steps (so the failures below are the changes').
+    let c = compare_steps("shear_box", &base, &reference, STEPS, STEPS, validate::TOLERANCE).unwrap();
+    assert!(c.rows.iter().all(|r| r.pass), "the committed state fails within {STEPS} steps");
+    // LIGGGHTS's stretch lifetime: resetting the stretch at separation parts at step 18, where
+    // atoms 248 and 422 touch again (they touched in steps 0-2) and LIGGGHTS reuses their old stretch.
+    let mut s = base.clone();
+    s.contact.tangential = Some(granalign::scenarios::scene::TangentialName::ProjectReset);
+    assert_eq!(fails(&s, "stretch reset at separation"), 17, "the reset stretch should part exactly at step 18");
     // restitution 0.82 -> 0.8201 (damping about 1e-3 relative)
     let mut s = base.clone();
     s.contact.restitution = Some(0.8201);

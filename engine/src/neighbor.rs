@@ -93,10 +93,16 @@ impl NeighborList {
         }
         let lim2 = 0.25 * self.skin * self.skin;
         // max is exact and order-free, so this is thread-count independent.
-        x.par_iter().zip(self.x_ref.par_iter()).any(|(a, b)| (*a - *b).length_squared() > lim2)
+        // About 1 ns a sphere: split only when a task is worth a thread wake-up (~10 us).
+        x.par_iter().zip(self.x_ref.par_iter()).with_min_len(16384).any(|(a, b)| (*a - *b).length_squared() > lim2)
     }
 
-    /// Rebuild from scratch, carrying the stretch of pairs present before and after.
+    /// Rebuild from scratch, carrying the stretch of pairs present before and after that overlap
+    /// at the positions of the rebuild. A pair apart there does not carry its stretch: for
+    /// granalign's own tangential part it is zero already (reset at separation); for LIGGGHTS's
+    /// ([`crate::contact::ProjectLiggghts`], whose stretch outlives the contact) this is where
+    /// LIGGGHTS 3.8.0 drops it (validation case (e) agrees over all 4000 steps with this rule,
+    /// and parts from step 377 with "apart at the last force evaluation" instead).
     pub fn build(&mut self, sp: &Spheres, domain: &Domain) -> Result<(), NeighborError> {
         let n = sp.len();
         if let Some(s) = sp.x.iter().position(|x| !x.is_finite()) {
@@ -244,7 +250,11 @@ impl NeighborList {
                     let i = new_i[p] as usize;
                     let olds = &old_j[old_start[i] as usize..old_start[i + 1] as usize];
                     if let Ok(q) = olds.binary_search(&new_j[p]) {
-                        *h = old_xi[old_start[i] as usize + q];
+                        let j = new_j[p] as usize;
+                        let rsum = sp.radius[i] + sp.radius[j];
+                        if image(sp.x[i] - sp.x[j]).length_squared() < rsum * rsum {
+                            *h = old_xi[old_start[i] as usize + q];
+                        }
                     }
                 }
             });

@@ -95,6 +95,7 @@ impl LawName {
 pub enum TangentialName {
     Rotate,
     Project,
+    ProjectReset,
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
@@ -356,6 +357,7 @@ impl Scene {
         let tangential = match c.tangential.unwrap_or(tang) {
             TangentialName::Rotate => TangentialSpec::Rotate,
             TangentialName::Project => TangentialSpec::Project,
+            TangentialName::ProjectReset => TangentialSpec::ProjectReset,
         };
         Ok(LawSpec { stiffness, tangential, mu: c.mu, clip_tensile: c.tensile.unwrap_or(clip) == TensileName::Clip })
     }

@@ -16,7 +16,7 @@ pub mod stiffness;
 pub mod tangential;
 
 pub use stiffness::{Coefficients, LiggghtsHertz, LiggghtsHertzStiffness, PaperHertz, PaperHertzUndamped, Stiffness};
-pub use tangential::{Frictionless, ProjectLiggghts, RotateStrict, Tangential};
+pub use tangential::{Frictionless, Project, ProjectLiggghts, ProjectReset, RotateStrict, Tangential};
 
 use crate::domain::{Boundary, BoundaryKind};
 use crate::neighbor::NeighborList;
@@ -38,8 +38,11 @@ pub enum StiffnessSpec {
 pub enum TangentialSpec {
     /// Rigid rotation into the new tangent plane, strict Coulomb cap (default of the paper law).
     Rotate,
-    /// LIGGGHTS's projection and spring-only Coulomb test.
+    /// LIGGGHTS's projection and spring-only Coulomb test, and its stretch lifetime (kept after
+    /// separation until the next list rebuild).
     Project,
+    /// LIGGGHTS's projection and Coulomb test, stretch reset at separation.
+    ProjectReset,
 }
 
 /// A complete contact law.
@@ -93,7 +96,8 @@ impl LawSpec {
             }
             match law.tangential {
                 TangentialSpec::Rotate => with_boundary(s, RotateStrict, law, b),
-                TangentialSpec::Project => with_boundary(s, ProjectLiggghts, law, b),
+                TangentialSpec::Project => with_boundary(s, ProjectLiggghts::default(), law, b),
+                TangentialSpec::ProjectReset => with_boundary(s, ProjectReset::default(), law, b),
             }
         }
         match self.stiffness {
@@ -119,7 +123,14 @@ pub struct PairForces {
 }
 
 impl PairForces {
+    /// Resize to `n` pairs, growing by exactly what is needed (these are the largest per-pair
+    /// arrays; amortised doubling would leave up to half of them unused).
     pub fn resize(&mut self, n: usize) {
+        if n > self.f.capacity() {
+            self.f.reserve_exact(n - self.f.len());
+            self.tor.reserve_exact(n - self.tor.len());
+            self.delta.reserve_exact(n - self.delta.len());
+        }
         self.f.resize(n, DVec3::ZERO);
         self.tor.resize(n, DVec3::ZERO);
         self.delta.resize(n, 0.0);
@@ -174,7 +185,10 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
                     let rsum = r[i] + r[j];
                     let d2 = d.length_squared();
                     if d2 >= rsum * rsum {
-                        if T::HAS_HISTORY {
+                        // Apart: the stretch is reset (or, for a part whose history outlives the
+                        // contact, left for the next rebuild to drop; `dl[k] = 0` marks the pair
+                        // as apart at this evaluation).
+                        if T::HAS_HISTORY && !T::HISTORY_OUTLIVES_CONTACT {
                             xi[k] = DVec3::ZERO;
                         }
                         f[k] = DVec3::ZERO;

@@ -10,6 +10,11 @@ use glam::DVec3;
 pub trait Tangential: Copy + Send + Sync + 'static {
     /// Whether the part keeps a per-pair stretch (if not, the kernel neither reads nor writes it).
     const HAS_HISTORY: bool;
+    /// Whether the stretch outlives the contact: kept when the pair separates, dropped only at
+    /// the next neighbour-list rebuild if the pair was apart at the last force evaluation (LIGGGHTS
+    /// 3.8.0's behaviour, see [`ProjectLiggghts`]). If false the stretch is zeroed the moment
+    /// the spheres part, so every new contact starts unstretched.
+    const HISTORY_OUTLIVES_CONTACT: bool = false;
     /// `n` is the unit normal e_n, `vt` the tangential contact-point velocity (m/s), `kt`, `gt`
     /// the effective coefficients, `fn_abs` = |F_n| (N), `mu` the friction coefficient, `dt` the
     /// step (s; 0 for an evaluation that must not advance the stretch).
@@ -57,11 +62,30 @@ impl Tangential for RotateStrict {
 /// k_t |xi| > mu |F_n| the force is scaled to mu |F_n|, xi = -F_t/k_t and no damping is added,
 /// otherwise F_t -= gamma_t v_t. The test looks at the spring part only, so in sticking steps the
 /// total can exceed mu |F_n|.
+///
+/// The stretch's lifetime is LIGGGHTS 3.8.0's too (found in validation case (e), difference 11 of
+/// docs/validation.md): when two spheres part, the stretch is *not* reset; it stays with the pair
+/// while the pair stays in the neighbour list, so a pair that touches again before the next
+/// rebuild starts from its old stretch (projected into the new tangent plane). At a rebuild
+/// (`fix contacthistory`'s `pre_exchange`) only pairs that were touching at the last force
+/// evaluation keep theirs. The result depends on the skin and on when the list happens to be
+/// rebuilt, a numerical accident rather than physics, which is why granalign's own part
+/// ([`RotateStrict`]) resets the stretch at separation.
+///
+/// `OUTLIVES` selects the lifetime: `true` is LIGGGHTS's ([`ProjectLiggghts`]), `false` resets the
+/// stretch at separation like every other part ([`ProjectReset`]: LIGGGHTS's force law with a
+/// physical history, and the negative control of validation case (e)).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct ProjectLiggghts;
+pub struct Project<const OUTLIVES: bool>;
 
-impl Tangential for ProjectLiggghts {
+/// LIGGGHTS 3.8.0's `tangential history`, stretch lifetime included.
+pub type ProjectLiggghts = Project<true>;
+/// LIGGGHTS's projection and Coulomb test with the stretch reset when the spheres part.
+pub type ProjectReset = Project<false>;
+
+impl<const OUTLIVES: bool> Tangential for Project<OUTLIVES> {
     const HAS_HISTORY: bool = true;
+    const HISTORY_OUTLIVES_CONTACT: bool = OUTLIVES;
     #[inline(always)]
     fn force(&self, xi: &mut DVec3, n: DVec3, vt: DVec3, kt: f64, gt: f64, fn_abs: f64, mu: f64, dt: f64) -> DVec3 {
         if dt != 0.0 {

@@ -150,6 +150,9 @@ pub fn deck_text(scene: &Scene) -> Result<DeckText, SceneError> {
     if c.tangential.unwrap_or(TangentialName::Project) == TangentialName::Rotate {
         return err("contact.tangential = \"rotate\": LIGGGHTS's tangential history projects the stretch (use tangential = \"project\")");
     }
+    if c.tangential == Some(TangentialName::ProjectReset) {
+        return err("contact.tangential = \"project-reset\": LIGGGHTS keeps the stretch after separation until the next list rebuild (use tangential = \"project\")");
+    }
     if law.clip_tensile || c.tensile == Some(TensileName::Clip) {
         return err("contact.tensile = \"clip\": not exported (LIGGGHTS clips only with limitForce, whose rule has not been checked against granalign's); use tensile = \"allow\"");
     }

@@ -187,7 +187,7 @@ fn fmt_all(n: usize) -> String {
 pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) -> Result<(String, String), SceneError> {
     let c = &state.contact;
     use crate::scene::{LawName, TangentialName, TensileName};
-    if c.law != LawName::LiggghtsHertz || c.tangential == Some(TangentialName::Rotate) || c.tensile == Some(TensileName::Clip) {
+    if c.law != LawName::LiggghtsHertz || matches!(c.tangential, Some(TangentialName::Rotate | TangentialName::ProjectReset)) || c.tensile == Some(TensileName::Clip) {
         return Err(SceneError("shear box decks need law = \"liggghts-hertz\", tangential = \"project\", tensile = \"allow\"".into()));
     }
     let (y, nu, e) = (c.youngs_modulus.unwrap_or(5e6), c.poisson_ratio.unwrap_or(0.45), c.restitution.unwrap_or(0.82));
@@ -590,10 +590,12 @@ pub fn compare_steps(case: &str, state: &BoxState, reference: &BoxReference, ste
 
 /// Steps of case (e) (one leg of shear from the committed state).
 pub const SHEAR_BOX_STEPS: u64 = 4000;
-/// Last step up to which case (e) agrees within [`crate::validate::TOLERANCE`] everywhere (measured:
-/// steps 0..17 agree to 1.4e-13 of the scales; at step 18 a new contact's first-step tangential
-/// force differs, see docs/validation.md). The test requires this horizon.
-pub const SHEAR_BOX_HORIZON: u64 = 17;
+/// Last step up to which case (e) must agree within [`crate::validate::TOLERANCE`] everywhere: the
+/// whole run (measured: 1.5e-13 of the scales up to step 100, 1.3e-10 at 2000, 3.7e-8 at 4000, the
+/// round-off amplified by the flow's chaos). Until LIGGGHTS's stretch lifetime was reproduced
+/// ([`granalign_engine::contact::ProjectLiggghts`], docs/validation.md difference 11) the
+/// agreement ended at step 17.
+pub const SHEAR_BOX_HORIZON: u64 = SHEAR_BOX_STEPS;
 /// Blocks of the statistics over the run (500 steps each: longer than the wall-force
 /// correlation time, about 100 steps here).
 pub const SHEAR_BOX_BLOCKS: usize = 8;
@@ -719,7 +721,7 @@ pub fn case_e_rows(ref_dir: &Path) -> Result<(Vec<crate::validate::Row>, StepCom
         r.quantity = format!("{} (steps 0-{SHEAR_BOX_HORIZON})", r.quantity);
         r
     }).collect();
-    let growth: Vec<String> = [SHEAR_BOX_HORIZON + 1, 100, 1000, 2000, SHEAR_BOX_STEPS].iter().filter_map(|s| cmp.per_step.iter().find(|(t, _)| t == s).map(|(t, d)| format!("{d:.1e} at {t}"))).collect();
+    let growth: Vec<String> = [18, 100, 1000, 2000, SHEAR_BOX_STEPS].iter().filter_map(|s| cmp.per_step.iter().find(|(t, _)| t == s).map(|(t, d)| format!("{d:.1e} at {t}"))).collect();
     rows.push(crate::validate::Row {
         name: case.into(),
         quantity: "1e-6 agreement horizon (steps)".into(),
