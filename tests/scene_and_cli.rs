@@ -115,6 +115,28 @@ fn the_model_subcommands_are_mounted() {
 }
 
 #[test]
+fn bench_refuses_scenes_it_cannot_run_with_the_field() {
+    let val = granalign::scenarios::validate::validation_dir().unwrap();
+    let bench = |scene: &Path| {
+        let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["bench", "--quick", "--scene"]).arg(scene).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stdout));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    // Not a shear scene.
+    let e = bench(&val.join("cases/head_on.toml"));
+    assert!(e.contains("shear:") && e.contains("[shear]"), "{e}");
+    // A shear scene whose step is chosen by granalign: LIGGGHTS needs the same explicit step.
+    let d = std::env::temp_dir().join(format!("granalign-bench-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let text = std::fs::read_to_string(val.join("cases/paper_rods_liggghts.toml")).unwrap();
+    let no_dt: String = text.lines().filter(|l| !l.starts_with("dt =")).map(|l| format!("{l}\n")).collect();
+    std::fs::write(d.join("no_dt.toml"), no_dt).unwrap();
+    let e = bench(&d.join("no_dt.toml"));
+    assert!(e.contains("time.dt"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
 fn vtk_frames_are_well_formed_legacy_polydata() {
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/cases/two_rods.toml")).unwrap();
     let mut scene = Scene::from_toml(&text).unwrap();

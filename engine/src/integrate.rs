@@ -209,7 +209,7 @@ pub fn place_body_spheres(b: &Bodies, sp: &mut Spheres) {
 /// T = sum (x_s - x_b) x f_s + t_s.
 pub fn sum_body_forces(b: &mut Bodies, sp: &Spheres) {
     let (bf, bt) = (&mut b.f, &mut b.t);
-    bf.par_iter_mut().zip(bt.par_iter_mut()).enumerate().for_each(|(k, (fk, tk))| {
+    bf.par_iter_mut().zip(bt.par_iter_mut()).enumerate().with_min_len(BODY_CHUNK).for_each(|(k, (fk, tk))| {
         let (first, count) = (b.first[k] as usize, b.count[k] as usize);
         let mut fa = DVec3::ZERO;
         let mut ta = DVec3::ZERO;

@@ -53,6 +53,21 @@ impl Spheres {
     pub fn len(&self) -> usize {
         self.x.len()
     }
+    /// Drop the spare capacity that growing by `push` leaves (up to half of every array).
+    pub fn shrink_to_fit(&mut self) {
+        self.x.shrink_to_fit();
+        self.v.shrink_to_fit();
+        self.w.shrink_to_fit();
+        self.f.shrink_to_fit();
+        self.t.shrink_to_fit();
+        self.radius.shrink_to_fit();
+        self.mass.shrink_to_fit();
+        self.contact_mass.shrink_to_fit();
+        self.offset.shrink_to_fit();
+        self.grain.shrink_to_fit();
+        self.body.shrink_to_fit();
+        self.motion.shrink_to_fit();
+    }
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()
     }

@@ -72,6 +72,7 @@ impl Simulation {
             return Err(StepError::NotReady("time step not set: call choose_dt first".into()));
         }
         self.kernel = Some(self.law.kernel_with(self.domain.boundary(), self.keep_damping_terms));
+        self.spheres.shrink_to_fit();
         self.rebuild()?;
         self.forces(0.0);
         self.ready = true;

@@ -1,9 +1,11 @@
 //! `granalign bench [--vs-liggghts] [--quick] [--json]`: the same scene in granalign and in
 //! LIGGGHTS, from the same start, for the same steps, at 1 and 2 threads / MPI ranks.
 //!
-//! Scene: the LIGGGHTS variant of the quick rod shear cell (validation/cases/quick_rods_liggghts.toml:
+//! Scene: by default the LIGGGHTS variant of the quick rod shear cell (validation/cases/quick_rods_liggghts.toml:
 //! 250 r_g = 0.6 rods of 7 spheres between two jittered sphere walls under 900 Pa, LIGGGHTS's
-//! `hertz` law with `tangential history`, dt = 1e-5 s, skin 0.2 mm). It is prepared once
+//! `hertz` law with `tangential history`, dt = 1e-5 s, skin 0.2 mm); `--scene` takes any shear
+//! scene with a LIGGGHTS law and a set `time.dt`, e.g. validation/cases/paper_rods_liggghts.toml
+//! (the paper preset's 2000 rods with LIGGGHTS's law). It is prepared once
 //! (`shear::prepare`, `shear::add_walls`, the walls settled at rest for `SETTLE_STEPS`), the walls
 //! are given +-V/2 and the state is written as a [`BoxState`]; granalign builds it
 //! ([`BoxState::build`]) and LIGGGHTS runs its deck ([`shear_box::deck_text`]; for 2 ranks
@@ -43,6 +45,10 @@ pub struct BenchArgs {
     /// The LIGGGHTS executable.
     #[arg(long, default_value = "liggghts")]
     pub liggghts: String,
+    /// The shear scene (a LIGGGHTS law and a set time.dt); default
+    /// validation/cases/quick_rods_liggghts.toml.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -91,15 +97,20 @@ impl BenchReport {
     }
 }
 
-/// The prepared, settled start with the walls moving at +-V/2.
-pub fn start_state() -> Result<(BoxState, String), SceneError> {
-    let path = crate::validate::validation_dir().map_err(SceneError)?.join("cases/quick_rods_liggghts.toml");
-    let scene = Scene::from_file(&path)?;
-    let spec = scene.shear.clone().ok_or_else(|| SceneError("quick_rods_liggghts.toml has no [shear] table".into()))?;
+/// The default scene: validation/cases/quick_rods_liggghts.toml.
+pub fn default_scene() -> Result<PathBuf, SceneError> {
+    Ok(crate::validate::validation_dir().map_err(SceneError)?.join("cases/quick_rods_liggghts.toml"))
+}
+
+/// The prepared, settled start of the shear scene at `path` with the walls moving at +-V/2.
+pub fn start_state(path: &Path) -> Result<(BoxState, String), SceneError> {
+    let scene = Scene::from_file(path)?;
+    let file = path.display();
+    let spec = scene.shear.clone().ok_or_else(|| SceneError(format!("{file}: shear: the bench needs a [shear] scene")))?;
     let law = scene.law()?;
     let rho = scene.material.density;
     let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(e.to_string()))?;
-    let dt = scene.time.dt.ok_or_else(|| SceneError("quick_rods_liggghts.toml sets no time.dt".into()))?;
+    let dt = scene.time.dt.ok_or_else(|| SceneError(format!("{file}: time.dt: the bench needs an explicit step (both engines run it)")))?;
     let (mut sim, _) = crate::shear::prepare(&spec, law, scene.rotation(), scene.neighbor.skin, &tpl, dt, |_| {}).map_err(SceneError)?;
     let (bottom, top) = crate::shear::add_walls(&mut sim, &spec, rho);
     sim.set_law(law);
@@ -112,7 +123,7 @@ pub fn start_state() -> Result<(BoxState, String), SceneError> {
     state.walls[0].v[0] = -0.5 * spec.velocity;
     state.walls[1].v[0] = 0.5 * spec.velocity;
     let name = format!(
-        "validation/cases/quick_rods_liggghts.toml: {} rods of r_g = {} ({} spheres each) + {} wall spheres, walls at +-{} m/s under {} Pa, dt = {:e} s, skin {:e} m, start after {} + {SETTLE_STEPS} steps",
+        "{file}: {} rods of r_g = {} ({} spheres each) + {} wall spheres, walls at +-{} m/s under {} Pa, dt = {:e} s, skin {:e} m, start after {} + {SETTLE_STEPS} steps",
         state.bodies.len(),
         spec.shape_ratio,
         state.template.spheres.len(),
@@ -181,12 +192,16 @@ fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<Bench
 pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<BenchReport, SceneError> {
     let steps = args.steps.unwrap_or(if args.quick { 500 } else { 4000 });
     let repeats = args.repeats.unwrap_or(if args.quick { 1 } else { 3 }).max(1);
-    let (state, scene) = start_state()?;
+    let path = match &args.scene {
+        Some(p) => p.clone(),
+        None => default_scene()?,
+    };
+    let (state, scene) = start_state(&path)?;
     let dir: PathBuf = std::env::temp_dir().join(format!("granalign-bench-{}", std::process::id()));
     if args.vs_liggghts {
         let legs = [Leg { steps, vx: [state.walls[0].v[0], state.walls[1].v[0]] }];
         let outp = DeckOutput { thermo_every: steps, body_every: steps, atom_every: 0, wall_avg_every: 0 };
-        let (deck, tplf) = deck_text(&state, &legs, &outp, "granalign bench --vs-liggghts: the quick rod shear cell (LIGGGHTS law)")?;
+        let (deck, tplf) = deck_text(&state, &legs, &outp, &format!("granalign bench --vs-liggghts: {}", path.display()))?;
         for ranks in [1, 2] {
             let d = dir.join(format!("np{ranks}"));
             std::fs::create_dir_all(&d).map_err(|e| SceneError(format!("{}: {e}", d.display())))?;

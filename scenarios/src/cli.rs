@@ -33,7 +33,7 @@ enum Command {
     /// The kinematic model of the orientation tensor (Eq. 3).
     #[command(subcommand)]
     Model(granalign_model::cli::ModelCommand),
-    /// Time the quick rod shear cell in granalign (and with --vs-liggghts in LIGGGHTS) at 1 and 2 threads/ranks.
+    /// Time a shear scene (default: the quick rod cell, LIGGGHTS law) in granalign (and with --vs-liggghts in LIGGGHTS) at 1 and 2 threads/ranks.
     Bench(crate::bench::BenchArgs),
 }
 
