@@ -93,8 +93,14 @@ impl NeighborList {
         }
         let lim2 = 0.25 * self.skin * self.skin;
         // max is exact and order-free, so this is thread-count independent.
-        // About 1 ns a sphere: split only when a task is worth a thread wake-up (~10 us).
-        x.par_iter().zip(self.x_ref.par_iter()).with_min_len(16384).any(|(a, b)| (*a - *b).length_squared() > lim2)
+        // Chunks of 16384 spheres (~10 us, worth a thread wake-up), each a plain loop: rayon's
+        // per-item `any` checks a shared flag at every sphere (27 instructions a sphere, callgrind).
+        const CHUNK: usize = 16384;
+        let moved = |a: &[DVec3], b: &[DVec3]| a.iter().zip(b).fold(false, |m, (a, b)| m | ((*a - *b).length_squared() > lim2));
+        if x.len() <= CHUNK {
+            return moved(x, &self.x_ref);
+        }
+        x.par_chunks(CHUNK).zip(self.x_ref.par_chunks(CHUNK)).any(|(a, b)| moved(a, b))
     }
 
     /// Rebuild from scratch, carrying the stretch of pairs present before and after that overlap
