@@ -89,14 +89,12 @@ fn shear_box_deck_is_the_committed_one() {
 // (validation/liggghts/quick_rods), LIGGGHTS's output read back through granalign's observer and
 // steady-state code; per leg A (6), zeta, alpha, mu_eff, solid fraction within max(2%, 2
 // combined standard errors, 2 sqrt2 run-to-run s.d.) over a common window, and the seed
-// ensembles (granalign seeds 1-4, LIGGGHTS 1-3) within max(2%, 2 s.e. of the difference)
-// (scenarios/src/liggghts/shear_box.rs). The forward leg's alignment angle differs (documented).
+// ensembles (6 seeds each, both from granalign's prepared starts without stretch) within max(2%,
+// 2 s.e. of the difference) (scenarios/src/liggghts/shear_box.rs). Every row passes.
 // ---------------------------------------------------------------------------------------------
 
-/// Every row passes except the documented forward-leg alignment difference
-/// (`shear_box::QUICK_RODS_KNOWN`, docs/validation.md difference 12), which must still show in
-/// the seed-ensemble rows (so a fix, or a new difference, makes this test fail and the docs get
-/// updated).
+/// Every row passes except those recorded as open differences (`shear_box::QUICK_RODS_KNOWN`,
+/// none at present), which must fail (so a fix makes this test fail and the docs get updated).
 fn assert_all_pass(rows: &[validate::Row]) {
     use granalign::scenarios::liggghts::shear_box::is_known_difference;
     print!("{}", validate::format_table(rows));
@@ -104,8 +102,8 @@ fn assert_all_pass(rows: &[validate::Row]) {
     for r in rows.iter().filter(|r| !is_known_difference(&r.quantity)) {
         assert!(r.pass, "{}: {} differs by {:e} (tolerance {:e}) at {}", r.name, r.quantity, r.diff, r.tol, r.at);
     }
-    let known_failing = rows.iter().filter(|r| r.quantity.starts_with("seed mean") && is_known_difference(&r.quantity) && !r.pass).count();
-    assert_eq!(known_failing, 3, "the forward-leg alignment difference (A13, A33, alpha over the seed ensembles) changed: update docs/validation.md");
+    let known: Vec<&validate::Row> = rows.iter().filter(|r| is_known_difference(&r.quantity)).collect();
+    assert!(known.iter().all(|r| !r.pass), "a recorded difference now passes: update shear_box::QUICK_RODS_KNOWN and docs/validation.md");
 }
 
 #[test]

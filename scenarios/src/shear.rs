@@ -70,6 +70,13 @@ pub struct ShearSpec {
     /// Longest preparation (s of simulated time) before shearing anyway (reported).
     #[serde(default = "default_prep_time")]
     pub prep_max_time: f64,
+    /// Zero every contact's tangential stretch when shear starts (after the walls settle) and
+    /// re-evaluate the forces, as a LIGGGHTS run does when it starts from granalign's prepared
+    /// state (LIGGGHTS cannot import a stretch). For comparisons with LIGGGHTS: in the quick rod
+    /// cell the start's stretch changes the forward leg's alignment for 10 or more strain units
+    /// (docs/validation.md, case (f)).
+    #[serde(default)]
+    pub reset_stretch: bool,
 }
 fn default_d() -> f64 {
     1.5e-3

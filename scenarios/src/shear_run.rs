@@ -84,6 +84,11 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     let exclusion = spec.core_exclusion.unwrap_or(l_axis);
     let mut observer = Observer::new(&sim, bottom, top, exclusion, spec, &tpl, rho, &obs)?;
     let settle = settle_walls(&mut sim, &mut observer, spec)?;
+    if spec.reset_stretch {
+        // LIGGGHTS's start from the prepared state: no stretch, forces evaluated at set-up.
+        sim.list.xi.iter_mut().for_each(|x| *x = granalign_engine::glam::DVec3::ZERO);
+        sim.setup().map_err(|e| SceneError(format!("shear.reset_stretch: {e}")))?;
+    }
     if !quiet {
         eprintln!("granalign: walls settled in {} steps: normal stress {:.1} Pa{}", settle.steps, settle.normal_stress, if settle.converged { "" } else { " -- NOT within 2% of P" });
     }

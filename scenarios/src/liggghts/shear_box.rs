@@ -759,7 +759,13 @@ pub fn prepared_start(scene: &crate::scene::Scene) -> Result<(BoxState, Simulati
     let (l_axis, _) = tpl.extents();
     let mut observer = crate::observe_shear::Observer::new(&sim, bottom, top, spec.core_exclusion.unwrap_or(l_axis), spec, &tpl, rho, &obs)?;
     crate::shear_run::settle_walls(&mut sim, &mut observer, spec)?;
-    Ok((BoxState::from_sim(&sim, bottom, top, &scene.contact, rho), sim))
+    let mut state = BoxState::from_sim(&sim, bottom, top, &scene.contact, rho);
+    // LIGGGHTS's z boundary is fixed and drops atoms that cross it; over 30 strain units the walls
+    // drift and the cell dilates (seeds 1 and 4 lost atoms with the granalign box's z range): give
+    // it 20 d on each side. granalign's z is open, so its run is unchanged.
+    state.lo[2] -= 20.0 * spec.sphere_diameter;
+    state.hi[2] += 20.0 * spec.sphere_diameter;
+    Ok((state, sim))
 }
 
 /// The rows of a LIGGGHTS run of a shear scene read back through granalign's observer: at every
@@ -771,6 +777,8 @@ pub fn prepared_start(scene: &crate::scene::Scene) -> Result<(BoxState, Simulati
 /// summaries (`steady::analyse_leg`, profiles as granalign's).
 pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &Path, legs: &[Leg]) -> Result<(Vec<crate::observe_shear::Row>, Vec<crate::steady::LegSummary>), String> {
     use crate::observe_shear::Observer;
+    let log = std::fs::read_to_string(dir.join("log.liggghts")).map_err(|e| format!("{}: {e}", dir.join("log.liggghts").display()))?;
+    check_no_atoms_lost(&log, state.n_wall() + state.bodies.len() * state.template.spheres.len())?;
     let spec = scene.shear.as_ref().ok_or("no [shear] table")?;
     let obs = scene.observe.clone().unwrap_or_default();
     let rho = scene.material.density;
@@ -847,9 +855,27 @@ pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &
     Ok((rows, summaries))
 }
 
+/// Every run of a LIGGGHTS log ("Loop time of T on P procs for N steps with M atoms") kept all
+/// `expected` atoms: LIGGGHTS drops atoms that leave a fixed boundary and carries on, so a lost
+/// wall or rod would otherwise pass silently into the statistics.
+pub fn check_no_atoms_lost(log: &str, expected: usize) -> Result<(), String> {
+    let mut runs = 0;
+    for line in log.lines().filter(|l| l.starts_with("Loop time of")) {
+        let atoms: usize = line.split_whitespace().nth(11).and_then(|w| w.parse().ok()).ok_or_else(|| format!("unreadable LIGGGHTS loop line: {line}"))?;
+        if atoms != expected {
+            return Err(format!("LIGGGHTS lost atoms: {atoms} of {expected} left at the end of run {} ({line})", runs + 1));
+        }
+        runs += 1;
+    }
+    if runs == 0 {
+        return Err("the LIGGGHTS log has no \"Loop time\" line (the run did not finish)".into());
+    }
+    Ok(())
+}
+
 /// Steps of case (f)'s two legs in LIGGGHTS: granalign's run of validation/cases/quick_rods_liggghts.toml
-/// shears 1961 rows of 100 steps forward (to strain 14 by its own gap) and 1360 reversed (to 24).
-pub const QUICK_RODS_LEG_STEPS: [u64; 2] = [196100, 136000];
+/// shears 1981 rows of 100 steps forward (to strain 14 by its own gap) and 1359 reversed (to 24).
+pub const QUICK_RODS_LEG_STEPS: [u64; 2] = [283000, 135900];
 
 /// The two legs of a shear scene with the given step counts (top wall +V/2, then -V/2).
 pub fn quick_rods_legs(scene: &crate::scene::Scene, steps: [u64; 2]) -> Vec<Leg> {
@@ -882,6 +908,9 @@ pub fn case_f_rows(val: &Path, rerun: bool, fresh_liggghts: bool) -> Result<Vec<
         let _ = std::fs::remove_dir_all(&run);
         rows
     } else {
+        let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+        let log = std::fs::read_to_string(dir.join("log.liggghts")).map_err(|e| format!("log.liggghts: {e}"))?;
+        check_no_atoms_lost(&log, state.n_wall() + state.bodies.len() * state.template.spheres.len())?;
         read(&dir.join("liggghts_timeseries.csv"))?
     };
     let g_rows = if rerun {
@@ -897,21 +926,20 @@ pub fn case_f_rows(val: &Path, rerun: bool, fresh_liggghts: bool) -> Result<Vec<
     let mut rows = quick_rods_rows(&scene, &g_rows, &l_rows, &seeds)?;
     rows.extend(seeds.rows()?);
     for r in rows.iter_mut().filter(|r| is_known_difference(&r.quantity)) {
-        r.at = format!("KNOWN DIFFERENCE (docs/validation.md, difference 12); {}", r.at);
+        r.at = format!("KNOWN DIFFERENCE (docs/validation.md); {}", r.at);
     }
     Ok(rows)
 }
 
-/// The rows of case (f) that differ beyond their tolerance, recorded as an open engine
-/// difference (docs/validation.md, difference 12): in the forward leg LIGGGHTS's rods lie closer
-/// to the flow direction (alpha 4.6 against 6.6 degrees over 3 and 4 seeds; A13 and A33 with
-/// it), while mu_eff, solid fraction, zeta and the reversed leg agree. The tests require every
-/// other row to pass and these to be the only failures.
-pub const QUICK_RODS_KNOWN: [&str; 3] = ["leg +1: A13", "leg +1: A33", "leg +1: alpha_deg"];
+/// Rows of case (f) recorded as open differences (docs/validation.md) that `granalign validate`
+/// marks and the tests require to fail, so that a fix shows. None since the second session:
+/// differences 12 (the start's stretch and a short forward leg) and 13 (atoms LIGGGHTS lost at its
+/// fixed z boundary) are explained and every row passes.
+pub const QUICK_RODS_KNOWN: [&str; 0] = [];
 
-/// Whether a case (f) row is one of [`QUICK_RODS_KNOWN`] (the seed-1 row or the seed-mean row).
+/// Whether a case (f) row is one of [`QUICK_RODS_KNOWN`].
 pub fn is_known_difference(quantity: &str) -> bool {
-    QUICK_RODS_KNOWN.iter().any(|k| quantity == *k || quantity == format!("seed mean, {k}"))
+    QUICK_RODS_KNOWN.contains(&quantity)
 }
 
 /// Run-to-run spread of case (f)'s leg statistics in one engine: per leg and quantity, the steady
