@@ -177,10 +177,6 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
             .zip(out.delta.par_chunks_mut(CHUNK))
             .zip(list.xi.par_chunks_mut(CHUNK))
             .enumerate()
-            // Tasks of at least 2 chunks (~40 us): smaller scenes run this loop on one thread,
-            // where a second one costs more (wake-up, pair data moving between the cores' caches)
-            // than it saves (BENCHMARKS.md, speed-up).
-            .with_min_len(2)
             .for_each(|(c, (((f, tq), dl), xi))| {
                 let base = c * CHUNK;
                 for k in 0..f.len() {
@@ -232,8 +228,7 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
 /// incident pairs as listed), so the result does not depend on the thread count. The torque on
 /// sphere s from pair p is -c_s (e_n x F_t) with c_s = r_s - delta_p/2, the lever arm of the kernel.
 pub fn gather(list: &NeighborList, pf: &PairForces, radius: &[f64], f: &mut [DVec3], t: &mut [DVec3]) {
-    // At ~15 ns a sphere, tasks of at least 1024 spheres (~15 us) are worth a thread wake-up.
-    f.par_iter_mut().zip(t.par_iter_mut()).enumerate().with_min_len(1024).for_each(|(s, (fs, ts))| {
+    f.par_iter_mut().zip(t.par_iter_mut()).enumerate().for_each(|(s, (fs, ts))| {
         let mut fa = DVec3::ZERO;
         let mut ta = DVec3::ZERO;
         for &e in list.incident(s) {
