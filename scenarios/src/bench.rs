@@ -153,13 +153,6 @@ fn run_granalign(state: &BoxState, threads: usize, steps: u64) -> Result<BenchRu
     })
 }
 
-/// The last "Loop time of T on P procs for N steps with M atoms" of a LIGGGHTS log.
-fn loop_time(log: &str) -> Option<(f64, u64, usize)> {
-    let line = log.lines().filter(|l| l.starts_with("Loop time of")).last()?;
-    let w: Vec<&str> = line.split_whitespace().collect();
-    Some((w.get(3)?.parse().ok()?, w.get(8)?.parse().ok()?, w.get(11)?.parse().ok()?))
-}
-
 fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<BenchRun, SceneError> {
     let d = dir.join(format!("np{ranks}"));
     let mut cmd = if ranks == 1 {
@@ -181,7 +174,8 @@ fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<Bench
         let tail: Vec<&str> = log.lines().rev().take(8).collect();
         return Err(SceneError(format!("LIGGGHTS ({ranks} ranks) failed: {}\n{}", out.status, tail.into_iter().rev().collect::<Vec<_>>().join("\n"))));
     }
-    let (wall_s, n, atoms) = loop_time(&log).ok_or_else(|| SceneError(format!("no loop time in {}", d.join("log.liggghts").display())))?;
+    let last = crate::liggghts::dump::read_loop_runs(&log).map_err(SceneError)?.last().copied();
+    let crate::liggghts::dump::LoopRun { wall_s, steps: n, atoms } = last.ok_or_else(|| SceneError(format!("no loop time in {}", d.join("log.liggghts").display())))?;
     if n != steps {
         return Err(SceneError(format!("LIGGGHTS ran {n} steps, not {steps}")));
     }

@@ -345,6 +345,31 @@ impl ThermoBlock {
 /// word is `Step` and ends at the `Loop time ...` line. Lines inside a table that do not
 /// start with a number (e.g. `WARNING: ...` or `INFO: ...` messages LIGGGHTS interleaves)
 /// are skipped; a line that starts with a number must be a complete row.
+/// One finished run of a LIGGGHTS log: "Loop time of T on P procs for N steps with M atoms".
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopRun {
+    pub wall_s: f64,
+    pub steps: u64,
+    pub atoms: usize,
+}
+
+/// Every "Loop time" line of a LIGGGHTS log, in order; an unreadable one is an error.
+pub fn read_loop_runs(text: &str) -> Result<Vec<LoopRun>, String> {
+    text.lines()
+        .filter(|l| l.starts_with("Loop time of"))
+        .map(|line| {
+            let w: Vec<&str> = line.split_whitespace().collect();
+            let field = |k: usize| w.get(k).copied().ok_or_else(|| format!("unreadable LIGGGHTS loop line: {line}"));
+            let bad = || format!("unreadable LIGGGHTS loop line: {line}");
+            Ok(LoopRun {
+                wall_s: field(3)?.parse().map_err(|_| bad())?,
+                steps: field(8)?.parse().map_err(|_| bad())?,
+                atoms: field(11)?.parse().map_err(|_| bad())?,
+            })
+        })
+        .collect()
+}
+
 pub fn read_thermo_log(text: &str) -> Result<Vec<ThermoBlock>, DumpError> {
     let mut blocks = Vec::new();
     let mut current: Option<ThermoBlock> = None;
@@ -426,6 +451,19 @@ mod tests {
     use super::*;
 
     const GOOD: &str = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff ff\n-0.01 0.01\n-0.01 0.01\n-0.01 0.01\nITEM: ATOMS id type x \n2 1 0.00080000000000000004 \n1 1 -0.00080000000000000004 \nITEM: TIMESTEP\n10\nITEM: NUMBER OF ENTRIES\n0\nITEM: BOX BOUNDS ff ff ff\n-0.01 0.01\n-0.01 0.01\n-0.01 0.01\nITEM: ENTRIES c_pl[1] c_pl[2] \n";
+
+    #[test]
+    fn reads_loop_lines_and_refuses_lost_atoms() {
+        // The two runs of case (f)'s seed 1 before its box was widened: atoms lost in the second.
+        let log = "Loop time of 233.679 on 1 procs for 283000 steps with 1912 atoms, finish time x\nstuff\nLoop time of 78.1812 on 1 procs for 135900 steps with 1649 atoms, finish time y\n";
+        let runs = read_loop_runs(log).unwrap();
+        assert_eq!(runs, vec![LoopRun { wall_s: 233.679, steps: 283000, atoms: 1912 }, LoopRun { wall_s: 78.1812, steps: 135900, atoms: 1649 }]);
+        let e = crate::liggghts::shear_box::check_no_atoms_lost(log, 1912).unwrap_err();
+        assert!(e.contains("1649 of 1912") && e.contains("run 2"), "{e}");
+        assert!(crate::liggghts::shear_box::check_no_atoms_lost(&log.replace("1649", "1912"), 1912).is_ok());
+        assert!(crate::liggghts::shear_box::check_no_atoms_lost("no runs", 1912).is_err());
+        assert!(read_loop_runs("Loop time of x on 1 procs for 3 steps with 2 atoms").is_err());
+    }
 
     #[test]
     fn parses_frames() {

@@ -859,16 +859,14 @@ pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &
 /// `expected` atoms: LIGGGHTS drops atoms that leave a fixed boundary and carries on, so a lost
 /// wall or rod would otherwise pass silently into the statistics.
 pub fn check_no_atoms_lost(log: &str, expected: usize) -> Result<(), String> {
-    let mut runs = 0;
-    for line in log.lines().filter(|l| l.starts_with("Loop time of")) {
-        let atoms: usize = line.split_whitespace().nth(11).and_then(|w| w.parse().ok()).ok_or_else(|| format!("unreadable LIGGGHTS loop line: {line}"))?;
-        if atoms != expected {
-            return Err(format!("LIGGGHTS lost atoms: {atoms} of {expected} left at the end of run {} ({line})", runs + 1));
-        }
-        runs += 1;
-    }
-    if runs == 0 {
+    let runs = crate::liggghts::dump::read_loop_runs(log)?;
+    if runs.is_empty() {
         return Err("the LIGGGHTS log has no \"Loop time\" line (the run did not finish)".into());
+    }
+    for (k, r) in runs.iter().enumerate() {
+        if r.atoms != expected {
+            return Err(format!("LIGGGHTS lost atoms: {} of {expected} left at the end of run {} ({} steps)", r.atoms, k + 1, r.steps));
+        }
     }
     Ok(())
 }
