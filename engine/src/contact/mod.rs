@@ -186,8 +186,7 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
                     let d2 = d.length_squared();
                     if d2 >= rsum * rsum {
                         // Apart: the stretch is reset (or, for a part whose history outlives the
-                        // contact, left for the next rebuild to drop; `dl[k] = 0` marks the pair
-                        // as apart at this evaluation).
+                        // contact, left for the next list rebuild to drop if still apart there).
                         if T::HAS_HISTORY && !T::HISTORY_OUTLIVES_CONTACT {
                             xi[k] = DVec3::ZERO;
                         }

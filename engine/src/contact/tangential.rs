@@ -11,8 +11,8 @@ pub trait Tangential: Copy + Send + Sync + 'static {
     /// Whether the part keeps a per-pair stretch (if not, the kernel neither reads nor writes it).
     const HAS_HISTORY: bool;
     /// Whether the stretch outlives the contact: kept when the pair separates, dropped only at
-    /// the next neighbour-list rebuild if the pair was apart at the last force evaluation (LIGGGHTS
-    /// 3.8.0's behaviour, see [`ProjectLiggghts`]). If false the stretch is zeroed the moment
+    /// the next neighbour-list rebuild if the spheres are apart at the rebuild's positions
+    /// (LIGGGHTS 3.8.0's behaviour, see [`ProjectLiggghts`]). If false the stretch is zeroed the moment
     /// the spheres part, so every new contact starts unstretched.
     const HISTORY_OUTLIVES_CONTACT: bool = false;
     /// `n` is the unit normal e_n, `vt` the tangential contact-point velocity (m/s), `kt`, `gt`
@@ -67,8 +67,9 @@ impl Tangential for RotateStrict {
 /// docs/validation.md): when two spheres part, the stretch is *not* reset; it stays with the pair
 /// while the pair stays in the neighbour list, so a pair that touches again before the next
 /// rebuild starts from its old stretch (projected into the new tangent plane). At a rebuild
-/// (`fix contacthistory`'s `pre_exchange`) only pairs that were touching at the last force
-/// evaluation keep theirs. The result depends on the skin and on when the list happens to be
+/// (`fix contacthistory`'s `pre_exchange`) only pairs that overlap at the rebuild's positions
+/// keep theirs (`NeighborList::build`; "touching at the last force evaluation" instead parts from
+/// LIGGGHTS at step 377 of case (e)). The result depends on the skin and on when the list happens to be
 /// rebuilt, a numerical accident rather than physics, which is why granalign's own part
 /// ([`RotateStrict`]) resets the stretch at separation.
 ///
