@@ -20,6 +20,7 @@
 //!   Not symplectic: its energy drifts slowly. Kept to reproduce LIGGGHTS number by number; the
 //!   contact forces then see the mid-rotation spin w_h, as LIGGGHTS's do.
 use crate::state::{spin_from_momentum, Bodies, Spheres};
+use crate::team::Col;
 use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -31,28 +32,164 @@ pub enum RotationScheme {
     Liggghts,
 }
 
+/// Raw columns of the sphere state the integrator touches (see [`crate::team::Col`]): the
+/// integrator's loops, serial, rayon or a team's share, write each sphere from one iteration.
+#[derive(Clone, Copy)]
+pub struct SphereCols {
+    pub x: Col<DVec3>,
+    pub v: Col<DVec3>,
+    pub w: Col<DVec3>,
+    pub f: Col<DVec3>,
+    pub t: Col<DVec3>,
+    pub mass: Col<f64>,
+    pub radius: Col<f64>,
+    pub offset: Col<DVec3>,
+}
+
+impl SphereCols {
+    /// Columns to read only.
+    /// # Safety
+    /// Nothing may be written through them.
+    pub unsafe fn read_only(sp: &Spheres) -> Self {
+        Self {
+            x: Col::read_only(&sp.x),
+            v: Col::read_only(&sp.v),
+            w: Col::read_only(&sp.w),
+            f: Col::read_only(&sp.f),
+            t: Col::read_only(&sp.t),
+            mass: Col::read_only(&sp.mass),
+            radius: Col::read_only(&sp.radius),
+            offset: Col::read_only(&sp.offset),
+        }
+    }
+    pub fn new(sp: &mut Spheres) -> Self {
+        Self {
+            x: Col::new(&mut sp.x),
+            v: Col::new(&mut sp.v),
+            w: Col::new(&mut sp.w),
+            f: Col::new(&mut sp.f),
+            t: Col::new(&mut sp.t),
+            mass: Col::new(&mut sp.mass),
+            radius: Col::new(&mut sp.radius),
+            offset: Col::new(&mut sp.offset),
+        }
+    }
+}
+
+/// Raw columns of the bodies (as [`SphereCols`]); checked once that every body's spheres lie in
+/// bounds and do not overlap another body's (they are laid out contiguously, in body order, by
+/// `Simulation::add_clump`), so body k alone writes spheres `first[k]..first[k] + count[k]`.
+#[derive(Clone, Copy)]
+pub struct BodyCols {
+    pub x: Col<DVec3>,
+    pub v: Col<DVec3>,
+    pub q: Col<DQuat>,
+    pub l: Col<DVec3>,
+    pub w: Col<DVec3>,
+    pub f: Col<DVec3>,
+    pub t: Col<DVec3>,
+    pub mass: Col<f64>,
+    pub inertia: Col<DVec3>,
+    pub first: Col<u32>,
+    pub count: Col<u32>,
+}
+
+impl BodyCols {
+    fn check_ranges(b: &Bodies, spheres: usize) {
+        let mut end = 0usize;
+        for k in 0..b.len() {
+            let (first, count) = (b.first[k] as usize, b.count[k] as usize);
+            assert!(first >= end && first + count <= spheres, "body {k}: sphere range {first}..{} overlaps another body or is out of bounds", first + count);
+            end = first + count;
+        }
+    }
+    /// Columns to read only.
+    /// # Safety
+    /// Nothing may be written through them.
+    pub unsafe fn read_only(b: &Bodies, spheres: usize) -> Self {
+        Self::check_ranges(b, spheres);
+        Self {
+            x: Col::read_only(&b.x),
+            v: Col::read_only(&b.v),
+            q: Col::read_only(&b.q),
+            l: Col::read_only(&b.l),
+            w: Col::read_only(&b.w),
+            f: Col::read_only(&b.f),
+            t: Col::read_only(&b.t),
+            mass: Col::read_only(&b.mass),
+            inertia: Col::read_only(&b.inertia),
+            first: Col::read_only(&b.first),
+            count: Col::read_only(&b.count),
+        }
+    }
+    pub fn new(b: &mut Bodies, spheres: usize) -> Self {
+        Self::check_ranges(b, spheres);
+        Self {
+            x: Col::new(&mut b.x),
+            v: Col::new(&mut b.v),
+            q: Col::new(&mut b.q),
+            l: Col::new(&mut b.l),
+            w: Col::new(&mut b.w),
+            f: Col::new(&mut b.f),
+            t: Col::new(&mut b.t),
+            mass: Col::new(&mut b.mass),
+            inertia: Col::new(&mut b.inertia),
+            first: Col::new(&mut b.first),
+            count: Col::new(&mut b.count),
+        }
+    }
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+    /// Spheres of body k.
+    /// # Safety
+    /// `k < len`.
+    #[inline(always)]
+    pub unsafe fn spheres(self, k: usize) -> std::ops::Range<usize> {
+        let s0 = self.first.get(k) as usize;
+        s0..s0 + self.count.get(k) as usize
+    }
+}
+
 /// Half kick of free sphere `s`: v += (dt/2)(F/m + g), w += (dt/2) T/I with I = (2/5) m r^2.
+/// # Safety
+/// `s` in bounds and written by this caller alone (see [`SphereCols`]).
 #[inline]
-fn half_kick_sphere(sp: &mut Spheres, s: usize, dt: f64, gravity: DVec3) {
-    let m = sp.mass[s];
-    let inertia = 0.4 * m * sp.radius[s] * sp.radius[s];
-    sp.v[s] += 0.5 * dt * (sp.f[s] / m + gravity);
-    sp.w[s] += 0.5 * dt * sp.t[s] / inertia;
+pub unsafe fn half_kick_sphere(sp: SphereCols, s: usize, dt: f64, gravity: DVec3) {
+    let m = sp.mass.get(s);
+    let r = sp.radius.get(s);
+    let inertia = 0.4 * m * r * r;
+    *sp.v.at_mut(s) += 0.5 * dt * (sp.f.get(s) / m + gravity);
+    *sp.w.at_mut(s) += 0.5 * dt * sp.t.get(s) / inertia;
+}
+
+/// First half kick and drift of free sphere `s`.
+/// # Safety
+/// As [`half_kick_sphere`].
+#[inline]
+pub unsafe fn free_first_half_one(sp: SphereCols, s: usize, dt: f64, gravity: DVec3) {
+    half_kick_sphere(sp, s, dt, gravity);
+    *sp.x.at_mut(s) += dt * sp.v.get(s);
 }
 
 /// First half kick and drift of the free spheres (indices in `free`).
 pub fn free_first_half(sp: &mut Spheres, free: &[u32], dt: f64, gravity: DVec3) {
+    let c = SphereCols::new(sp);
     for &s in free {
-        let s = s as usize;
-        half_kick_sphere(sp, s, dt, gravity);
-        sp.x[s] += dt * sp.v[s];
+        // SAFETY: one loop on one thread, `s` a sphere index.
+        unsafe { free_first_half_one(c, s as usize, dt, gravity) };
     }
 }
 
 /// Second half kick of the free spheres.
 pub fn free_second_half(sp: &mut Spheres, free: &[u32], dt: f64, gravity: DVec3) {
+    let c = SphereCols::new(sp);
     for &s in free {
-        half_kick_sphere(sp, s as usize, dt, gravity);
+        // SAFETY: as in free_first_half.
+        unsafe { half_kick_sphere(c, s as usize, dt, gravity) };
     }
 }
 
@@ -130,116 +267,127 @@ pub fn liggghts_richardson(q: DQuat, inertia: DVec3, l: DVec3, dt: f64) -> (DQua
 /// costs about as much as integrating a few hundred bodies).
 const BODY_CHUNK: usize = 256;
 
-/// First half kick, drift and rotation of every body; `w` gets the spin the contacts will see.
-/// Each body on its own, so the result does not depend on the thread count.
+/// Run `op(k)` for every body k, in parallel above [`BODY_CHUNK`] bodies.
+fn each_body(n: usize, op: impl Fn(usize) + Sync + Send) {
+    (0..n).into_par_iter().with_min_len(BODY_CHUNK).for_each(op);
+}
+
+/// First half kick, drift and rotation of body k; `w` gets the spin the contacts will see.
+/// # Safety
+/// `k < b.len()`; body k is written by this caller alone.
+#[inline]
+pub unsafe fn body_first_half(b: BodyCols, k: usize, dt: f64, gravity: DVec3, scheme: RotationScheme) {
+    let (m, inertia, f, t) = (b.mass.get(k), b.inertia.get(k), b.f.get(k), b.t.get(k));
+    let v = b.v.at_mut(k);
+    *v += 0.5 * dt * (f / m + gravity);
+    *b.x.at_mut(k) += dt * *v;
+    let l = b.l.at_mut(k);
+    *l += 0.5 * dt * t;
+    let (q, w) = (b.q.at_mut(k), b.w.at_mut(k));
+    match scheme {
+        RotationScheme::NoSquish => {
+            *q = no_squish(*q, inertia, *l, dt);
+            *w = spin_from_momentum(*q, inertia, *l);
+        }
+        RotationScheme::Liggghts => {
+            let (qn, wh) = liggghts_richardson(*q, inertia, *l, dt);
+            *q = qn;
+            *w = wh;
+        }
+    }
+}
+
+/// First half kick, drift and rotation of every body. Each body on its own, so the result does
+/// not depend on the thread count.
 pub fn bodies_first_half(b: &mut Bodies, dt: f64, gravity: DVec3, scheme: RotationScheme) {
-    let (f, t, m, inertia) = (&b.f, &b.t, &b.mass, &b.inertia);
-    b.x.par_iter_mut()
-        .zip(b.v.par_iter_mut())
-        .zip(b.q.par_iter_mut())
-        .zip(b.l.par_iter_mut())
-        .zip(b.w.par_iter_mut())
-        .enumerate()
-        .with_min_len(BODY_CHUNK)
-        .for_each(|(k, ((((x, v), q), l), w))| {
-            *v += 0.5 * dt * (f[k] / m[k] + gravity);
-            *x += dt * *v;
-            *l += 0.5 * dt * t[k];
-            match scheme {
-                RotationScheme::NoSquish => {
-                    *q = no_squish(*q, inertia[k], *l, dt);
-                    *w = spin_from_momentum(*q, inertia[k], *l);
-                }
-                RotationScheme::Liggghts => {
-                    let (qn, wh) = liggghts_richardson(*q, inertia[k], *l, dt);
-                    *q = qn;
-                    *w = wh;
-                }
-            }
-        });
+    let c = BodyCols::new(b, usize::MAX);
+    // SAFETY: iteration k writes body k only.
+    each_body(c.len(), |k| unsafe { body_first_half(c, k, dt, gravity, scheme) });
 }
 
-/// Raw access to a sphere array for the body loops, where each body writes only its own
-/// spheres `first..first + count` (disjoint ranges, one grain each).
-#[derive(Clone, Copy)]
-struct Disjoint(*mut DVec3);
-unsafe impl Send for Disjoint {}
-unsafe impl Sync for Disjoint {}
-impl Disjoint {
-    /// # Safety
-    /// No two threads may write the same index; `s` must be in bounds.
-    #[inline(always)]
-    unsafe fn set(self, s: usize, value: DVec3) {
-        *self.0.add(s) = value;
+/// Place the spheres of body k: x = x_b + R d, v = v_b + w x (R d), spin w. Returns whether
+/// one of them moved more than sqrt(`lim2`) from its place in `x_ref` (pass an empty `x_ref`
+/// to skip the test).
+/// # Safety
+/// `k < b.len()`; body k's spheres are written by this caller alone.
+#[inline]
+pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3], lim2: f64) -> bool {
+    let (q, xb, vb, wb) = (b.q.get(k), b.x.get(k), b.v.get(k), b.w.get(k));
+    let mut moved = false;
+    for s in b.spheres(k) {
+        let r = q * sp.offset.get(s);
+        let x = xb + r;
+        sp.x.set(s, x);
+        sp.v.set(s, vb + wb.cross(r));
+        sp.w.set(s, wb);
+        if let Some(x0) = x_ref.get(s) {
+            moved |= (x - *x0).length_squared() > lim2;
+        }
     }
+    moved
 }
 
-/// Check once per call that the bodies' sphere ranges lie in bounds and do not overlap (they
-/// are laid out contiguously, in body order, by `Simulation::add_clump`).
-fn check_ranges(b: &Bodies, n: usize) {
-    let mut end = 0usize;
-    for k in 0..b.len() {
-        let (first, count) = (b.first[k] as usize, b.count[k] as usize);
-        assert!(first >= end && first + count <= n, "body {k}: sphere range {first}..{} overlaps another body or is out of bounds", first + count);
-        end = first + count;
-    }
-}
-
-/// Place each clump sphere from its body: x = x_b + R d, v = v_b + w x (R d), spin w.
+/// Place each clump sphere from its body (see [`place_body`]).
 pub fn place_body_spheres(b: &Bodies, sp: &mut Spheres) {
-    check_ranges(b, sp.len());
-    let (x, v, w) = (Disjoint(sp.x.as_mut_ptr()), Disjoint(sp.v.as_mut_ptr()), Disjoint(sp.w.as_mut_ptr()));
-    let offset = &sp.offset;
-    (0..b.len()).into_par_iter().with_min_len(BODY_CHUNK).for_each(|k| {
-        let (first, count) = (b.first[k] as usize, b.count[k] as usize);
-        let (q, xb, vb, wb) = (b.q[k], b.x[k], b.v[k], b.w[k]);
-        for s in first..first + count {
-            let r = q * offset[s];
-            // SAFETY: body k alone writes first..first + count (check_ranges).
-            unsafe {
-                x.set(s, xb + r);
-                v.set(s, vb + wb.cross(r));
-                w.set(s, wb);
-            }
-        }
+    // BodyCols wants &mut for its columns; this function only reads the bodies.
+    // SAFETY: the pointers are only read through (get); `b` outlives the loop.
+    let c = unsafe { BodyCols::read_only(b, sp.len()) };
+    let s = SphereCols::new(sp);
+    // SAFETY: iteration k writes body k's spheres only (ranges checked by BodyCols).
+    each_body(c.len(), |k| unsafe {
+        place_body(c, s, k, &[], 0.0);
     });
 }
 
-/// Sum sphere forces and torques into their bodies, in sphere order: F = sum f_s,
+/// Sum the forces and torques of body k's spheres into it, in sphere order: F = sum f_s,
 /// T = sum (x_s - x_b) x f_s + t_s.
-pub fn sum_body_forces(b: &mut Bodies, sp: &Spheres) {
-    let (bf, bt) = (&mut b.f, &mut b.t);
-    bf.par_iter_mut().zip(bt.par_iter_mut()).enumerate().with_min_len(BODY_CHUNK).for_each(|(k, (fk, tk))| {
-        let (first, count) = (b.first[k] as usize, b.count[k] as usize);
-        let mut fa = DVec3::ZERO;
-        let mut ta = DVec3::ZERO;
-        for s in first..first + count {
-            fa += sp.f[s];
-            ta += (sp.x[s] - b.x[k]).cross(sp.f[s]) + sp.t[s];
-        }
-        *fk = fa;
-        *tk = ta;
-    });
+/// # Safety
+/// `k < b.len()`; body k is written by this caller alone; nobody writes its spheres' x, f, t.
+#[inline]
+pub unsafe fn sum_body_force(b: BodyCols, sp: SphereCols, k: usize) {
+    let xb = b.x.get(k);
+    let mut fa = DVec3::ZERO;
+    let mut ta = DVec3::ZERO;
+    for s in b.spheres(k) {
+        let f = sp.f.get(s);
+        fa += f;
+        ta += (sp.x.get(s) - xb).cross(f) + sp.t.get(s);
+    }
+    b.f.set(k, fa);
+    b.t.set(k, ta);
 }
 
-/// Second half kick of every body, and the spin and sphere velocities at the end of the step.
+/// Sum sphere forces and torques into their bodies (see [`sum_body_force`]).
+pub fn sum_body_forces(b: &mut Bodies, sp: &Spheres) {
+    let c = BodyCols::new(b, sp.len());
+    // SAFETY: the sphere columns are only read (get); iteration k writes body k only.
+    let s = unsafe { SphereCols::read_only(sp) };
+    each_body(c.len(), |k| unsafe { sum_body_force(c, s, k) });
+}
+
+/// Second half kick of body k, and the spin and sphere velocities at the end of the step.
+/// # Safety
+/// `k < b.len()`; body k and its spheres' v, w are written by this caller alone.
+#[inline]
+pub unsafe fn body_second_half(b: BodyCols, sp: SphereCols, k: usize, dt: f64, gravity: DVec3) {
+    let (q, inertia) = (b.q.get(k), b.inertia.get(k));
+    let bv = b.v.at_mut(k);
+    *bv += 0.5 * dt * (b.f.get(k) / b.mass.get(k) + gravity);
+    let bl = b.l.at_mut(k);
+    *bl += 0.5 * dt * b.t.get(k);
+    let bw = spin_from_momentum(q, inertia, *bl);
+    b.w.set(k, bw);
+    for s in b.spheres(k) {
+        let r = q * sp.offset.get(s);
+        sp.v.set(s, *bv + bw.cross(r));
+        sp.w.set(s, bw);
+    }
+}
+
+/// Second half kick of every body (see [`body_second_half`]).
 pub fn bodies_second_half(b: &mut Bodies, sp: &mut Spheres, dt: f64, gravity: DVec3) {
-    check_ranges(b, sp.len());
-    let (v, w) = (Disjoint(sp.v.as_mut_ptr()), Disjoint(sp.w.as_mut_ptr()));
-    let offset = &sp.offset;
-    let (f, t, m, q, inertia, first, count) = (&b.f, &b.t, &b.mass, &b.q, &b.inertia, &b.first, &b.count);
-    b.v.par_iter_mut().zip(b.l.par_iter_mut()).zip(b.w.par_iter_mut()).enumerate().with_min_len(BODY_CHUNK).for_each(|(k, ((bv, bl), bw))| {
-        *bv += 0.5 * dt * (f[k] / m[k] + gravity);
-        *bl += 0.5 * dt * t[k];
-        *bw = spin_from_momentum(q[k], inertia[k], *bl);
-        let (s0, n) = (first[k] as usize, count[k] as usize);
-        for s in s0..s0 + n {
-            let r = q[k] * offset[s];
-            // SAFETY: body k alone writes s0..s0 + n (check_ranges).
-            unsafe {
-                v.set(s, *bv + bw.cross(r));
-                w.set(s, *bw);
-            }
-        }
-    });
+    let c = BodyCols::new(b, sp.len());
+    let s = SphereCols::new(sp);
+    // SAFETY: iteration k writes body k and its spheres only (ranges checked by BodyCols).
+    each_body(c.len(), |k| unsafe { body_second_half(c, s, k, dt, gravity) });
 }

@@ -16,6 +16,7 @@ pub mod shape;
 pub mod simulation;
 pub mod state;
 pub mod step;
+pub mod team;
 pub mod timestep;
 pub mod wall;
 

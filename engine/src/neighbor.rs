@@ -86,12 +86,33 @@ impl NeighborList {
         &self.inc[self.inc_start[s] as usize..self.inc_start[s + 1] as usize]
     }
 
+    /// Row starts: the pairs (i, j) of sphere i are `row_starts()[i]..row_starts()[i + 1]`.
+    pub fn row_starts(&self) -> &[u32] {
+        &self.start
+    }
+
+    /// Positions at the last build (empty before it), against which `needs_rebuild` measures.
+    pub fn reference_positions(&self) -> &[DVec3] {
+        &self.x_ref
+    }
+
+    /// The square of the largest displacement that keeps the list valid, (skin/2)^2 (m^2).
+    pub fn displacement_limit2(&self) -> f64 {
+        0.25 * self.skin * self.skin
+    }
+
+    /// The incidence rows: sphere s's incident pairs are `inc[inc_start[s]..inc_start[s + 1]]`
+    /// (both empty before the first build).
+    pub fn incidence(&self) -> (&[u32], &[u32]) {
+        (&self.inc_start, &self.inc)
+    }
+
     /// True when the list must be rebuilt: a size change, or a displacement above skin/2.
     pub fn needs_rebuild(&self, x: &[DVec3]) -> bool {
         if self.x_ref.len() != x.len() {
             return true;
         }
-        let lim2 = 0.25 * self.skin * self.skin;
+        let lim2 = self.displacement_limit2();
         // max is exact and order-free, so this is thread-count independent.
         // Chunks of 16384 spheres (~10 us, worth a thread wake-up), each a plain loop: rayon's
         // per-item `any` checks a shared flag at every sphere (27 instructions a sphere, callgrind).

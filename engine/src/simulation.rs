@@ -61,6 +61,9 @@ pub struct Simulation {
     /// specialisation (see [`LawSpec::kernel_with`]; for tests and benchmarks). Not saved.
     #[serde(skip)]
     pub keep_damping_terms: bool,
+    /// Per-phase wall times of the steps run while set (see [`crate::step::StepProfile`]).
+    #[serde(skip)]
+    pub profile: Option<crate::step::StepProfile>,
     #[serde(skip)]
     pub(crate) kernel: Option<Box<dyn ForceKernel>>,
     #[serde(skip)]
@@ -87,6 +90,7 @@ impl Simulation {
             time: 0.0,
             next_grain: 0,
             keep_damping_terms: false,
+            profile: None,
             kernel: None,
             ready: false,
         }

@@ -13,6 +13,8 @@ use crate::neighbor::NeighborError;
 use crate::simulation::Simulation;
 use crate::state::Motion;
 use crate::{contact, timestep};
+use serde::Serialize;
+use std::time::Instant;
 
 /// Why a run stopped.
 #[derive(Debug, Clone, PartialEq)]
@@ -100,13 +102,17 @@ impl Simulation {
 
     /// Forces on every sphere, body and wall from the current positions and velocities.
     fn forces(&mut self, dt: f64) {
+        let mut clock = PhaseClock::start(self.profile.is_some());
         let kernel = self.kernel.as_ref().expect("kernel chosen in setup");
         kernel.compute(&self.spheres, &mut self.list, &mut self.pair, dt);
+        clock.lap(&mut self.profile, |p| &mut p.kernel);
         contact::gather(&self.list, &self.pair, &self.spheres.radius, &mut self.spheres.f, &mut self.spheres.t);
+        clock.lap(&mut self.profile, |p| &mut p.gather);
         integrate::sum_body_forces(&mut self.bodies, &self.spheres);
         for w in &mut self.walls {
             w.gather_force(&self.spheres);
         }
+        clock.lap(&mut self.profile, |p| &mut p.body_sums);
     }
 
     /// Advance one step of length `self.dt`.
@@ -115,22 +121,36 @@ impl Simulation {
             self.refresh()?;
         }
         let (dt, g) = (self.dt, self.gravity);
+        let mut clock = PhaseClock::start(self.profile.is_some());
         integrate::free_first_half(&mut self.spheres, &self.free, dt, g);
         integrate::bodies_first_half(&mut self.bodies, dt, g, self.rotation);
         for w in &mut self.walls {
             w.half_kick(&mut self.spheres, dt);
         }
         integrate::prescribed_drift(&mut self.spheres, &self.prescribed, dt);
+        clock.lap(&mut self.profile, |p| &mut p.first_half);
         integrate::place_body_spheres(&self.bodies, &mut self.spheres);
-        if self.list.needs_rebuild(&self.spheres.x) {
+        clock.lap(&mut self.profile, |p| &mut p.place_spheres);
+        let rebuild = self.list.needs_rebuild(&self.spheres.x);
+        clock.lap(&mut self.profile, |p| &mut p.rebuild_check);
+        if rebuild {
             self.rebuild()?;
+            clock.lap(&mut self.profile, |p| {
+                p.rebuilds += 1;
+                &mut p.rebuild
+            });
         }
         self.forces(dt);
+        clock.restart();
         integrate::bodies_second_half(&mut self.bodies, &mut self.spheres, dt, g);
         integrate::free_second_half(&mut self.spheres, &self.free, dt, g);
         for w in &mut self.walls {
             w.half_kick(&mut self.spheres, dt);
         }
+        clock.lap(&mut self.profile, |p| {
+            p.steps += 1;
+            &mut p.second_half
+        });
         self.step += 1;
         self.time += dt;
         Ok(())
@@ -138,14 +158,414 @@ impl Simulation {
 
     /// Advance `n` steps.
     pub fn run(&mut self, n: u64) -> Result<(), StepError> {
+        self.run_steps(n, None)
+    }
+
+    /// Advance `n` steps, calling `after_step` with the state after each one (on the calling
+    /// thread, while the state is quiet). Observers that need every step use this rather than
+    /// `step` in a loop, so that the run can keep a team busy.
+    pub fn run_with(&mut self, n: u64, mut after_step: impl FnMut(&Simulation)) -> Result<(), StepError> {
+        self.run_steps(n, Some(&mut after_step))
+    }
+
+    /// With more than one rayon thread (`rayon::current_num_threads()`, e.g. `RAYON_NUM_THREADS`
+    /// or a pool's `install`) and at least [`TEAM_MIN_SPHERES`] spheres and [`TEAM_MIN_STEPS`]
+    /// steps, the steps run on a team of that many threads ([`crate::team`]); otherwise one
+    /// [`Simulation::step`] at a time. Both give the same state to the last bit.
+    fn run_steps(&mut self, n: u64, mut after_step: Option<&mut dyn FnMut(&Simulation)>) -> Result<(), StepError> {
+        let threads = rayon::current_num_threads();
+        let mut done = 0;
+        if threads >= 2 && n >= TEAM_MIN_STEPS && self.spheres.len() >= TEAM_MIN_SPHERES {
+            let mut at_forces = false;
+            while done < n {
+                if !self.ready || self.list.reference_positions().len() != self.spheres.len() {
+                    // Set-up, or a changed scene: one plain step builds what the team needs.
+                    self.step()?;
+                    if let Some(f) = after_step.as_mut() {
+                        f(self);
+                    }
+                    done += 1;
+                    continue;
+                }
+                let (k, rebuild) = self.team_steps(n - done, at_forces, threads, after_step.as_mut().map(|f| &mut **f));
+                done += k;
+                at_forces = rebuild;
+                if rebuild {
+                    let mut clock = PhaseClock::start(self.profile.is_some());
+                    self.rebuild()?;
+                    clock.lap(&mut self.profile, |p| {
+                        p.rebuilds += 1;
+                        &mut p.rebuild
+                    });
+                }
+            }
+            return Ok(());
+        }
         for _ in 0..n {
             self.step()?;
+            if let Some(f) = after_step.as_mut() {
+                f(self);
+            }
         }
         Ok(())
     }
 
+    /// Up to `n` steps on a team of `threads` (see [`crate::team`] and the phase plan below).
+    /// Returns the steps completed and whether the list must be rebuilt before the next
+    /// force evaluation: the step in progress then stopped after its drift, and the next call
+    /// (`at_forces`) resumes it at the forces.
+    ///
+    /// Phases of a step, each thread on its own part of each item list, barrier after each:
+    /// 1. drift: half kick, drift and placing of its free spheres and bodies (thread 0: the
+    ///    walls and the prescribed spheres), each moved sphere tested against the rebuild limit;
+    /// 2. kernel: its pairs; 3. gather: its spheres;
+    /// 4. kick: force sums and second half kick of its bodies, of its free spheres (thread 0: the
+    ///    walls' force sums and half kicks), then, with an observer, a barrier, the observer on
+    ///    thread 0, and a barrier. Phase 1 of the next step needs no barrier before it: each
+    ///    thread's phase 1 reads only what its own phase 4 wrote.
+    fn team_steps<'b>(&mut self, n: u64, at_forces: bool, threads: usize, after_step: Option<&mut (dyn FnMut(&Simulation) + 'b)>) -> (u64, bool) {
+        use crate::team::{Col, SpinBarrier};
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let (dt, g, scheme) = (self.dt, self.gravity, self.rotation);
+        let ns = self.spheres.len();
+        let np = self.list.len();
+        self.pair.resize(np);
+        assert_eq!(self.list.shift.len(), np, "neighbour list without image counts");
+        let sc = integrate::SphereCols::new(&mut self.spheres);
+        let bc = integrate::BodyCols::new(&mut self.bodies, ns);
+        let (pf, ptor, pdelta, xi) = (Col::new(&mut self.pair.f), Col::new(&mut self.pair.tor), Col::new(&mut self.pair.delta), Col::new(&mut self.list.xi));
+        let contact_mass = Col::new(&mut self.spheres.contact_mass);
+        let parts = TeamParts::new(self, threads);
+        // Thread 0 reaches the walls, the step counters, the profile and (for the observer) the
+        // whole state through this pointer, never while another thread could touch them.
+        let sim: *mut Simulation = self;
+        let barrier = SpinBarrier::new(threads);
+        let moved: Vec<AtomicBool> = (0..threads).map(|_| AtomicBool::new(false)).collect();
+        let list = &self.list;
+        let (free, prescribed) = (&self.free[..], &self.prescribed[..]);
+        let kernel: &dyn contact::ForceKernel = self.kernel.as_deref().expect("kernel chosen in setup");
+        let lim2 = list.displacement_limit2();
+        let observed = after_step.is_some();
+        // Phase 1 for thread k (thread 0's extra duties are in its own loop). Returns whether a
+        // sphere it moved went past the rebuild limit.
+        // SAFETY (all phases): thread k writes only its parts (free spheres, bodies and their
+        // spheres, pairs, gather spheres) and, for thread 0, the walls and prescribed spheres;
+        // each phase reads only what earlier phases wrote before a barrier, or its own writes.
+        let drift = |k: usize| -> bool {
+            let x_ref = list.reference_positions();
+            let mut m = false;
+            for &s in &free[parts.free(k)] {
+                let s = s as usize;
+                unsafe {
+                    integrate::free_first_half_one(sc, s, dt, g);
+                    m |= (sc.x.get(s) - x_ref[s]).length_squared() > lim2;
+                }
+            }
+            for b in parts.bodies(k) {
+                unsafe {
+                    integrate::body_first_half(bc, b, dt, g, scheme);
+                    m |= integrate::place_body(bc, sc, b, x_ref, lim2);
+                }
+            }
+            m
+        };
+        let forces = |k: usize| {
+            let r = parts.pairs(k);
+            unsafe {
+                let kin = contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: contact_mass.all() };
+                let idx = contact::PairIndex { i: &list.i, j: &list.j, shift: &list.shift };
+                let out = contact::PairOut { base: r.start, f: pf.range_mut(r.clone()), tor: ptor.range_mut(r.clone()), delta: pdelta.range_mut(r.clone()), xi: xi.range_mut(r) };
+                kernel.compute_pairs(&kin, idx, out, dt);
+            }
+        };
+        let gather = |k: usize| {
+            let r = parts.spheres(k);
+            let (inc_start, inc) = list.incidence();
+            unsafe {
+                let pairs = contact::PairResults { f: pf.all(), tor: ptor.all(), delta: pdelta.all() };
+                contact::gather_spheres(inc_start, inc, pairs, sc.radius.all(), r.start, sc.f.range_mut(r.clone()), sc.t.range_mut(r));
+            }
+        };
+        let kick = |k: usize| {
+            for b in parts.bodies(k) {
+                unsafe {
+                    integrate::sum_body_force(bc, sc, b);
+                    integrate::body_second_half(bc, sc, b, dt, g);
+                }
+            }
+            for &s in &free[parts.free(k)] {
+                unsafe { integrate::half_kick_sphere(sc, s as usize, dt, g) };
+            }
+        };
+        // One member's steps; `lead` runs thread 0's duties through `on_lead`.
+        let member = |k: usize, mut on_lead: Option<&mut dyn FnMut(Duty) -> bool>| -> (u64, bool) {
+            let mut lead = |d: Duty| on_lead.as_mut().map_or(false, |f| f(d));
+            for step in 0..n {
+                if !(step == 0 && at_forces) {
+                    let mut m = drift(k);
+                    m |= lead(Duty::Drift);
+                    moved[k].store(m, Ordering::Relaxed);
+                    lead(Duty::Lap(Phase::Drift));
+                        barrier.wait();
+                    lead(Duty::Lap(Phase::Wait));
+                    if moved.iter().any(|f| f.load(Ordering::Relaxed)) {
+                        return (step, true);
+                    }
+                }
+                forces(k);
+                lead(Duty::Lap(Phase::Kernel));
+                barrier.wait();
+                lead(Duty::Lap(Phase::Wait));
+                gather(k);
+                lead(Duty::Lap(Phase::Gather));
+                barrier.wait();
+                lead(Duty::Lap(Phase::Wait));
+                kick(k);
+                lead(Duty::Kick);
+                if observed {
+                    barrier.wait();
+                    lead(Duty::Observe);
+                    barrier.wait();
+                }
+            }
+            (n, false)
+        };
+        let mut after_step = after_step;
+        let result = std::thread::scope(|scope| {
+            for k in 1..threads {
+                let member = &member;
+                scope.spawn(move || member(k, None));
+            }
+            // SAFETY: only thread 0 touches walls, counters and profile.
+            let mut clock = PhaseClock::start(unsafe { (*sim).profile.is_some() });
+            let mut duties = |d: Duty| -> bool {
+                match d {
+                    Duty::Drift => {
+                        let walls = unsafe { &mut (*sim).walls };
+                        let mut m = false;
+                        let x_ref = list.reference_positions();
+                        for w in walls.iter_mut() {
+                            unsafe { w.half_kick_velocities(sc.v.range_mut(w.spheres()), dt) };
+                        }
+                        for &s in prescribed {
+                            let s = s as usize;
+                            unsafe {
+                                let x = sc.x.get(s) + dt * sc.v.get(s);
+                                sc.x.set(s, x);
+                                m |= (x - x_ref[s]).length_squared() > lim2;
+                            }
+                        }
+                        m
+                    }
+                    Duty::Lap(p) => {
+                        clock.lap(unsafe { &mut (*sim).profile }, |q| match p {
+                            Phase::Drift => &mut q.first_half,
+                            Phase::Kernel => &mut q.kernel,
+                            Phase::Gather => &mut q.gather,
+                            Phase::Wait => &mut q.team_wait,
+                        });
+                        false
+                    }
+                    Duty::Kick => {
+                        let walls = unsafe { &mut (*sim).walls };
+                        for w in walls.iter_mut() {
+                            unsafe {
+                                w.sum_forces(sc.f.range(w.spheres()));
+                                w.half_kick_velocities(sc.v.range_mut(w.spheres()), dt);
+                            }
+                        }
+                        unsafe {
+                            (*sim).step += 1;
+                            (*sim).time += dt;
+                        }
+                        clock.lap(unsafe { &mut (*sim).profile }, |q| {
+                            q.steps += 1;
+                            &mut q.second_half
+                        });
+                        false
+                    }
+                    Duty::Observe => {
+                        if let Some(f) = after_step.as_mut() {
+                            // SAFETY: every other thread waits at the barrier; the observer
+                            // only reads.
+                            f(unsafe { &*sim });
+                        }
+                        clock.restart();
+                        false
+                    }
+                }
+            };
+            member(0, Some(&mut duties))
+        });
+        result
+    }
+
     pub fn rotation_scheme(&self) -> RotationScheme {
         self.rotation
+    }
+}
+
+/// Below this many spheres, or steps in one call, `run` steps one at a time: starting a team's
+/// threads costs about 0.1 ms here.
+pub const TEAM_MIN_SPHERES: usize = 512;
+pub const TEAM_MIN_STEPS: u64 = 8;
+
+/// Each team thread's share: a contiguous range of spheres (no body split between two), with
+/// the bodies and free spheres in it, and the pairs whose first sphere is in it (pairs are
+/// stored by rows i). Keeping a thread's pairs, gathered spheres and moved spheres the same
+/// keeps most of the data a thread reads in its own cache when the spheres are in spatial
+/// order. The ranges balance an estimated cost, the shares of a step measured at one thread on
+/// the quick rod cell (`granalign bench --phases`): the kernel 0.32 over the listed pairs, the
+/// gather 0.17 over the spheres, integrating and placing the bodies 0.51 over the bodies (a
+/// free sphere counts as a body).
+struct TeamParts {
+    spheres: Vec<usize>,
+    bodies: Vec<usize>,
+    free: Vec<usize>,
+    pairs: Vec<usize>,
+}
+
+impl TeamParts {
+    fn new(sim: &Simulation, threads: usize) -> Self {
+        let ns = sim.spheres.len();
+        let rows = sim.list.row_starts();
+        let np = sim.list.len();
+        let first = &sim.bodies.first;
+        let movers = sim.bodies.len() + sim.free.len();
+        let w_pair = if np > 0 { 0.32 / np as f64 } else { 0.0 };
+        let w_sphere = if ns > 0 { 0.17 / ns as f64 } else { 0.0 };
+        let w_mover = if movers > 0 { 0.51 / movers as f64 } else { 0.0 };
+        let cost = |s: usize| -> f64 {
+            let b = sim.spheres.body[s];
+            let mover = match sim.spheres.motion[s] {
+                crate::state::Motion::Free => true,
+                crate::state::Motion::Clump => first[b as usize] as usize == s,
+                crate::state::Motion::Prescribed => false,
+            };
+            w_sphere + w_pair * (rows[s + 1] - rows[s]) as f64 + if mover { w_mover } else { 0.0 }
+        };
+        let total: f64 = (0..ns).map(cost).sum();
+        let mut spheres = vec![0usize; threads + 1];
+        let mut s = 0usize;
+        let mut acc = 0.0;
+        for k in 1..threads {
+            let target = total * k as f64 / threads as f64;
+            while s < ns && acc < target {
+                acc += cost(s);
+                s += 1;
+            }
+            // Do not split a body: move the cut to the start of the body it falls in.
+            let mut cut = s;
+            if cut < ns {
+                let b = sim.spheres.body[cut];
+                if b != crate::state::NO_BODY {
+                    cut = first[b as usize] as usize;
+                }
+            }
+            spheres[k] = cut.max(spheres[k - 1]);
+        }
+        spheres[threads] = ns;
+        let bodies = spheres.iter().map(|&c| first.partition_point(|&f| (f as usize) < c)).collect();
+        debug_assert!(sim.free.windows(2).all(|w| w[0] < w[1]), "free spheres out of order");
+        let free = spheres.iter().map(|&c| sim.free.partition_point(|&f| (f as usize) < c)).collect();
+        let pairs = spheres.iter().map(|&c| rows[c] as usize).collect();
+        Self { spheres, bodies, free, pairs }
+    }
+    fn spheres(&self, k: usize) -> std::ops::Range<usize> {
+        self.spheres[k]..self.spheres[k + 1]
+    }
+    fn bodies(&self, k: usize) -> std::ops::Range<usize> {
+        self.bodies[k]..self.bodies[k + 1]
+    }
+    fn free(&self, k: usize) -> std::ops::Range<usize> {
+        self.free[k]..self.free[k + 1]
+    }
+    fn pairs(&self, k: usize) -> std::ops::Range<usize> {
+        self.pairs[k]..self.pairs[k + 1]
+    }
+}
+
+/// Thread 0's duties in a team step, besides its share of the items.
+#[derive(Clone, Copy)]
+enum Duty {
+    Drift,
+    Lap(Phase),
+    Kick,
+    Observe,
+}
+#[derive(Clone, Copy)]
+enum Phase {
+    Drift,
+    Kernel,
+    Gather,
+    Wait,
+}
+
+/// Wall-clock seconds spent in each phase of [`Simulation::step`], summed over the steps run
+/// while `Simulation::profile` is `Some` (off by default: then each phase costs one branch).
+/// For finding what binds a run, e.g. the serial parts at 2 threads (`granalign bench --phases`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct StepProfile {
+    pub steps: u64,
+    pub rebuilds: u64,
+    /// Half kick and drift of free spheres, bodies and walls; prescribed drift.
+    pub first_half: f64,
+    /// Clump spheres follow their bodies.
+    pub place_spheres: f64,
+    /// The displacement test against skin/2.
+    pub rebuild_check: f64,
+    /// Wrapping into the box and the Verlet list build with its history carry.
+    pub rebuild: f64,
+    /// Pair forces (the contact law) and the per-sphere gather.
+    pub kernel: f64,
+    pub gather: f64,
+    /// Body and wall force sums.
+    pub body_sums: f64,
+    /// Second half kicks.
+    pub second_half: f64,
+    /// On a team: thread 0's time waiting at the barriers (the others' excess work, and the
+    /// barrier itself). In a team the drift includes placing the spheres and the rebuild test,
+    /// the second half the body force sums.
+    pub team_wait: f64,
+}
+
+impl StepProfile {
+    /// (phase name, seconds) in step order.
+    pub fn phases(&self) -> [(&'static str, f64); 9] {
+        [
+            ("first_half", self.first_half),
+            ("place_spheres", self.place_spheres),
+            ("rebuild_check", self.rebuild_check),
+            ("rebuild", self.rebuild),
+            ("kernel", self.kernel),
+            ("gather", self.gather),
+            ("body_sums", self.body_sums),
+            ("second_half", self.second_half),
+            ("team_wait", self.team_wait),
+        ]
+    }
+}
+
+/// A lap timer that does nothing when profiling is off.
+struct PhaseClock(Option<Instant>);
+
+impl PhaseClock {
+    fn start(on: bool) -> Self {
+        PhaseClock(on.then(Instant::now))
+    }
+    fn restart(&mut self) {
+        if let Some(t) = &mut self.0 {
+            *t = Instant::now();
+        }
+    }
+    /// Add the time since the last lap to the field `pick` chooses, and start the next lap.
+    #[inline]
+    fn lap(&mut self, profile: &mut Option<StepProfile>, pick: impl FnOnce(&mut StepProfile) -> &mut f64) {
+        if let (Some(t), Some(p)) = (&mut self.0, profile.as_mut()) {
+            let now = Instant::now();
+            *pick(p) += (now - *t).as_secs_f64();
+            *t = now;
+        }
     }
 }
 

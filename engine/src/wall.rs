@@ -36,27 +36,32 @@ impl Wall {
         sp.x[r.clone()].iter().map(|x| x.z).sum::<f64>() / self.count as f64
     }
 
-    fn set_sphere_velocities(&self, sp: &mut Spheres) {
-        let v = DVec3::new(self.vx, self.vy, self.vz);
-        for s in self.first..self.first + self.count {
-            sp.v[s as usize] = v;
-        }
+    /// The wall's sphere indices.
+    pub fn spheres(&self) -> std::ops::Range<usize> {
+        self.first as usize..(self.first + self.count) as usize
     }
 
     /// Half kick of the normal motion with the last forces; sets the spheres' velocities.
     pub fn half_kick(&mut self, sp: &mut Spheres, dt: f64) {
+        let r = self.spheres();
+        self.half_kick_velocities(&mut sp.v[r], dt);
+    }
+
+    /// [`Wall::half_kick`] given the velocities of the wall's spheres only.
+    pub fn half_kick_velocities(&mut self, v: &mut [DVec3], dt: f64) {
         if self.mass.is_finite() {
             self.vz += 0.5 * dt * (self.force.z + self.load) / self.mass;
         }
-        self.set_sphere_velocities(sp);
+        v.fill(DVec3::new(self.vx, self.vy, self.vz));
     }
 
     /// Sum the contact forces on the wall's spheres, in sphere order.
     pub fn gather_force(&mut self, sp: &Spheres) {
-        let mut f = DVec3::ZERO;
-        for s in self.first..self.first + self.count {
-            f += sp.f[s as usize];
-        }
-        self.force = f;
+        self.sum_forces(&sp.f[self.spheres()]);
+    }
+
+    /// [`Wall::gather_force`] given the forces of the wall's spheres only.
+    pub fn sum_forces(&mut self, f: &[DVec3]) {
+        self.force = f.iter().fold(DVec3::ZERO, |a, b| a + *b);
     }
 }

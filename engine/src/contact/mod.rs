@@ -137,10 +137,59 @@ impl PairForces {
     }
 }
 
+/// What the force kernel reads of the spheres: centre, velocity, spin, radius, contact mass.
+#[derive(Clone, Copy)]
+pub struct SphereKin<'a> {
+    pub x: &'a [DVec3],
+    pub v: &'a [DVec3],
+    pub w: &'a [DVec3],
+    pub r: &'a [f64],
+    pub m: &'a [f64],
+}
+
+impl<'a> SphereKin<'a> {
+    pub fn of(sp: &'a Spheres) -> Self {
+        Self { x: &sp.x, v: &sp.v, w: &sp.w, r: &sp.radius, m: &sp.contact_mass }
+    }
+}
+
+/// The listed pairs a kernel reads: sphere indices and image counts, all pairs.
+#[derive(Clone, Copy)]
+pub struct PairIndex<'a> {
+    pub i: &'a [u32],
+    pub j: &'a [u32],
+    pub shift: &'a [[i8; 3]],
+}
+
+/// What a kernel writes for the pairs `base..base + f.len()`: force, e_n x F_t, overlap, and the
+/// tangential stretch it advances.
+pub struct PairOut<'a> {
+    pub base: usize,
+    pub f: &'a mut [DVec3],
+    pub tor: &'a mut [DVec3],
+    pub delta: &'a mut [f64],
+    pub xi: &'a mut [DVec3],
+}
+
 /// A specialised force loop. `compute` evaluates every listed pair, advancing the tangential
-/// stretch by `dt` (0 for a set-up evaluation that must leave it unchanged).
+/// stretch by `dt` (0 for a set-up evaluation that must leave it unchanged); `compute_pairs`
+/// evaluates the pairs of one [`PairOut`] (the loop body of `compute`, for a team's share).
 pub trait ForceKernel: Send + Sync {
-    fn compute(&self, spheres: &Spheres, list: &mut NeighborList, out: &mut PairForces, dt: f64);
+    fn compute(&self, spheres: &Spheres, list: &mut NeighborList, out: &mut PairForces, dt: f64) {
+        let n = list.i.len();
+        out.resize(n);
+        assert_eq!(list.shift.len(), n, "neighbour list without image counts");
+        let kin = SphereKin::of(spheres);
+        let idx = PairIndex { i: &list.i, j: &list.j, shift: &list.shift };
+        out.f
+            .par_chunks_mut(CHUNK)
+            .zip(out.tor.par_chunks_mut(CHUNK))
+            .zip(out.delta.par_chunks_mut(CHUNK))
+            .zip(list.xi.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (((f, tor), delta), xi))| self.compute_pairs(&kin, idx, PairOut { base: c * CHUNK, f, tor, delta, xi }, dt));
+    }
+    fn compute_pairs(&self, kin: &SphereKin, idx: PairIndex, out: PairOut, dt: f64);
     /// Whether this kernel keeps tangential history.
     fn has_history(&self) -> bool;
     /// Whether this kernel evaluates damping terms.
@@ -165,61 +214,52 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
     fn damped(&self) -> bool {
         S::DAMPED
     }
-    fn compute(&self, sp: &Spheres, list: &mut NeighborList, out: &mut PairForces, dt: f64) {
-        let n = list.i.len();
-        out.resize(n);
-        let (x, v, w, r, m) = (&sp.x[..], &sp.v[..], &sp.w[..], &sp.radius[..], &sp.contact_mass[..]);
-        let (li, lj, sh) = (&list.i[..], &list.j[..], &list.shift[..]);
-        assert_eq!(sh.len(), n, "neighbour list without image counts");
-        out.f
-            .par_chunks_mut(CHUNK)
-            .zip(out.tor.par_chunks_mut(CHUNK))
-            .zip(out.delta.par_chunks_mut(CHUNK))
-            .zip(list.xi.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (((f, tq), dl), xi))| {
-                let base = c * CHUNK;
-                for k in 0..f.len() {
-                    let (i, j) = (li[base + k] as usize, lj[base + k] as usize);
-                    let d = if B::PERIODIC { self.b.shifted(x[i] - x[j], sh[base + k]) } else { x[i] - x[j] };
-                    let rsum = r[i] + r[j];
-                    let d2 = d.length_squared();
-                    if d2 >= rsum * rsum {
-                        // Apart: the stretch is reset (or, for a part whose history outlives the
-                        // contact, left for the next list rebuild to drop if still apart there).
-                        if T::HAS_HISTORY && !T::HISTORY_OUTLIVES_CONTACT {
-                            xi[k] = DVec3::ZERO;
-                        }
-                        f[k] = DVec3::ZERO;
-                        tq[k] = DVec3::ZERO;
-                        dl[k] = 0.0;
-                        continue;
-                    }
-                    // The stored image counts give the minimum image of every pair that can touch.
-                    debug_assert!(d == self.b.image(x[i] - x[j]), "pair ({i}, {j}): stale image counts");
-                    let dist = d2.sqrt();
-                    let en = d / dist;
-                    let delta = rsum - dist;
-                    let rstar = r[i] * r[j] / rsum;
-                    let mstar = if S::USES_MSTAR { m[i] * m[j] / (m[i] + m[j]) } else { 0.0 };
-                    let mstar = if S::USES_MSTAR && !mstar.is_finite() { m[i].min(m[j]) } else { mstar };
-                    // Lever arms to the contact point (the same expression is used in `gather`).
-                    let ci = r[i] - 0.5 * delta;
-                    let cj = r[j] - 0.5 * delta;
-                    let vr = v[i] - v[j];
-                    let vn = vr.dot(en);
-                    let vt = vr - vn * en - (ci * w[i] + cj * w[j]).cross(en);
-                    let c = self.s.coefficients(delta, rstar, mstar);
-                    let mut fnorm = if S::DAMPED { c.kn * delta - c.gn * vn } else { c.kn * delta };
-                    if self.clip {
-                        fnorm = fnorm.max(0.0);
-                    }
-                    let ft = self.t.force(&mut xi[k], en, vt, c.kt, c.gt, fnorm.abs(), self.mu, dt);
-                    f[k] = fnorm * en + ft;
-                    tq[k] = en.cross(ft);
-                    dl[k] = delta;
+    fn compute_pairs(&self, kin: &SphereKin, idx: PairIndex, out: PairOut, dt: f64) {
+        let SphereKin { x, v, w, r, m } = *kin;
+        let PairOut { base, f, tor: tq, delta: dl, xi } = out;
+        let n = f.len();
+        let (li, lj, sh) = (&idx.i[base..base + n], &idx.j[base..base + n], &idx.shift[base..base + n]);
+        let (tq, dl, xi) = (&mut tq[..n], &mut dl[..n], &mut xi[..n]);
+        for k in 0..n {
+            let (i, j) = (li[k] as usize, lj[k] as usize);
+            let d = if B::PERIODIC { self.b.shifted(x[i] - x[j], sh[k]) } else { x[i] - x[j] };
+            let rsum = r[i] + r[j];
+            let d2 = d.length_squared();
+            if d2 >= rsum * rsum {
+                // Apart: the stretch is reset (or, for a part whose history outlives the
+                // contact, left for the next list rebuild to drop if still apart there).
+                if T::HAS_HISTORY && !T::HISTORY_OUTLIVES_CONTACT {
+                    xi[k] = DVec3::ZERO;
                 }
-            });
+                f[k] = DVec3::ZERO;
+                tq[k] = DVec3::ZERO;
+                dl[k] = 0.0;
+                continue;
+            }
+            // The stored image counts give the minimum image of every pair that can touch.
+            debug_assert!(d == self.b.image(x[i] - x[j]), "pair ({i}, {j}): stale image counts");
+            let dist = d2.sqrt();
+            let en = d / dist;
+            let delta = rsum - dist;
+            let rstar = r[i] * r[j] / rsum;
+            let mstar = if S::USES_MSTAR { m[i] * m[j] / (m[i] + m[j]) } else { 0.0 };
+            let mstar = if S::USES_MSTAR && !mstar.is_finite() { m[i].min(m[j]) } else { mstar };
+            // Lever arms to the contact point (the same expression is used in `gather`).
+            let ci = r[i] - 0.5 * delta;
+            let cj = r[j] - 0.5 * delta;
+            let vr = v[i] - v[j];
+            let vn = vr.dot(en);
+            let vt = vr - vn * en - (ci * w[i] + cj * w[j]).cross(en);
+            let c = self.s.coefficients(delta, rstar, mstar);
+            let mut fnorm = if S::DAMPED { c.kn * delta - c.gn * vn } else { c.kn * delta };
+            if self.clip {
+                fnorm = fnorm.max(0.0);
+            }
+            let ft = self.t.force(&mut xi[k], en, vt, c.kt, c.gt, fnorm.abs(), self.mu, dt);
+            f[k] = fnorm * en + ft;
+            tq[k] = en.cross(ft);
+            dl[k] = delta;
+        }
     }
 }
 
@@ -227,10 +267,35 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
 /// incident pairs as listed), so the result does not depend on the thread count. The torque on
 /// sphere s from pair p is -c_s (e_n x F_t) with c_s = r_s - delta_p/2, the lever arm of the kernel.
 pub fn gather(list: &NeighborList, pf: &PairForces, radius: &[f64], f: &mut [DVec3], t: &mut [DVec3]) {
-    f.par_iter_mut().zip(t.par_iter_mut()).enumerate().for_each(|(s, (fs, ts))| {
+    let (inc_start, inc) = list.incidence();
+    let pairs = PairResults { f: &pf.f, tor: &pf.tor, delta: &pf.delta };
+    f.par_chunks_mut(GATHER_CHUNK).zip(t.par_chunks_mut(GATHER_CHUNK)).enumerate().for_each(|(c, (fs, ts))| gather_spheres(inc_start, inc, pairs, radius, c * GATHER_CHUNK, fs, ts));
+}
+
+/// What the gather reads of the pairs (see [`PairForces`]).
+#[derive(Clone, Copy)]
+pub struct PairResults<'a> {
+    pub f: &'a [DVec3],
+    pub tor: &'a [DVec3],
+    pub delta: &'a [f64],
+}
+
+/// Spheres per rayon task of the gather.
+const GATHER_CHUNK: usize = 256;
+
+/// [`gather`] for the spheres `s0..s0 + f.len()` (`f`, `t` hold exactly those spheres), given
+/// the list's incidence rows ([`NeighborList::incidence`]).
+pub fn gather_spheres(inc_start: &[u32], inc: &[u32], pf: PairResults, radius: &[f64], s0: usize, f: &mut [DVec3], t: &mut [DVec3]) {
+    if inc_start.is_empty() {
+        f.fill(DVec3::ZERO);
+        t.fill(DVec3::ZERO);
+        return;
+    }
+    for (k, (fs, ts)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+        let s = s0 + k;
         let mut fa = DVec3::ZERO;
         let mut ta = DVec3::ZERO;
-        for &e in list.incident(s) {
+        for &e in &inc[inc_start[s] as usize..inc_start[s + 1] as usize] {
             let p = (e >> 1) as usize;
             // Pairs that are apart hold zeros: adding them keeps the loop free of
             // data-dependent branches.
@@ -244,5 +309,5 @@ pub fn gather(list: &NeighborList, pf: &PairForces, radius: &[f64], f: &mut [DVe
         }
         *fs = fa;
         *ts = ta;
-    });
+    }
 }

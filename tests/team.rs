@@ -1,0 +1,105 @@
+//! The team of threads (engine/src/team.rs) must not change a single bit: the quick rod cell
+//! (clumps, two load-controlled walls, periodic x and y, list rebuilds during the run) run step
+//! by step on one thread, as one team run on 2 threads and as an observed run on 3 threads ends
+//! in the same state, and the observer sees every step.
+use granalign::engine::integrate::RotationScheme;
+use granalign::engine::shape::ClumpTemplate;
+use granalign::engine::Simulation;
+use granalign::scenarios::scene::Scene;
+use granalign::scenarios::shear;
+
+const STEPS: u64 = 400;
+
+fn cell() -> Simulation {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene = Scene::from_file(&root.join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
+    let mut spec = scene.shear.clone().unwrap();
+    spec.grains = 120;
+    let law = scene.law().unwrap();
+    let tpl = ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, scene.material.density).unwrap();
+    let (mut sim, _) = shear::prepare(&spec, law, RotationScheme::NoSquish, scene.neighbor.skin, &tpl, 1e-5, |_| {}).unwrap();
+    let (bottom, top) = shear::add_walls(&mut sim, &spec, scene.material.density);
+    sim.set_law(law);
+    // Shear fast so that the list is rebuilt several times within the run.
+    sim.walls[top].vx = 1.0;
+    sim.walls[bottom].vx = -1.0;
+    sim.setup().unwrap();
+    sim
+}
+
+/// Every evolving number of the state, as bits.
+fn fingerprint(sim: &Simulation) -> Vec<u64> {
+    let mut v = Vec::new();
+    let mut put = |x: f64| v.push(x.to_bits());
+    let sp = &sim.spheres;
+    for s in 0..sp.len() {
+        for a in [sp.x[s], sp.v[s], sp.w[s], sp.f[s], sp.t[s]] {
+            a.to_array().into_iter().for_each(&mut put);
+        }
+    }
+    let b = &sim.bodies;
+    for k in 0..b.len() {
+        b.q[k].to_array().into_iter().for_each(&mut put);
+        for a in [b.x[k], b.l[k], b.w[k], b.f[k], b.t[k]] {
+            a.to_array().into_iter().for_each(&mut put);
+        }
+    }
+    for xi in &sim.list.xi {
+        xi.to_array().into_iter().for_each(&mut put);
+    }
+    for w in &sim.walls {
+        put(w.vz);
+        w.force.to_array().into_iter().for_each(&mut put);
+    }
+    put(sim.time);
+    v.push(sim.step);
+    v
+}
+
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(f)
+}
+
+#[test]
+fn team_runs_are_bit_identical_to_single_steps() {
+    let start = cell();
+    assert!(start.spheres.len() >= granalign::engine::step::TEAM_MIN_SPHERES, "the cell is too small to run on a team");
+    let reference = in_pool(1, || {
+        let mut sim = cell();
+        let b0 = sim.list.builds;
+        for _ in 0..STEPS {
+            sim.step().unwrap();
+        }
+        assert!(sim.list.builds >= b0 + 3, "only {} rebuilds: the run does not test the team's rebuild hand-over", sim.list.builds - b0);
+        fingerprint(&sim)
+    });
+    let team2 = in_pool(2, || {
+        let mut sim = cell();
+        sim.run(STEPS).unwrap();
+        fingerprint(&sim)
+    });
+    assert!(reference == team2, "a 2-thread team run differs from the single steps");
+    let (team3, seen, first) = in_pool(3, || {
+        let mut sim = cell();
+        let first = sim.step + 1;
+        let mut seen = Vec::new();
+        sim.run_with(STEPS, |s| seen.push((s.step, s.walls[1].force.z))).unwrap();
+        (fingerprint(&sim), seen, first)
+    });
+    assert!(reference == team3, "a 3-thread observed team run differs from the single steps");
+    let steps: Vec<u64> = seen.iter().map(|s| s.0).collect();
+    assert_eq!(steps, (first..first + STEPS).collect::<Vec<_>>(), "the observer must see every step once, in order");
+    assert!(seen.iter().any(|s| s.1 != 0.0), "the observer saw no wall force");
+}
+
+#[test]
+fn team_run_keeps_the_profile() {
+    let p = in_pool(2, || {
+        let mut sim = cell();
+        sim.profile = Some(Default::default());
+        sim.run(STEPS).unwrap();
+        sim.profile.take().unwrap()
+    });
+    assert_eq!(p.steps, STEPS);
+    assert!(p.rebuilds >= 3 && p.kernel > 0.0 && p.gather > 0.0 && p.first_half > 0.0, "{p:?}");
+}
