@@ -53,6 +53,14 @@ fn bad_scenes_are_refused_with_the_field_and_the_limit() {
     let scene = Scene::from_toml(&shear.replace("shape_ratio = 0.6", "shape_ratio = 1.3")).unwrap();
     let e = granalign::scenarios::shear_run::run_shear(&scene, &std::env::temp_dir().join("granalign-never"), true).err().unwrap().to_string();
     assert!(e.contains("shear.shape_ratio") && e.contains("(-1, 1)"), "{e}");
+    // Wall grids: too wide a pitch lets grain spheres through (limit sqrt 2 for d_w = d).
+    for (key, bad, limit) in [("wall_spacing", "1.5", "1.4142"), ("wall_spacing", "0.9", "[1,"), ("wall_jitter", "0.6", "[0, 0.5]")] {
+        let scene = Scene::from_toml(&shear.replace("seed = 1", &format!("seed = 1\n{key} = {bad}"))).unwrap();
+        let e = granalign::scenarios::shear_run::run_shear(&scene, &std::env::temp_dir().join("granalign-never"), true).err().unwrap().to_string();
+        assert!(e.contains(&format!("shear.{key}")) && e.contains(limit), "{key} = {bad}: {e}");
+    }
+    let e = Scene::from_toml(&shear.replace("seed = 1", "seed = 1\ngrain_order = \"random\"")).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(e.contains("grain_order") || e.contains("lattice"), "an unknown grain_order must be refused: {e}");
 }
 
 #[test]

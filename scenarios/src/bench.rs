@@ -19,6 +19,7 @@
 //! /dev/null (`-screen none` makes `fix particletemplate/multisphere` crash in 3.8.0).
 use crate::liggghts::shear_box::{deck_text, BoxState, DeckOutput, Leg};
 use crate::scene::{Scene, SceneError};
+use granalign_engine::step::StepProfile;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -49,6 +50,10 @@ pub struct BenchArgs {
     /// validation/cases/quick_rods_liggghts.toml.
     #[arg(long)]
     pub scene: Option<PathBuf>,
+    /// Also time each phase of granalign's step (list rebuild, kernel, gather, ...) and print
+    /// the share of each per run: what stays serial or scales badly at 2 threads.
+    #[arg(long)]
+    pub phases: bool,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -59,6 +64,9 @@ pub struct BenchRun {
     pub steps: u64,
     pub wall_s: f64,
     pub sphere_steps_per_s: f64,
+    /// granalign with `--phases`: the step's phase times (s) over the run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phases: Option<StepProfile>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -116,6 +124,12 @@ pub fn start_state(path: &Path) -> Result<(BoxState, String), SceneError> {
     sim.set_law(law);
     sim.run(SETTLE_STEPS).map_err(|e| SceneError(format!("settling: {e}")))?;
     let mut state = BoxState::from_sim(&sim, bottom, top, &scene.contact, rho);
+    // Grains in spatial order (layers of one sphere diameter in z, then y, then x), whatever the
+    // scene's `grain_order`: both engines get this start, and granalign's team of threads gets
+    // slabs across the gap (LIGGGHTS sorts its atoms itself).
+    let d = spec.sphere_diameter;
+    let key = |b: &crate::liggghts::shear_box::BodyState| [(b.x[2] / d).floor() as i64, (b.x[1] / d).floor() as i64, (b.x[0] / d).floor() as i64];
+    state.bodies.sort_by_key(key);
     // LIGGGHTS's z boundary is fixed (atoms beyond it are lost) and the cell dilates under shear:
     // give the walls 5 d of room on each side (granalign's box is open in z, so nothing changes).
     state.lo[2] -= 5.0 * spec.sphere_diameter;
@@ -141,15 +155,18 @@ fn spheres_of(state: &BoxState) -> usize {
     state.n_wall() + state.bodies.len() * state.template.spheres.len()
 }
 
-fn run_granalign(state: &BoxState, threads: usize, steps: u64) -> Result<BenchRun, SceneError> {
+fn run_granalign(state: &BoxState, threads: usize, steps: u64, phases: bool) -> Result<BenchRun, SceneError> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SceneError(format!("thread pool: {e}")))?;
     pool.install(|| {
         let mut sim = state.build()?;
+        if phases {
+            sim.profile = Some(StepProfile::default());
+        }
         let t = Instant::now();
         sim.run(steps).map_err(|e| SceneError(format!("granalign run: {e}")))?;
         let wall_s = t.elapsed().as_secs_f64();
         let spheres = sim.spheres.len();
-        Ok(BenchRun { engine: "granalign".into(), threads, spheres, steps, wall_s, sphere_steps_per_s: spheres as f64 * steps as f64 / wall_s })
+        Ok(BenchRun { engine: "granalign".into(), threads, spheres, steps, wall_s, sphere_steps_per_s: spheres as f64 * steps as f64 / wall_s, phases: sim.profile.take() })
     })
 }
 
@@ -179,7 +196,7 @@ fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<Bench
     if n != steps {
         return Err(SceneError(format!("LIGGGHTS ran {n} steps, not {steps}")));
     }
-    Ok(BenchRun { engine: "liggghts".into(), threads: ranks, spheres: atoms, steps, wall_s, sphere_steps_per_s: atoms as f64 * steps as f64 / wall_s })
+    Ok(BenchRun { engine: "liggghts".into(), threads: ranks, spheres: atoms, steps, wall_s, sphere_steps_per_s: atoms as f64 * steps as f64 / wall_s, phases: None })
 }
 
 /// Prepare the start, write the decks, run everything alternating.
@@ -207,7 +224,7 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
     let mut runs = Vec::new();
     for _ in 0..repeats {
         for threads in [1, 2] {
-            let r = run_granalign(&state, threads, steps)?;
+            let r = run_granalign(&state, threads, steps, args.phases)?;
             if r.spheres != spheres_of(&state) {
                 return Err(SceneError(format!("granalign built {} spheres, the state has {}", r.spheres, spheres_of(&state))));
             }
@@ -236,12 +253,23 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
     Ok(rep)
 }
 
+/// One line: each phase's share of the run's wall time, its ms per 1000 steps, and the rebuilds.
+pub fn phase_line(p: &StepProfile, wall_s: f64) -> String {
+    let per = 1000.0 / p.steps.max(1) as f64;
+    let mut out: Vec<String> = p.phases().iter().map(|(n, t)| format!("{n} {:.1}% ({:.1} ms/1000 steps)", 100.0 * t / wall_s, 1e3 * t * per)).collect();
+    out.push(format!("{} rebuilds in {} steps", p.rebuilds, p.steps));
+    out.join(", ")
+}
+
 /// The `bench` subcommand.
 pub fn run(args: &BenchArgs) -> Result<(), String> {
     let json = args.json;
     let rep = measure(args, |r| {
         if !json {
             eprintln!("granalign bench: {:<9} {} thread(s): {:.3} s, {:.3e} sphere-steps/s", r.engine, r.threads, r.wall_s, r.sphere_steps_per_s);
+            if let Some(p) = &r.phases {
+                eprintln!("  {}", phase_line(p, r.wall_s));
+            }
         }
     })
     .map_err(|e| e.to_string())?;

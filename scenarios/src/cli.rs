@@ -40,9 +40,18 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<(), String> = match cli.command {
-        Command::Run { scene, out, quiet } => Scene::from_file(&scene)
-            .and_then(|s| if s.shear.is_some() { crate::shear_run::run_shear(&s, &out, quiet).map(|_| ()) } else { crate::run::run_plain(&s, &out, quiet).map(|_| ()) })
-            .map_err(|e| e.to_string()),
+        // A run executes on a worker of its own rayon pool (RAYON_NUM_THREADS or one thread a
+        // core): the few rayon loops of a step (the list rebuild) then fork from a worker rather
+        // than being injected from outside the pool, which costs a sleeping thread's wake-up (up
+        // to 0.1 ms here) per loop. The steps themselves run on a team (engine/src/team.rs).
+        Command::Run { scene, out, quiet } => match rayon::ThreadPoolBuilder::new().build() {
+            Ok(pool) => pool.install(|| {
+                Scene::from_file(&scene)
+                    .and_then(|s| if s.shear.is_some() { crate::shear_run::run_shear(&s, &out, quiet).map(|_| ()) } else { crate::run::run_plain(&s, &out, quiet).map(|_| ()) })
+                    .map_err(|e| e.to_string())
+            }),
+            Err(e) => Err(format!("thread pool: {e}")),
+        },
         Command::LiggghtsDeck { scene, out } => Scene::from_file(&scene).and_then(|s| crate::liggghts::deck::write_deck(&s, &out)).map_err(|e| e.to_string()),
         Command::Validate(args) => match crate::validate::run(&args) {
             Ok(true) => Ok(()),

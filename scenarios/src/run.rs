@@ -58,14 +58,21 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     if every > 0 {
         write_trajectory_rows(&sim, &mut traj).map_err(io)?;
     }
-    for _ in 0..scene.time.steps {
-        sim.step().map_err(|e| SceneError(format!("step {}: {e}", sim.step)))?;
-        if every > 0 && sim.step % every == 0 {
-            write_trajectory_rows(&sim, &mut traj).map_err(io)?;
+    let mut failed: Option<std::io::Error> = None;
+    sim.run_with(scene.time.steps, |s| {
+        if failed.is_some() {
+            return;
         }
-        if scene.output.vtk_every > 0 && sim.step % scene.output.vtk_every == 0 {
-            crate::vtk::write_frame(&sim, &out_dir.join("vtk"), sim.step).map_err(io)?;
+        if every > 0 && s.step % every == 0 {
+            failed = write_trajectory_rows(s, &mut traj).err();
         }
+        if failed.is_none() && scene.output.vtk_every > 0 && s.step % scene.output.vtk_every == 0 {
+            failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err();
+        }
+    })
+    .map_err(|e| SceneError(format!("step {}: {e}", sim.step)))?;
+    if let Some(e) = failed {
+        return Err(io(e));
     }
     traj.flush().map_err(io)?;
     let wall_s = t0.elapsed().as_secs_f64();

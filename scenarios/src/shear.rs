@@ -52,6 +52,14 @@ pub struct ShearSpec {
     pub seed: u64,
     /// Diameter of the wall spheres (m), default the grains' sphere diameter.
     pub wall_sphere_diameter: Option<f64>,
+    /// Spacing of the wall's square grid of spheres, in wall-sphere diameters (1: touching), and
+    /// the half-width of the uniform jitter of their heights, in wall-sphere diameters (see
+    /// [`add_walls`]). Limits: spacing in [1, sqrt 2 (d + d_w)/(2 d_w)] so that no grain sphere
+    /// of diameter d fits through a hole of the grid; jitter in [0, 0.5].
+    #[serde(default = "default_wall_spacing")]
+    pub wall_spacing: f64,
+    #[serde(default = "default_wall_jitter")]
+    pub wall_jitter: f64,
     /// Mass of each wall for its normal motion (kg); default the mass of its spheres at the grain
     /// density, as a LIGGGHTS wall driven by `fix aveforce` has.
     pub wall_mass: Option<f64>,
@@ -77,9 +85,32 @@ pub struct ShearSpec {
     /// (docs/validation.md, case (f)).
     #[serde(default)]
     pub reset_stretch: bool,
+    /// Storage order of the grains: `"lattice"` (default: by lattice site, z then y then x, so
+    /// that a team of threads gets slabs across the gap, see [`prepare`]) or `"drawn"` (the
+    /// shuffled order they are drawn in, as before 2026-12-16: the order the committed case (f)
+    /// start of docs/validation.md was prepared with). The packing is the same grains either way;
+    /// the order changes the round-off of the force sums, so runs diverge like any two runs
+    /// that differ by round-off.
+    #[serde(default)]
+    pub grain_order: GrainOrder,
+}
+
+/// See [`ShearSpec::grain_order`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GrainOrder {
+    #[default]
+    Lattice,
+    Drawn,
 }
 fn default_d() -> f64 {
     1.5e-3
+}
+fn default_wall_spacing() -> f64 {
+    1.0
+}
+fn default_wall_jitter() -> f64 {
+    0.25
 }
 fn default_cell() -> [f64; 2] {
     [10.0, 10.0]
@@ -157,6 +188,14 @@ impl ShearSpec {
         if let Some(m) = self.wall_mass {
             pos("wall_mass", m)?;
         }
+        let dw = self.wall_sphere_diameter.unwrap_or(self.sphere_diameter);
+        let max_spacing = std::f64::consts::SQRT_2 * (self.sphere_diameter + dw) / (2.0 * dw);
+        if !(self.wall_spacing >= 1.0 && self.wall_spacing <= max_spacing) {
+            return Err(format!("shear.wall_spacing = {} must lie in [1, {max_spacing:.4}] (wall-sphere diameters; wider grids let grain spheres through)", self.wall_spacing));
+        }
+        if !(self.wall_jitter >= 0.0 && self.wall_jitter <= 0.5) {
+            return Err(format!("shear.wall_jitter = {} must lie in [0, 0.5] (wall-sphere diameters)", self.wall_jitter));
+        }
         if let Some(c) = self.core_exclusion {
             if !(c >= 0.0 && c.is_finite()) {
                 return Err(format!("shear.core_exclusion = {c} must be >= 0 and finite"));
@@ -231,10 +270,25 @@ pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f
     let spacing = DVec3::new(box_l.x / c[0] as f64, box_l.y / c[1] as f64, box_l.z / c[2] as f64);
     let shape = crate::scene::body_shape(tpl);
     let v_th = 0.05 * (spec.pressure / 2500.0).sqrt();
-    for site in sites.iter().take(n) {
+    // Draw every grain in the shuffled order, then store them in lattice order (z, then y, then
+    // x): grains close in space are close in memory, and a team of threads, which splits the
+    // grains into contiguous ranges, gets slabs across the gap that share little data (the grains
+    // move little in z during shear). The draws are those of the shuffled order, so the packing
+    // is the same whatever the storage order.
+    let mut grains: Vec<([usize; 3], DQuat, DVec3)> = sites
+        .iter()
+        .take(n)
+        .map(|site| {
+            let q = random_rotation(&mut rng);
+            let v = DVec3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * v_th;
+            (*site, q, v)
+        })
+        .collect();
+    if spec.grain_order == GrainOrder::Lattice {
+        grains.sort_by_key(|(site, _, _)| [site[2], site[1], site[0]]);
+    }
+    for (site, q, v) in grains {
         let x = (DVec3::new(site[0] as f64, site[1] as f64, site[2] as f64) + 0.5) * spacing;
-        let q = random_rotation(&mut rng);
-        let v = DVec3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * v_th;
         sim.add_clump(&shape, x, v, DVec3::ZERO, q);
     }
     sim.dt = dt;
@@ -252,10 +306,7 @@ pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f
     let mut quiet = f64::INFINITY;
     while sim.time < spec.prep_max_time {
         let mut p_acc = 0.0;
-        for _ in 0..k {
-            sim.step().map_err(|e| format!("preparation, step {}: {e}", sim.step))?;
-            p_acc += observe::contact_pressure(&sim);
-        }
+        sim.run_with(k, |s| p_acc += observe::contact_pressure(s)).map_err(|e| format!("preparation, step {}: {e}", sim.step))?;
         p_mean = p_acc / k as f64;
         quiet = sim.kinetic_energy() / quiet_scale;
         if !quiet.is_finite() {
@@ -304,10 +355,12 @@ pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f
 /// Cut the z-periodicity and lay the two walls just outside the packing; the top wall carries
 /// -P A, the bottom +P A. Returns (bottom, top) wall indices.
 ///
-/// A wall is a square grid of spheres of diameter d_w with spacing L/round(L/d_w) (close to d_w)
-/// whose heights are jittered uniformly by +-d_w/4 (seeded): a flat grid has straight grooves
-/// along x and y in which aligned rods slide, so the flow slips at the wall; the jitter breaks
-/// them. The wall's plane (for the gap H) is the mean height of its sphere centres.
+/// A wall is a square grid of spheres of diameter d_w with spacing L/round(L/(s d_w)) (close to
+/// s d_w, s = `wall_spacing`, 1 by default: touching) whose heights are jittered uniformly by
+/// +-j d_w (j = `wall_jitter`, 1/4 by default; seeded): a flat grid has straight grooves along x
+/// and y in which aligned rods slide, so the flow slips at the wall; the jitter breaks them, and
+/// a wider grid (s > 1) gives deeper pockets. The wall's plane (for the gap H) is the mean height
+/// of its sphere centres.
 pub fn add_walls(sim: &mut Simulation, spec: &ShearSpec, density: f64) -> (usize, usize) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(spec.seed ^ 0x5eed_0f_3a11);
     let dw = spec.wall_sphere_diameter.unwrap_or(spec.sphere_diameter);
@@ -316,13 +369,14 @@ pub fn add_walls(sim: &mut Simulation, spec: &ShearSpec, density: f64) -> (usize
     let sp = &sim.spheres;
     let zmin = (0..sp.len()).map(|s| sp.x[s].z - sp.radius[s]).fold(f64::INFINITY, f64::min);
     let zmax = (0..sp.len()).map(|s| sp.x[s].z + sp.radius[s]).fold(f64::NEG_INFINITY, f64::max);
-    let nx = ((l.x / dw).round() as usize).max(1);
-    let ny = ((l.y / dw).round() as usize).max(1);
+    let pitch = spec.wall_spacing * dw;
+    let nx = ((l.x / pitch).round() as usize).max(1);
+    let ny = ((l.y / pitch).round() as usize).max(1);
     let mut grid = |z: f64, away: f64| -> Vec<DVec3> {
         let mut v = Vec::with_capacity(nx * ny);
         for j in 0..ny {
             for i in 0..nx {
-                let jitter = (rng.random::<f64>() - 0.5) * 0.5 * dw;
+                let jitter = (rng.random::<f64>() - 0.5) * 2.0 * spec.wall_jitter * dw;
                 v.push(DVec3::new(sim.domain.lo.x + (i as f64 + 0.5) * l.x / nx as f64, sim.domain.lo.y + (j as f64 + 0.5) * l.y / ny as f64, z + jitter));
             }
         }

@@ -112,14 +112,18 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         sim.walls[bottom].vx = -v;
         let leg_end = strain + leg_strain;
         while strain < leg_end {
-            for _ in 0..obs.every {
-                sim.step().map_err(|e| SceneError(format!("shear, step {}: {e}", sim.step)))?;
-                let gap = observer.gap(&sim);
-                strain += spec.velocity / (2.0 * gap) * sim.dt;
-                observer.accumulate_walls(&sim);
-                if vtk_every > 0 && sim.step % vtk_every == 0 {
-                    crate::vtk::write_frame(&sim, &out_dir.join("vtk"), sim.step).map_err(&io)?;
+            let mut failed: Option<std::io::Error> = None;
+            sim.run_with(obs.every, |s| {
+                let gap = observer.gap(s);
+                strain += spec.velocity / (2.0 * gap) * s.dt;
+                observer.accumulate_walls(s);
+                if failed.is_none() && vtk_every > 0 && s.step % vtk_every == 0 {
+                    failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err();
                 }
+            })
+            .map_err(|e| SceneError(format!("shear, step {}: {e}", sim.step)))?;
+            if let Some(e) = failed {
+                return Err(io(e));
             }
             let mut row = observer.row(&sim, strain, dir, leg);
             if !row.kinetic_energy.is_finite() {
@@ -198,10 +202,7 @@ pub fn settle_walls(sim: &mut granalign_engine::Simulation, observer: &mut Obser
     let mut sigma = 0.0;
     let mut converged = false;
     while sim.time < t_end {
-        for _ in 0..200 {
-            sim.step().map_err(|e| SceneError(format!("settling the walls, step {}: {e}", sim.step)))?;
-            observer.accumulate_walls(sim);
-        }
+        sim.run_with(200, |s| observer.accumulate_walls(s)).map_err(|e| SceneError(format!("settling the walls, step {}: {e}", sim.step)))?;
         sigma = observer.take_normal_stress();
         if (sigma / spec.pressure - 1.0).abs() < 0.02 {
             converged = true;
