@@ -123,6 +123,12 @@ fn quick_discs_shear_reverse_and_realign_clockwise() {
     // ones: the 0.5-strain blocks are correlated and understate the error, see steady.rs).
     let (l0, l1) = (&s.legs[0], &s.legs[1]);
     assert!(l0.steady && l1.steady, "both disc legs should reach a steady state");
+    // The flow is homogeneous away from the walls: the core's layer means lie within 10% of the
+    // span of their least-squares line (measured 2.5% and 3.2%, seed 1).
+    for l in [l0, l1] {
+        let p = l.profile.as_ref().expect("a core velocity profile");
+        assert!(p.linearity < 0.10 && p.layers >= 5, "leg {}: core profile linear only to {:.1}% over {} layers", l.direction, 100.0 * p.linearity, p.layers);
+    }
     let tol = |k: &str| 2.0 * (l0.se_plateau[k].powi(2) + l1.se_plateau[k].powi(2)).sqrt();
     let dz = (l0.get("zeta").mean - l1.get("zeta").mean).abs();
     assert!(dz < tol("zeta"), "zeta {} vs {} after reversal (2 s.e. = {})", l0.get("zeta").mean, l1.get("zeta").mean, tol("zeta"));
