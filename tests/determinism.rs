@@ -1,5 +1,6 @@
-//! Results must not depend on the thread count: a dense 500-sphere packing run with 1 and with
-//! 2 threads writes byte-identical trajectories.
+//! Results must not depend on the thread count: a dense 600-sphere packing run with 1 and with
+//! 2 threads writes byte-identical trajectories (600 >= `TEAM_MIN_SPHERES`, so the 2-thread run
+//! integrates free spheres on a team; tests/team.rs does clumps and walls).
 use granalign::engine::contact::LawSpec;
 use granalign::engine::domain::Domain;
 use granalign::engine::glam::DVec3;
@@ -12,7 +13,7 @@ use rand::{RngExt, SeedableRng};
 fn packing() -> Simulation {
     let r = 7.5e-4;
     let a = 2.05 * r; // lattice spacing: solid fraction 0.49 before the jitter
-    let n = 8;
+    let n = 9;
     let l = n as f64 * a;
     let mut sim = Simulation::new(Domain::new(DVec3::ZERO, DVec3::splat(l), [true; 3]), LawSpec::default(), RotationScheme::NoSquish, 2e-4);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
@@ -20,7 +21,7 @@ fn packing() -> Simulation {
     'fill: for i in 0..n {
         for j in 0..n {
             for k in 0..n {
-                if count == 500 {
+                if count == 600 {
                     break 'fill;
                 }
                 let jitter = DVec3::new(rng.random::<f64>(), rng.random::<f64>(), rng.random::<f64>()) - 0.5;
@@ -54,6 +55,7 @@ fn trajectory(threads: usize) -> (Vec<u8>, usize) {
 
 #[test]
 fn one_and_two_threads_give_identical_trajectories() {
+    assert!(packing().spheres.len() >= granalign::engine::step::TEAM_MIN_SPHERES, "the packing must be large enough for a team");
     let (a, contacts) = trajectory(1);
     let (b, _) = trajectory(2);
     // The scene must actually collide, or the comparison says nothing about the force sums.
