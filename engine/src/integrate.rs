@@ -47,21 +47,6 @@ pub struct SphereCols {
 }
 
 impl SphereCols {
-    /// Columns to read only.
-    /// # Safety
-    /// Nothing may be written through them.
-    pub unsafe fn read_only(sp: &Spheres) -> Self {
-        Self {
-            x: Col::read_only(&sp.x),
-            v: Col::read_only(&sp.v),
-            w: Col::read_only(&sp.w),
-            f: Col::read_only(&sp.f),
-            t: Col::read_only(&sp.t),
-            mass: Col::read_only(&sp.mass),
-            radius: Col::read_only(&sp.radius),
-            offset: Col::read_only(&sp.offset),
-        }
-    }
     pub fn new(sp: &mut Spheres) -> Self {
         Self {
             x: Col::new(&mut sp.x),
@@ -101,25 +86,6 @@ impl BodyCols {
             let (first, count) = (b.first[k] as usize, b.count[k] as usize);
             assert!(first >= end && first + count <= spheres, "body {k}: sphere range {first}..{} overlaps another body or is out of bounds", first + count);
             end = first + count;
-        }
-    }
-    /// Columns to read only.
-    /// # Safety
-    /// Nothing may be written through them.
-    pub unsafe fn read_only(b: &Bodies, spheres: usize) -> Self {
-        Self::check_ranges(b, spheres);
-        Self {
-            x: Col::read_only(&b.x),
-            v: Col::read_only(&b.v),
-            q: Col::read_only(&b.q),
-            l: Col::read_only(&b.l),
-            w: Col::read_only(&b.w),
-            f: Col::read_only(&b.f),
-            t: Col::read_only(&b.t),
-            mass: Col::read_only(&b.mass),
-            inertia: Col::read_only(&b.inertia),
-            first: Col::read_only(&b.first),
-            count: Col::read_only(&b.count),
         }
     }
     pub fn new(b: &mut Bodies, spheres: usize) -> Self {
@@ -193,11 +159,22 @@ pub fn free_second_half(sp: &mut Spheres, free: &[u32], dt: f64, gravity: DVec3)
     }
 }
 
+/// Drift of prescribed sphere `s` at its imposed velocity; returns the new position.
+/// # Safety
+/// As [`half_kick_sphere`].
+#[inline]
+pub unsafe fn prescribed_drift_one(sp: SphereCols, s: usize, dt: f64) -> DVec3 {
+    let x = sp.x.get(s) + dt * sp.v.get(s);
+    sp.x.set(s, x);
+    x
+}
+
 /// Drift of the prescribed spheres at their imposed velocity.
 pub fn prescribed_drift(sp: &mut Spheres, prescribed: &[u32], dt: f64) {
+    let c = SphereCols::new(sp);
     for &s in prescribed {
-        let s = s as usize;
-        sp.x[s] += dt * sp.v[s];
+        // SAFETY: as in free_first_half.
+        unsafe { prescribed_drift_one(c, s as usize, dt) };
     }
 }
 
@@ -327,11 +304,9 @@ pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3],
     moved
 }
 
-/// Place each clump sphere from its body (see [`place_body`]).
-pub fn place_body_spheres(b: &Bodies, sp: &mut Spheres) {
-    // BodyCols wants &mut for its columns; this function only reads the bodies.
-    // SAFETY: the pointers are only read through (get); `b` outlives the loop.
-    let c = unsafe { BodyCols::read_only(b, sp.len()) };
+/// Place each clump sphere from its body (see [`place_body`]; the bodies are only read).
+pub fn place_body_spheres(b: &mut Bodies, sp: &mut Spheres) {
+    let c = BodyCols::new(b, sp.len());
     let s = SphereCols::new(sp);
     // SAFETY: iteration k writes body k's spheres only (ranges checked by BodyCols).
     each_body(c.len(), |k| unsafe {
@@ -357,11 +332,12 @@ pub unsafe fn sum_body_force(b: BodyCols, sp: SphereCols, k: usize) {
     b.t.set(k, ta);
 }
 
-/// Sum sphere forces and torques into their bodies (see [`sum_body_force`]).
-pub fn sum_body_forces(b: &mut Bodies, sp: &Spheres) {
+/// Sum sphere forces and torques into their bodies (see [`sum_body_force`]; the spheres are
+/// only read).
+pub fn sum_body_forces(b: &mut Bodies, sp: &mut Spheres) {
     let c = BodyCols::new(b, sp.len());
-    // SAFETY: the sphere columns are only read (get); iteration k writes body k only.
-    let s = unsafe { SphereCols::read_only(sp) };
+    let s = SphereCols::new(sp);
+    // SAFETY: iteration k writes body k only.
     each_body(c.len(), |k| unsafe { sum_body_force(c, s, k) });
 }
 

@@ -178,7 +178,7 @@ impl Simulation {
         for k in 0..self.bodies.len() {
             self.bodies.x[k] = lo + (self.bodies.x[k] - lo) * factor;
         }
-        crate::integrate::place_body_spheres(&self.bodies, &mut self.spheres);
+        crate::integrate::place_body_spheres(&mut self.bodies, &mut self.spheres);
         // The minimum image changed with the box: the kernel is chosen again at the next step.
         self.ready = false;
     }

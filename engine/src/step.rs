@@ -94,9 +94,15 @@ impl Simulation {
         Ok(())
     }
 
+    /// Wrap into the box and rebuild the list (timed into the profile when there is one).
     fn rebuild(&mut self) -> Result<(), StepError> {
+        let mut clock = PhaseClock::start(self.profile.is_some());
         wrap_into_box(self);
         self.list.build(&self.spheres, &self.domain)?;
+        clock.lap(&mut self.profile, |p| {
+            p.rebuilds += 1;
+            &mut p.rebuild
+        });
         Ok(())
     }
 
@@ -108,7 +114,7 @@ impl Simulation {
         clock.lap(&mut self.profile, |p| &mut p.kernel);
         contact::gather(&self.list, &self.pair, &self.spheres.radius, &mut self.spheres.f, &mut self.spheres.t);
         clock.lap(&mut self.profile, |p| &mut p.gather);
-        integrate::sum_body_forces(&mut self.bodies, &self.spheres);
+        integrate::sum_body_forces(&mut self.bodies, &mut self.spheres);
         for w in &mut self.walls {
             w.gather_force(&self.spheres);
         }
@@ -129,16 +135,12 @@ impl Simulation {
         }
         integrate::prescribed_drift(&mut self.spheres, &self.prescribed, dt);
         clock.lap(&mut self.profile, |p| &mut p.first_half);
-        integrate::place_body_spheres(&self.bodies, &mut self.spheres);
+        integrate::place_body_spheres(&mut self.bodies, &mut self.spheres);
         clock.lap(&mut self.profile, |p| &mut p.place_spheres);
         let rebuild = self.list.needs_rebuild(&self.spheres.x);
         clock.lap(&mut self.profile, |p| &mut p.rebuild_check);
         if rebuild {
             self.rebuild()?;
-            clock.lap(&mut self.profile, |p| {
-                p.rebuilds += 1;
-                &mut p.rebuild
-            });
         }
         self.forces(dt);
         clock.restart();
@@ -191,12 +193,7 @@ impl Simulation {
                 done += k;
                 at_forces = rebuild;
                 if rebuild {
-                    let mut clock = PhaseClock::start(self.profile.is_some());
                     self.rebuild()?;
-                    clock.lap(&mut self.profile, |p| {
-                        p.rebuilds += 1;
-                        &mut p.rebuild
-                    });
                 }
             }
             return Ok(());
@@ -223,7 +220,7 @@ impl Simulation {
     ///    walls' force sums and half kicks), then, with an observer, a barrier, the observer on
     ///    thread 0, and a barrier. Phase 1 of the next step needs no barrier before it: each
     ///    thread's phase 1 reads only what its own phase 4 wrote.
-    fn team_steps<'b>(&mut self, n: u64, at_forces: bool, threads: usize, after_step: Option<&mut (dyn FnMut(&Simulation) + 'b)>) -> (u64, bool) {
+    fn team_steps<'b>(&mut self, n: u64, at_forces: bool, threads: usize, mut after_step: Option<&mut (dyn FnMut(&Simulation) + 'b)>) -> (u64, bool) {
         use crate::team::{Col, SpinBarrier};
         use std::sync::atomic::{AtomicBool, Ordering};
         let (dt, g, scheme) = (self.dt, self.gravity, self.rotation);
@@ -306,7 +303,7 @@ impl Simulation {
                     m |= lead(Duty::Drift);
                     moved[k].store(m, Ordering::Relaxed);
                     lead(Duty::Lap(Phase::Drift));
-                        barrier.wait();
+                    barrier.wait();
                     lead(Duty::Lap(Phase::Wait));
                     if moved.iter().any(|f| f.load(Ordering::Relaxed)) {
                         return (step, true);
@@ -330,8 +327,7 @@ impl Simulation {
             }
             (n, false)
         };
-        let mut after_step = after_step;
-        let result = std::thread::scope(|scope| {
+        std::thread::scope(|scope| {
             for k in 1..threads {
                 let member = &member;
                 scope.spawn(move || member(k, None));
@@ -349,11 +345,8 @@ impl Simulation {
                         }
                         for &s in prescribed {
                             let s = s as usize;
-                            unsafe {
-                                let x = sc.x.get(s) + dt * sc.v.get(s);
-                                sc.x.set(s, x);
-                                m |= (x - x_ref[s]).length_squared() > lim2;
-                            }
+                            let x = unsafe { integrate::prescribed_drift_one(sc, s, dt) };
+                            m |= (x - x_ref[s]).length_squared() > lim2;
                         }
                         m
                     }
@@ -396,8 +389,7 @@ impl Simulation {
                 }
             };
             member(0, Some(&mut duties))
-        });
-        result
+        })
     }
 
     pub fn rotation_scheme(&self) -> RotationScheme {
@@ -588,6 +580,6 @@ fn wrap_into_box(sim: &mut Simulation) {
         }
     }
     if moved {
-        integrate::place_body_spheres(&sim.bodies, &mut sim.spheres);
+        integrate::place_body_spheres(&mut sim.bodies, &mut sim.spheres);
     }
 }

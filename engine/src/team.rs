@@ -7,8 +7,8 @@
 //! its threads spinning between the phases of a step; a phase ends at a [`SpinBarrier`] (0.3 to
 //! 0.6 us for two threads here).
 //!
-//! Each thread owns a fixed, contiguous part of every item list ([`part`]): its free spheres,
-//! its bodies, its pairs, its spheres for the gather. Each item is computed as in the serial
+//! Each thread owns a fixed, contiguous part of every item list (`step::TeamParts`): its free
+//! spheres, its bodies, its pairs, its spheres for the gather. Each item is computed as in the serial
 //! step, so the results do not depend on the thread count, and sums over items (wall forces)
 //! stay on one thread in item order.
 //!
@@ -16,11 +16,6 @@
 //! structure (see `step::Simulation::run_with`) guarantees that within one phase an element is
 //! written by at most one thread and then read by no other.
 use std::sync::atomic::{AtomicUsize, Ordering};
-
-/// The contiguous part `k` of `n` items split over `t` threads (sizes differ by at most one).
-pub fn part(n: usize, k: usize, t: usize) -> std::ops::Range<usize> {
-    (n * k / t)..(n * (k + 1) / t)
-}
 
 /// A barrier for a fixed number of threads that spins, then yields: a waiting thread never
 /// sleeps in the kernel, so the last arrival releases the others within a microsecond, and
@@ -91,12 +86,6 @@ impl<T> Col<T> {
     pub fn new(v: &mut [T]) -> Self {
         Self { ptr: v.as_mut_ptr(), len: v.len() }
     }
-    /// A column that will only be read.
-    /// # Safety
-    /// Nothing may be written through it ([`Col::set`], [`Col::at_mut`], [`Col::range_mut`]).
-    pub unsafe fn read_only(v: &[T]) -> Self {
-        Self { ptr: v.as_ptr() as *mut T, len: v.len() }
-    }
     pub fn len(&self) -> usize {
         self.len
     }
@@ -157,22 +146,6 @@ impl<T> Col<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn parts_cover_the_items_once_in_order() {
-        for n in [0usize, 1, 2, 7, 1000] {
-            for t in 1..5 {
-                let mut next = 0;
-                for k in 0..t {
-                    let r = part(n, k, t);
-                    assert_eq!(r.start, next);
-                    assert!(r.len() + 1 >= n / t && r.len() <= n / t + 1);
-                    next = r.end;
-                }
-                assert_eq!(next, n);
-            }
-        }
-    }
 
     #[test]
     fn barrier_orders_phases() {
