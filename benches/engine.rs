@@ -2,7 +2,8 @@
 //!
 //! `cargo bench --bench engine` (about 2 minutes; the first run also prepares the scenes, see
 //! benches/common). Throughputs: `contact/*` in touching contacts per second (ns per contact =
-//! 1e9 / thrpt), `neighbor/*` in spheres per second, `step/*` in sphere-steps per second.
+//! 1e9 / thrpt), `neighbor/*` in spheres per second, `step/*` in sphere-steps per second
+//! (`run(STEPS)` per iteration, so that 2 threads run as a team).
 mod common;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use std::time::Duration;
@@ -15,21 +16,10 @@ fn contact(c: &mut Criterion) {
         let n_touch = common::touching(&sim);
         eprintln!("contact/{name}: {} spheres, {} listed pairs, {} touching ({:.2} per sphere)", sim.spheres.len(), sim.list.len(), n_touch, n_touch as f64 / sim.spheres.len() as f64);
         g.throughput(Throughput::Elements(n_touch as u64));
-        for threads in [1, 2] {
-            let pool = common::pool(threads);
-            let dt = sim.dt;
-            g.bench_with_input(BenchmarkId::new(name, threads), &threads, |b, _| {
-                pool.install(|| b.iter(|| kernel.compute(&sim.spheres, &mut sim.list, &mut sim.pair, dt)))
-            });
-        }
-        // The per-sphere gather that follows the kernel in every step.
-        for threads in [1, 2] {
-            let pool = common::pool(threads);
-            let (mut f, mut t) = (sim.spheres.f.clone(), sim.spheres.t.clone());
-            g.bench_with_input(BenchmarkId::new(format!("{name}-gather"), threads), &threads, |b, _| {
-                pool.install(|| b.iter(|| granalign::engine::contact::gather(&sim.list, &sim.pair, &sim.spheres.radius, &mut f, &mut t)))
-            });
-        }
+        // The kernel adds each pair to both spheres as it goes (no separate gather); it runs on
+        // one thread outside a team (a team's share is the same loop over its rows).
+        let dt = sim.dt;
+        g.bench_function(BenchmarkId::new(name, 1), |b| b.iter(|| common::kernel_pass(&mut sim, &*kernel, dt)));
     }
     g.finish();
 }
@@ -48,6 +38,9 @@ fn neighbor(c: &mut Criterion) {
     g.finish();
 }
 
+/// Steps per timed iteration of `step/*` (at least `TEAM_MIN_STEPS`).
+const STEPS: u64 = 10;
+
 fn step(c: &mut Criterion) {
     let mut g = c.benchmark_group("step");
     for (name, base) in [("peers", common::peers()), ("spheres", common::spheres()), ("rods", common::rods())] {
@@ -55,12 +48,12 @@ fn step(c: &mut Criterion) {
         probe.setup().unwrap();
         let n_touch = common::touching(&probe);
         eprintln!("step/{name}: {} spheres, {} bodies, {} touching pairs ({:.2} per sphere), dt = {:e}", probe.spheres.len(), probe.bodies.len(), n_touch, n_touch as f64 / probe.spheres.len() as f64, probe.dt);
-        g.throughput(Throughput::Elements(base.spheres.len() as u64));
+        g.throughput(Throughput::Elements(base.spheres.len() as u64 * STEPS));
         for threads in [1, 2] {
             let pool = common::pool(threads);
             let mut sim = common::copy(&base);
             pool.install(|| sim.setup().unwrap());
-            g.bench_with_input(BenchmarkId::new(name, threads), &threads, |b, _| pool.install(|| b.iter(|| sim.step().unwrap())));
+            g.bench_with_input(BenchmarkId::new(name, threads), &threads, |b, _| pool.install(|| b.iter(|| sim.run(STEPS).unwrap())));
         }
     }
     g.finish();

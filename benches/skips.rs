@@ -41,7 +41,7 @@ fn kernels(c: &mut Criterion) {
             let mut sim = ready(common::copy(&base), LawSpec { mu, ..common::law() });
             let k = sim.law.kernel(sim.domain.boundary());
             let dt = sim.dt;
-            g.bench_function(BenchmarkId::new(label, name), |b| pool.install(|| b.iter(|| k.compute(&sim.spheres, &mut sim.list, &mut sim.pair, dt))));
+            g.bench_function(BenchmarkId::new(label, name), |b| pool.install(|| b.iter(|| common::kernel_pass(&mut sim, &*k, dt))));
         }
         // Damping terms at gamma = 0 against the undamped specialisation.
         let undamped = LawSpec { stiffness: StiffnessSpec::Paper(PaperHertz { gamma_n: 0.0, gamma_t: 0.0, ..PaperHertz::default() }), ..common::law() };
@@ -50,7 +50,7 @@ fn kernels(c: &mut Criterion) {
             let k = sim.law.kernel_with(sim.domain.boundary(), keep);
             assert_eq!(k.damped(), keep);
             let dt = sim.dt;
-            g.bench_function(BenchmarkId::new(label, name), |b| pool.install(|| b.iter(|| k.compute(&sim.spheres, &mut sim.list, &mut sim.pair, dt))));
+            g.bench_function(BenchmarkId::new(label, name), |b| pool.install(|| b.iter(|| common::kernel_pass(&mut sim, &*k, dt))));
         }
         // Minimum image against the open box, on one list whose image counts are all 0.
         let mut sim = common::copy(&base);
@@ -64,7 +64,7 @@ fn kernels(c: &mut Criterion) {
         let dt = sim.dt;
         for (label, kind) in [("image-periodic", sim.domain.boundary()), ("image-open", BoundaryKind::Open(Open))] {
             let k = sim.law.kernel(kind);
-            g.bench_function(BenchmarkId::new(label, name), |b| pool.install(|| b.iter(|| k.compute(&sim.spheres, &mut sim.list, &mut sim.pair, dt))));
+            g.bench_function(BenchmarkId::new(label, name), |b| pool.install(|| b.iter(|| common::kernel_pass(&mut sim, &*k, dt))));
         }
         eprintln!("skip/{name}: {} spheres, {} listed pairs, {} touching", sim.spheres.len(), sim.list.len(), common::touching(&sim));
     }

@@ -80,15 +80,17 @@ fn main() {
         "e-pairs" => {
             let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
             let mut sim = state.build().unwrap();
+            sim.record_every = 1;
             let bodies: Vec<u32> = args[3].split(',').map(|s| s.parse::<u32>().unwrap() - 1).collect();
             let upto: u64 = args[4].parse().unwrap();
             while sim.step <= upto {
                 if sim.step + 3 >= upto {
+                    let tf = touching_forces(&sim);
                     for p in 0..sim.list.i.len() {
                         let (i, j) = (sim.list.i[p] as usize, sim.list.j[p] as usize);
                         let (bi, bj) = (sim.spheres.body[i], sim.spheres.body[j]);
-                        if (bodies.contains(&bi) || bodies.contains(&bj)) && sim.pair.delta[p] > 0.0 {
-                            println!("step {} pair atoms {} {} bodies {} {} delta {:e} f {:?} xi {:?} shift {:?}", sim.step, i + 1, j + 1, bi as i64 + 1, bj as i64 + 1, sim.pair.delta[p], sim.pair.f[p], sim.list.xi[p], sim.list.shift[p]);
+                        if let (true, Some((delta, f))) = (bodies.contains(&bi) || bodies.contains(&bj), tf.get(&p)) {
+                            println!("step {} pair atoms {} {} bodies {} {} delta {:e} f {:?} xi {:?} shift {:?}", sim.step, i + 1, j + 1, bi as i64 + 1, bj as i64 + 1, delta, f, sim.list.xi[p], sim.list.shift[p]);
                         }
                     }
                 }
@@ -102,6 +104,7 @@ fn main() {
             let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
             let r = BoxReference::read(&dir).unwrap();
             let mut sim = state.build().unwrap();
+            sim.record_every = 1;
             let s: u64 = args[3].parse().unwrap();
             let (ai, aj): (u32, u32) = (args[4].parse::<u32>().unwrap() - 1, args[5].parse::<u32>().unwrap() - 1);
             while sim.step < s {
@@ -115,20 +118,21 @@ fn main() {
                 lf.insert(row[cid] as usize - 1, DVec3::new(row[cf], row[cf + 1], row[cf + 2]));
             }
             let l = sim.domain.length();
+            let tf = touching_forces(&sim);
             for p in 0..sim.list.i.len() {
                 let (i, j) = (sim.list.i[p], sim.list.j[p]);
                 if (i, j) == (ai, aj) || (i, j) == (aj, ai) {
+                    let (delta, f) = tf.get(&p).copied().unwrap_or((0.0, DVec3::ZERO));
                     let sh = sim.list.shift[p];
                     let d = sim.spheres.x[i as usize] - sim.spheres.x[j as usize] - DVec3::new(l.x * sh[0] as f64, l.y * sh[1] as f64, 0.0);
                     let n = d.normalize();
-                    let f = sim.pair.f[p];
                     let fnv = f.dot(n) * n;
                     let ft = f - fnv;
                     let bi = sim.spheres.body[i as usize] as usize;
                     let bj = sim.spheres.body[j as usize] as usize;
                     let dfi = lf[&bi] - sim.bodies.f[bi];
                     let dfj = lf[&bj] - sim.bodies.f[bj];
-                    println!("pair {} {} bodies {} {} delta {:e} shift {:?}", i + 1, j + 1, bi + 1, bj + 1, sim.pair.delta[p], sh);
+                    println!("pair {} {} bodies {} {} delta {:e} shift {:?}", i + 1, j + 1, bi + 1, bj + 1, delta, sh);
                     println!("granalign pair f {f:?} |fn| {:e} |ft| {:e}", fnv.length(), ft.length());
                     println!("body {} dF (L - g) {dfi:?}; body {} dF {dfj:?}", bi + 1, bj + 1);
                     let fl = f + dfi;
@@ -149,21 +153,22 @@ fn main() {
             // their tangential force sits at the Coulomb cap.
             let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
             let mut sim = state.build().unwrap();
+            sim.record_every = 1;
             let upto: u64 = args[3].parse().unwrap();
             let mut prev: std::collections::HashSet<(u32, u32)> = std::collections::HashSet::new();
             while sim.step <= upto {
                 let mut now = std::collections::HashSet::new();
+                let tf = touching_forces(&sim);
                 for p in 0..sim.list.i.len() {
-                    if sim.pair.delta[p] > 0.0 {
+                    if let Some(&(delta, f)) = tf.get(&p) {
                         let (i, j) = (sim.list.i[p], sim.list.j[p]);
                         now.insert((i, j));
                         if sim.step > 0 && !prev.contains(&(i, j)) && sim.spheres.body[i as usize] != sim.spheres.body[j as usize] {
-                            let f = sim.pair.f[p];
                             let d = sim.spheres.x[i as usize] - sim.spheres.x[j as usize];
                             let n = (d - DVec3::new(sim.domain.length().x * sim.list.shift[p][0] as f64, sim.domain.length().y * sim.list.shift[p][1] as f64, 0.0)).normalize();
                             let fn_ = f.dot(n);
                             let ft = (f - fn_ * n).length();
-                            println!("step {} new contact {} {} delta {:.3e} |Ft|/(mu Fn) = {:.6} shift {:?}", sim.step, i + 1, j + 1, sim.pair.delta[p], ft / (0.5 * fn_.abs()), sim.list.shift[p]);
+                            println!("step {} new contact {} {} delta {:.3e} |Ft|/(mu Fn) = {:.6} shift {:?}", sim.step, i + 1, j + 1, delta, ft / (0.5 * fn_.abs()), sim.list.shift[p]);
                         }
                     }
                 }
@@ -236,4 +241,14 @@ fn quick_rods_legs(scene: &Scene, args: &[String]) -> Vec<Leg> {
     let n1: u64 = args[3].parse().unwrap();
     let n2: u64 = args[4].parse().unwrap();
     granalign::scenarios::liggghts::shear_box::quick_rods_legs(scene, [n1, n2])
+}
+
+/// The touching pairs of the current step: pair index -> (overlap (m), force on i (N)), from the
+/// recorded contacts (`record_every = 1`; empty before the first recorded step).
+fn touching_forces(sim: &granalign::engine::Simulation) -> std::collections::HashMap<usize, (f64, DVec3)> {
+    let mut delta = std::collections::HashMap::new();
+    granalign::engine::observe::for_touching(sim, |p, _, _, d| {
+        delta.insert(p, d);
+    });
+    sim.recorded_contacts().map(|r| r.iter().map(|c| (c.pair as usize, (delta.get(&(c.pair as usize)).copied().unwrap_or(0.0), c.f))).collect()).unwrap_or_default()
 }

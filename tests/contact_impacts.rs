@@ -144,7 +144,7 @@ fn oblique(vn: f64, vt: f64, law: LawSpec, steps_per_contact: f64) -> (DVec3, DV
     let mut touched = false;
     loop {
         sim.step().unwrap();
-        let (n, _) = sim.contacts();
+        let (n, _) = sim.touching();
         touched |= n > 0;
         if touched && n == 0 {
             break;

@@ -47,7 +47,7 @@ fn trajectory(threads: usize) -> (Vec<u8>, usize) {
         for _ in 0..20 {
             sim.run(100).unwrap();
             write_trajectory_rows(&sim, &mut out).unwrap();
-            touching = touching.max(sim.contacts().0);
+            touching = touching.max(sim.touching().0);
         }
         (out, touching)
     })

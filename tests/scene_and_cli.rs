@@ -103,7 +103,7 @@ fn a_serialised_state_resumes_bit_for_bit() {
     b.setup().unwrap();
     a.run(1500).unwrap();
     b.run(700).unwrap();
-    assert!(b.contacts().0 > 0, "the rods should be touching at the checkpoint");
+    assert!(b.touching().0 > 0, "the rods should be touching at the checkpoint");
     let json = serde_json::to_string(&b).unwrap();
     let mut c: granalign::engine::Simulation = serde_json::from_str(&json).unwrap();
     c.run(800).unwrap();

@@ -68,7 +68,7 @@ fn run(mut sim: Simulation, keep_damping_terms: bool, steps: u64) -> (Vec<u64>, 
     let mut touching = 0;
     for _ in 0..steps / 50 {
         sim.run(50).unwrap();
-        touching = touching.max(sim.contacts().0);
+        touching = touching.max(sim.touching().0);
     }
     let mut bits = Vec::new();
     let mut push = |v: &DVec3| bits.extend(v.to_array().map(f64::to_bits));

@@ -123,7 +123,7 @@ pub fn tiled(base: &Simulation, tpl: &ClumpTemplate, k: usize) -> Simulation {
 
 /// Touching pairs after a force evaluation.
 pub fn touching(sim: &Simulation) -> usize {
-    sim.contacts().0
+    sim.touching().0
 }
 
 pub fn pool(threads: usize) -> rayon::ThreadPool {
@@ -138,4 +138,13 @@ pub fn rods_small() -> Simulation {
 /// A copy of a simulation (it is not `Clone`: its kernel is chosen again at the next step).
 pub fn copy(sim: &Simulation) -> Simulation {
     serde_json::from_slice(&serde_json::to_vec(sim).expect("serialise")).expect("deserialise")
+}
+
+/// One force evaluation by kernel `k` (serial, as a step outside a team does): every listed
+/// pair, summed into the spheres' force and torque.
+#[allow(dead_code)]
+pub fn kernel_pass(sim: &mut Simulation, k: &dyn granalign::engine::contact::ForceKernel, dt: f64) {
+    let sp = &mut sim.spheres;
+    let kin = granalign::engine::contact::SphereKin { x: &sp.x, v: &sp.v, w: &sp.w, r: &sp.radius, m: &sp.contact_mass };
+    k.compute(&kin, &mut sim.list, &mut sp.f, &mut sp.t, None, dt);
 }

@@ -6,8 +6,8 @@
 //! build, so no contact can be missed in between. The tangential stretch of each pair lives next
 //! to it and is carried across rebuilds by matching (i, j).
 //!
-//! For each sphere the list also keeps its incident pairs in a fixed order (compressed rows), so
-//! per-sphere force sums run in the same order whatever the thread count.
+//! Pairs are stored by rows (all pairs of sphere i together, `row_starts`), the order in which
+//! the force kernel sums them (see [`crate::contact::ForceKernel`]).
 use crate::domain::Domain;
 use crate::state::{Motion, Spheres};
 use glam::DVec3;
@@ -31,10 +31,6 @@ pub struct NeighborList {
     pub shift: Vec<[i8; 3]>,
     /// First pair of sphere i in (i, j): pairs of i are `start[i]..start[i+1]`.
     start: Vec<u32>,
-    /// Incident pairs of each sphere: `inc[inc_start[s]..inc_start[s+1]]`, entries `pair << 1 | side`
-    /// with side 0 when s is the pair's i and 1 when it is j.
-    inc_start: Vec<u32>,
-    inc: Vec<u32>,
     /// Positions at the last build.
     x_ref: Vec<DVec3>,
     /// Skin (m).
@@ -77,13 +73,9 @@ impl NeighborList {
         self.i.is_empty()
     }
 
-    /// Incident pairs of sphere `s` (see the field doc).
-    #[inline]
-    pub fn incident(&self, s: usize) -> &[u32] {
-        if self.inc_start.is_empty() {
-            return &[];
-        }
-        &self.inc[self.inc_start[s] as usize..self.inc_start[s + 1] as usize]
+    /// The pairs for a force kernel to read, and their stretch to advance.
+    pub fn split_stretch(&mut self) -> (crate::contact::PairIndex<'_>, &mut [DVec3]) {
+        (crate::contact::PairIndex { rows: &self.start, i: &self.i, j: &self.j, shift: &self.shift }, &mut self.xi)
     }
 
     /// Row starts: the pairs (i, j) of sphere i are `row_starts()[i]..row_starts()[i + 1]`.
@@ -99,12 +91,6 @@ impl NeighborList {
     /// The square of the largest displacement that keeps the list valid, (skin/2)^2 (m^2).
     pub fn displacement_limit2(&self) -> f64 {
         0.25 * self.skin * self.skin
-    }
-
-    /// The incidence rows: sphere s's incident pairs are `inc[inc_start[s]..inc_start[s + 1]]`
-    /// (both empty before the first build).
-    pub fn incidence(&self) -> (&[u32], &[u32]) {
-        (&self.inc_start, &self.inc)
     }
 
     /// True when the list must be rebuilt: a size change, or a displacement above skin/2.
@@ -286,32 +272,11 @@ impl NeighborList {
                 }
             });
         }
-        // Incident rows, in pair order.
-        let mut inc_start = vec![0u32; n + 1];
-        for p in 0..npairs {
-            inc_start[new_i[p] as usize + 1] += 1;
-            inc_start[new_j[p] as usize + 1] += 1;
-        }
-        for s in 0..n {
-            inc_start[s + 1] += inc_start[s];
-        }
-        let mut fillp = inc_start.clone();
-        let mut inc = vec![0u32; 2 * npairs];
-        for p in 0..npairs {
-            let a = new_i[p] as usize;
-            inc[fillp[a] as usize] = (p as u32) << 1;
-            fillp[a] += 1;
-            let b = new_j[p] as usize;
-            inc[fillp[b] as usize] = ((p as u32) << 1) | 1;
-            fillp[b] += 1;
-        }
         self.i = new_i;
         self.j = new_j;
         self.xi = new_xi;
         self.shift = shift;
         self.start = start;
-        self.inc_start = inc_start;
-        self.inc = inc;
         self.x_ref = sp.x.clone();
         self.builds += 1;
         Ok(())

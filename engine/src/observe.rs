@@ -45,18 +45,34 @@ fn image(sim: &Simulation, d: DVec3) -> DVec3 {
     }
 }
 
-/// Contact virial stress sigma_ab = (1/V) sum_contacts F_a d_b (Pa, compressive positive),
-/// d = x_i - x_j the minimum-image centre separation and F the force on i; V the box volume.
-pub fn contact_stress(sim: &Simulation) -> [[f64; 3]; 3] {
-    let mut s = [[0.0; 3]; 3];
+/// Call `f(p, i, j, delta)` for every listed pair p = (i, j) that touches at the current
+/// positions: |d| < r_i + r_j with d the minimum image (the kernel's test, on the positions it
+/// evaluated the last forces at), delta = r_i + r_j - |d| (m).
+pub fn for_touching(sim: &Simulation, mut f: impl FnMut(usize, usize, usize, f64)) {
     let sp = &sim.spheres;
     for p in 0..sim.list.len() {
-        if sim.pair.delta.get(p).copied().unwrap_or(0.0) <= 0.0 {
-            continue;
+        let (i, j) = (sim.list.i[p] as usize, sim.list.j[p] as usize);
+        let rsum = sp.radius[i] + sp.radius[j];
+        let d2 = image(sim, sp.x[i] - sp.x[j]).length_squared();
+        if d2 < rsum * rsum {
+            f(p, i, j, rsum - d2.sqrt());
         }
+    }
+}
+
+/// Contact virial stress sigma_ab = (1/V) sum_contacts F_a d_b (Pa, compressive positive),
+/// d = x_i - x_j the minimum-image centre separation and F the force on i; V the box volume.
+/// Needs the contact forces of the current step: run with `Simulation::record_every` set
+/// (panics otherwise, naming it).
+pub fn contact_stress(sim: &Simulation) -> [[f64; 3]; 3] {
+    let rec = sim.recorded_contacts().unwrap_or_else(|| panic!("contact_stress: the contact forces of step {} were not recorded (set Simulation::record_every)", sim.step));
+    let mut s = [[0.0; 3]; 3];
+    let sp = &sim.spheres;
+    for c in rec.iter() {
+        let p = c.pair as usize;
         let (i, j) = (sim.list.i[p] as usize, sim.list.j[p] as usize);
         let d = image(sim, sp.x[i] - sp.x[j]).to_array();
-        let f = sim.pair.f[p].to_array();
+        let f = c.f.to_array();
         for a in 0..3 {
             for b in 0..3 {
                 s[a][b] += f[a] * d[b];
@@ -84,16 +100,12 @@ pub fn contact_pressure(sim: &Simulation) -> f64 {
 pub fn touching_pairs(sim: &Simulation) -> (usize, usize) {
     use crate::state::Motion;
     let (mut gg, mut gw) = (0, 0);
-    for p in 0..sim.list.len() {
-        if sim.pair.delta.get(p).copied().unwrap_or(0.0) <= 0.0 {
-            continue;
-        }
-        let (i, j) = (sim.list.i[p] as usize, sim.list.j[p] as usize);
+    for_touching(sim, |_, i, j, _| {
         if sim.spheres.motion[i] == Motion::Prescribed || sim.spheres.motion[j] == Motion::Prescribed {
             gw += 1;
         } else {
             gg += 1;
         }
-    }
+    });
     (gg, gw)
 }

@@ -3,7 +3,7 @@
 //! [`Simulation`] owns the state (spheres, bodies, walls, neighbour list with its history) and
 //! the choices made at set-up (law, kernel, rotation scheme, step). The order of one time step is
 //! in [`crate::step`].
-use crate::contact::{ForceKernel, LawSpec, PairForces};
+use crate::contact::{ContactRecord, ForceKernel, LawSpec};
 use crate::domain::Domain;
 use crate::integrate::RotationScheme;
 use crate::neighbor::NeighborList;
@@ -48,7 +48,13 @@ pub struct Simulation {
     pub free: Vec<u32>,
     pub prescribed: Vec<u32>,
     pub list: NeighborList,
-    pub pair: PairForces,
+    /// Record the touching pairs' forces of every step whose number is a multiple of this (0:
+    /// never), into `contacts`, for observers that need pair forces ([`crate::observe::contact_stress`]).
+    /// Off by default: a step then stores nothing per pair.
+    #[serde(skip)]
+    pub record_every: u64,
+    #[serde(skip)]
+    pub contacts: ContactRecord,
     pub law: LawSpec,
     pub rotation: RotationScheme,
     pub gravity: DVec3,
@@ -81,7 +87,8 @@ impl Simulation {
             free: Vec::new(),
             prescribed: Vec::new(),
             list: NeighborList::new(skin),
-            pair: PairForces::default(),
+            record_every: 0,
+            contacts: ContactRecord::default(),
             law,
             rotation,
             gravity: DVec3::ZERO,
@@ -234,10 +241,24 @@ impl Simulation {
         p
     }
 
-    /// Number of spheres currently overlapping a partner (pairs with delta > 0), and the largest overlap (m).
-    pub fn contacts(&self) -> (usize, f64) {
-        let n = self.pair.delta.iter().filter(|d| **d > 0.0).count();
-        let m = self.pair.delta.iter().cloned().fold(0.0, f64::max);
+    /// Number of touching listed pairs (delta > 0 at the current positions, the test of the
+    /// force kernel), and the largest overlap (m).
+    pub fn touching(&self) -> (usize, f64) {
+        let (mut n, mut m) = (0, 0.0f64);
+        crate::observe::for_touching(self, |_, _, _, delta| {
+            n += 1;
+            m = m.max(delta);
+        });
         (n, m)
+    }
+
+    /// Whether the forces of step `step` are recorded (see `record_every`).
+    pub(crate) fn records(&self, step: u64) -> bool {
+        self.record_every > 0 && step.is_multiple_of(self.record_every)
+    }
+
+    /// The recorded contacts of the current step, if its forces were recorded.
+    pub fn recorded_contacts(&self) -> Option<&ContactRecord> {
+        (self.contacts.step == Some(self.step)).then_some(&self.contacts)
     }
 }

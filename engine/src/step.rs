@@ -5,7 +5,8 @@
 //! 2. `integrate::place_body_spheres`: clump spheres follow their bodies;
 //! 3. `neighbor`: rebuild the Verlet list if a sphere moved more than skin/2 (wrapping positions
 //!    into the periodic box first);
-//! 4. `contact`: pair forces (tangential stretch advanced), gathered per sphere in fixed order;
+//! 4. `contact`: pair forces (tangential stretch advanced), added to both spheres of each pair,
+//!    each sphere's sum in pair order;
 //! 5. `integrate`: body force sums and second half kicks; `wall`: second half kick.
 use crate::domain::Domain;
 use crate::integrate::{self, RotationScheme};
@@ -76,7 +77,7 @@ impl Simulation {
         self.kernel = Some(self.law.kernel_with(self.domain.boundary(), self.keep_damping_terms));
         self.spheres.shrink_to_fit();
         self.rebuild()?;
-        self.forces(0.0);
+        self.forces(0.0, self.step);
         self.ready = true;
         Ok(())
     }
@@ -106,14 +107,21 @@ impl Simulation {
         Ok(())
     }
 
-    /// Forces on every sphere, body and wall from the current positions and velocities.
-    fn forces(&mut self, dt: f64) {
+    /// Forces on every sphere, body and wall from the current positions and velocities, the
+    /// forces of step `at_step` (recorded if [`Simulation::record_every`] asks).
+    fn forces(&mut self, dt: f64, at_step: u64) {
         let mut clock = PhaseClock::start(self.profile.is_some());
         let kernel = self.kernel.as_ref().expect("kernel chosen in setup");
-        kernel.compute(&self.spheres, &mut self.list, &mut self.pair, dt);
+        let record = if self.records(at_step) {
+            self.contacts.start(1, at_step);
+            Some(&mut self.contacts.parts[0])
+        } else {
+            None
+        };
+        let sp = &mut self.spheres;
+        let kin = contact::SphereKin { x: &sp.x, v: &sp.v, w: &sp.w, r: &sp.radius, m: &sp.contact_mass };
+        kernel.compute(&kin, &mut self.list, &mut sp.f, &mut sp.t, record, dt);
         clock.lap(&mut self.profile, |p| &mut p.kernel);
-        contact::gather(&self.list, &self.pair, &self.spheres.radius, &mut self.spheres.f, &mut self.spheres.t);
-        clock.lap(&mut self.profile, |p| &mut p.gather);
         integrate::sum_body_forces(&mut self.bodies, &mut self.spheres);
         for w in &mut self.walls {
             w.gather_force(&self.spheres);
@@ -142,7 +150,7 @@ impl Simulation {
         if rebuild {
             self.rebuild()?;
         }
-        self.forces(dt);
+        self.forces(dt, self.step + 1);
         clock.restart();
         integrate::bodies_second_half(&mut self.bodies, &mut self.spheres, dt, g);
         integrate::free_second_half(&mut self.spheres, &self.free, dt, g);
@@ -215,7 +223,9 @@ impl Simulation {
     /// Phases of a step, each thread on its own part of each item list, barrier after each:
     /// 1. drift: half kick, drift and placing of its free spheres and bodies (thread 0: the
     ///    walls and the prescribed spheres), each moved sphere tested against the rebuild limit;
-    /// 2. kernel: its pairs; 3. gather: its spheres;
+    /// 2. ahead: its pairs whose second sphere belongs to a later thread (results kept);
+    /// 3. kernel: its spheres from zero, the ahead pairs that reach them, then its rows of pairs
+    ///    (see [`contact::ForceKernel`] for why the sums do not depend on the split);
     /// 4. kick: force sums and second half kick of its bodies, of its free spheres (thread 0: the
     ///    walls' force sums and half kicks), then, with an observer, a barrier, the observer on
     ///    thread 0, and a barrier. Phase 1 of the next step needs no barrier before it: each
@@ -226,13 +236,18 @@ impl Simulation {
         let (dt, g, scheme) = (self.dt, self.gravity, self.rotation);
         let ns = self.spheres.len();
         let np = self.list.len();
-        self.pair.resize(np);
         assert_eq!(self.list.shift.len(), np, "neighbour list without image counts");
+        let parts = TeamParts::new(self, threads);
+        let first_step = self.step;
+        let record_every = self.record_every;
+        self.contacts.parts.resize_with(threads, Vec::new);
+        let records = Col::new(&mut self.contacts.parts);
+        let mut ahead_res = vec![contact::PairResult::default(); parts.ahead.len()];
+        let ahead_res = Col::new(&mut ahead_res);
         let sc = integrate::SphereCols::new(&mut self.spheres);
         let bc = integrate::BodyCols::new(&mut self.bodies, ns);
-        let (pf, ptor, pdelta, xi) = (Col::new(&mut self.pair.f), Col::new(&mut self.pair.tor), Col::new(&mut self.pair.delta), Col::new(&mut self.list.xi));
+        let xi = Col::new(&mut self.list.xi);
         let contact_mass = Col::new(&mut self.spheres.contact_mass);
-        let parts = TeamParts::new(self, threads);
         // Thread 0 reaches the walls, the step counters, the profile and (for the observer) the
         // whole state through this pointer, never while another thread could touch them.
         let sim: *mut Simulation = self;
@@ -246,7 +261,7 @@ impl Simulation {
         // Phase 1 for thread k (thread 0's extra duties are in its own loop). Returns whether a
         // sphere it moved went past the rebuild limit.
         // SAFETY (all phases): thread k writes only its parts (free spheres, bodies and their
-        // spheres, pairs, gather spheres) and, for thread 0, the walls and prescribed spheres;
+        // spheres, pairs) and, for thread 0, the walls and prescribed spheres;
         // each phase reads only what earlier phases wrote before a barrier, or its own writes.
         let drift = |k: usize| -> bool {
             let x_ref = list.reference_positions();
@@ -266,21 +281,33 @@ impl Simulation {
             }
             m
         };
-        let forces = |k: usize| {
+        let kin = || unsafe { contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: contact_mass.all() } };
+        let ahead = |k: usize| {
             let r = parts.pairs(k);
-            unsafe {
-                let kin = contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: contact_mass.all() };
-                let idx = contact::PairIndex { i: &list.i, j: &list.j, shift: &list.shift };
-                let out = contact::PairOut { base: r.start, f: pf.range_mut(r.clone()), tor: ptor.range_mut(r.clone()), delta: pdelta.range_mut(r.clone()), xi: xi.range_mut(r) };
-                kernel.compute_pairs(&kin, idx, out, dt);
-            }
+            let a = parts.ahead_range(k);
+            unsafe { kernel.boundary(&kin(), contact::PairIndex::of(list), &parts.ahead[a.clone()], xi.range_mut(r.clone()), r.start, ahead_res.range_mut(a), dt) };
         };
-        let gather = |k: usize| {
-            let r = parts.spheres(k);
-            let (inc_start, inc) = list.incidence();
+        let forces = |k: usize, step_no: u64| {
+            let r = parts.pairs(k);
+            let sr = parts.spheres(k);
+            let a = parts.ahead_range(k);
             unsafe {
-                let pairs = contact::PairResults { f: pf.all(), tor: ptor.all(), delta: pdelta.all() };
-                contact::gather_spheres(inc_start, inc, pairs, sc.radius.all(), r.start, sc.f.range_mut(r.clone()), sc.t.range_mut(r));
+                let record = (record_every > 0 && step_no.is_multiple_of(record_every)).then(|| {
+                    let v = records.at_mut(k);
+                    v.clear();
+                    v
+                });
+                let sweep = contact::Sweep {
+                    lo: sr.start,
+                    hi: sr.end,
+                    xi: xi.range_mut(r),
+                    f: sc.f.range_mut(sr.clone()),
+                    t: sc.t.range_mut(sr),
+                    incoming: contact::Incoming { order: parts.incoming(k), pairs: &parts.ahead, res: ahead_res.all() },
+                    outgoing: contact::Ahead { pairs: &parts.ahead[a.clone()], res: ahead_res.range(a) },
+                    record,
+                };
+                kernel.sweep(&kin(), contact::PairIndex::of(list), sweep, dt);
             }
         };
         let kick = |k: usize| {
@@ -309,16 +336,17 @@ impl Simulation {
                         return (step, true);
                     }
                 }
-                forces(k);
+                let step_no = first_step + step + 1;
+                ahead(k);
+                lead(Duty::Lap(Phase::Ahead));
+                barrier.wait();
+                lead(Duty::Lap(Phase::Wait));
+                forces(k, step_no);
                 lead(Duty::Lap(Phase::Kernel));
                 barrier.wait();
                 lead(Duty::Lap(Phase::Wait));
-                gather(k);
-                lead(Duty::Lap(Phase::Gather));
-                barrier.wait();
-                lead(Duty::Lap(Phase::Wait));
                 kick(k);
-                lead(Duty::Kick);
+                lead(Duty::Kick(step_no));
                 if observed {
                     barrier.wait();
                     lead(Duty::Observe);
@@ -354,12 +382,15 @@ impl Simulation {
                         clock.lap(unsafe { &mut (*sim).profile }, |q| match p {
                             Phase::Drift => &mut q.first_half,
                             Phase::Kernel => &mut q.kernel,
-                            Phase::Gather => &mut q.gather,
+                            Phase::Ahead => &mut q.ahead,
                             Phase::Wait => &mut q.team_wait,
                         });
                         false
                     }
-                    Duty::Kick => {
+                    Duty::Kick(step_no) => {
+                        if record_every > 0 && step_no.is_multiple_of(record_every) {
+                            unsafe { (*sim).contacts.step = Some(step_no) };
+                        }
                         let walls = unsafe { &mut (*sim).walls };
                         for w in walls.iter_mut() {
                             unsafe {
@@ -404,17 +435,25 @@ pub const TEAM_MIN_STEPS: u64 = 8;
 
 /// Each team thread's share: a contiguous range of spheres (no body split between two), with
 /// the bodies and free spheres in it, and the pairs whose first sphere is in it (pairs are
-/// stored by rows i). Keeping a thread's pairs, gathered spheres and moved spheres the same
+/// stored by rows i). Keeping a thread's pairs, summed spheres and moved spheres the same
 /// keeps most of the data a thread reads in its own cache when the spheres are in spatial
 /// order. The ranges balance an estimated cost, the shares of a step measured at one thread on
 /// the quick rod cell (`granalign bench --phases`): the kernel 0.32 over the listed pairs, the
 /// gather 0.17 over the spheres, integrating and placing the bodies 0.51 over the bodies (a
 /// free sphere counts as a body).
+///
+/// The pairs of thread k whose sphere j belongs to a later thread are its ahead pairs
+/// (`ahead[ahead_at[k]..ahead_at[k + 1]]`, all in pair order); `incoming[incoming_at[u]..]`
+/// are the indices into `ahead` of those whose j belongs to thread u.
 struct TeamParts {
     spheres: Vec<usize>,
     bodies: Vec<usize>,
     free: Vec<usize>,
     pairs: Vec<usize>,
+    ahead: Vec<u32>,
+    ahead_at: Vec<usize>,
+    incoming: Vec<u32>,
+    incoming_at: Vec<usize>,
 }
 
 impl TeamParts {
@@ -460,8 +499,27 @@ impl TeamParts {
         let bodies = spheres.iter().map(|&c| first.partition_point(|&f| (f as usize) < c)).collect();
         debug_assert!(sim.free.windows(2).all(|w| w[0] < w[1]), "free spheres out of order");
         let free = spheres.iter().map(|&c| sim.free.partition_point(|&f| (f as usize) < c)).collect();
-        let pairs = spheres.iter().map(|&c| rows[c] as usize).collect();
-        Self { spheres, bodies, free, pairs }
+        let pairs: Vec<usize> = spheres.iter().map(|&c| rows[c] as usize).collect();
+        let j = &sim.list.j;
+        let (mut ahead, mut ahead_at) = (Vec::new(), vec![0]);
+        for k in 0..threads {
+            let hi = spheres[k + 1] as u32;
+            ahead.extend((pairs[k]..pairs[k + 1]).filter(|&p| j[p] >= hi).map(|p| p as u32));
+            ahead_at.push(ahead.len());
+        }
+        let (mut incoming, mut incoming_at) = (Vec::new(), vec![0]);
+        for u in 0..threads {
+            let (lo, hi) = (spheres[u] as u32, spheres[u + 1] as u32);
+            incoming.extend(ahead.iter().enumerate().filter(|(_, &p)| (lo..hi).contains(&j[p as usize])).map(|(e, _)| e as u32));
+            incoming_at.push(incoming.len());
+        }
+        Self { spheres, bodies, free, pairs, ahead, ahead_at, incoming, incoming_at }
+    }
+    fn ahead_range(&self, k: usize) -> std::ops::Range<usize> {
+        self.ahead_at[k]..self.ahead_at[k + 1]
+    }
+    fn incoming(&self, k: usize) -> &[u32] {
+        &self.incoming[self.incoming_at[k]..self.incoming_at[k + 1]]
     }
     fn spheres(&self, k: usize) -> std::ops::Range<usize> {
         self.spheres[k]..self.spheres[k + 1]
@@ -482,14 +540,15 @@ impl TeamParts {
 enum Duty {
     Drift,
     Lap(Phase),
-    Kick,
+    /// The end of step number `.0`.
+    Kick(u64),
     Observe,
 }
 #[derive(Clone, Copy)]
 enum Phase {
     Drift,
+    Ahead,
     Kernel,
-    Gather,
     Wait,
 }
 
@@ -508,9 +567,10 @@ pub struct StepProfile {
     pub rebuild_check: f64,
     /// Wrapping into the box and the Verlet list build with its history carry.
     pub rebuild: f64,
-    /// Pair forces (the contact law) and the per-sphere gather.
+    /// Pair forces (the contact law, added to both spheres); on a team, `ahead` is the pairs
+    /// between two threads' spheres, evaluated first.
     pub kernel: f64,
-    pub gather: f64,
+    pub ahead: f64,
     /// Body and wall force sums.
     pub body_sums: f64,
     /// Second half kicks.
@@ -529,8 +589,8 @@ impl StepProfile {
             ("place_spheres", self.place_spheres),
             ("rebuild_check", self.rebuild_check),
             ("rebuild", self.rebuild),
+            ("ahead", self.ahead),
             ("kernel", self.kernel),
-            ("gather", self.gather),
             ("body_sums", self.body_sums),
             ("second_half", self.second_half),
             ("team_wait", self.team_wait),

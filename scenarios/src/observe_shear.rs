@@ -286,7 +286,7 @@ impl Observer {
         self.f_bottom = DVec3::ZERO;
         self.n_acc = 0;
         let (gg, gw) = observe::touching_pairs(sim);
-        let (_, max_overlap) = sim.contacts();
+        let (_, max_overlap) = sim.touching();
         let v_top = sim.walls[self.top].vx - sim.walls[self.bottom].vx;
         Row {
             step: sim.step,

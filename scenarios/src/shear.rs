@@ -304,6 +304,8 @@ pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f
     let mut p_mean = 0.0;
     let quiet_scale = n as f64 * p_target * vgrain;
     let mut quiet = f64::INFINITY;
+    // The feedback reads the contact stress of every step.
+    sim.record_every = 1;
     while sim.time < spec.prep_max_time {
         let mut p_acc = 0.0;
         sim.run_with(k, |s| p_acc += observe::contact_pressure(s)).map_err(|e| format!("preparation, step {}: {e}", sim.step))?;
@@ -326,6 +328,7 @@ pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f
         }
         progress(&sim);
     }
+    sim.record_every = 0;
     let (a_all, _) = observe::orientation_tensor(&sim, |_| true);
     let mut dev: f64 = 0.0;
     for i in 0..3 {

@@ -22,7 +22,6 @@ use crate::domain::{Boundary, BoundaryKind};
 use crate::neighbor::NeighborList;
 use crate::state::Spheres;
 use glam::DVec3;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The coefficient law of a scene.
@@ -109,31 +108,44 @@ impl LawSpec {
     }
 }
 
-/// Per-pair results of one force evaluation, aligned with the neighbour list's pairs (zeros for
-/// pairs that are apart).
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct PairForces {
-    /// Force on sphere i (N); sphere j gets the opposite.
-    pub f: Vec<DVec3>,
-    /// e_n x F_t (N): the torque on i is -c_i e_n x F_t and on j -c_j e_n x F_t, with the lever
-    /// arms c = r - delta/2 recomputed where they are summed.
-    pub tor: Vec<DVec3>,
-    /// Overlap (m), 0 when apart.
-    pub delta: Vec<f64>,
+/// The result of one touching pair whose two spheres are summed by different threads (see
+/// [`ForceKernel::boundary`]): force on i (N), e_n x F_t (N), overlap (m; 0 when apart).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairResult {
+    pub f: DVec3,
+    pub tor: DVec3,
+    pub delta: f64,
 }
 
-impl PairForces {
-    /// Resize to `n` pairs, growing by exactly what is needed (these are the largest per-pair
-    /// arrays; amortised doubling would leave up to half of them unused).
-    pub fn resize(&mut self, n: usize) {
-        if n > self.f.capacity() {
-            self.f.reserve_exact(n - self.f.len());
-            self.tor.reserve_exact(n - self.tor.len());
-            self.delta.reserve_exact(n - self.delta.len());
+/// One touching pair of a recorded force evaluation: the pair's index in the list and the
+/// force on its sphere i (N; j gets the opposite).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Contact {
+    pub pair: u32,
+    pub f: DVec3,
+}
+
+/// The touching pairs of the last recorded force evaluation (see `Simulation::record_every`).
+#[derive(Clone, Debug, Default)]
+pub struct ContactRecord {
+    /// The step whose forces these are (`None`: nothing recorded yet).
+    pub step: Option<u64>,
+    /// One part per sweep (team thread), the parts and their contacts in ascending pair order.
+    pub parts: Vec<Vec<Contact>>,
+}
+
+impl ContactRecord {
+    /// The recorded contacts in ascending pair order.
+    pub fn iter(&self) -> impl Iterator<Item = &Contact> {
+        self.parts.iter().flatten()
+    }
+    /// Empty `parts` parts for a new evaluation (capacity kept).
+    pub fn start(&mut self, parts: usize, step: u64) {
+        self.parts.resize_with(parts, Vec::new);
+        for p in &mut self.parts {
+            p.clear();
         }
-        self.f.resize(n, DVec3::ZERO);
-        self.tor.resize(n, DVec3::ZERO);
-        self.delta.resize(n, 0.0);
+        self.step = Some(step);
     }
 }
 
@@ -153,43 +165,89 @@ impl<'a> SphereKin<'a> {
     }
 }
 
-/// The listed pairs a kernel reads: sphere indices and image counts, all pairs.
+/// The listed pairs a kernel reads: row starts (the pairs of sphere i are
+/// `rows[i]..rows[i + 1]`), first and second sphere, image counts; all pairs.
 #[derive(Clone, Copy)]
 pub struct PairIndex<'a> {
+    pub rows: &'a [u32],
     pub i: &'a [u32],
     pub j: &'a [u32],
     pub shift: &'a [[i8; 3]],
 }
 
-/// What a kernel writes for the pairs `base..base + f.len()`: force, e_n x F_t, overlap, and the
-/// tangential stretch it advances.
-pub struct PairOut<'a> {
-    pub base: usize,
-    pub f: &'a mut [DVec3],
-    pub tor: &'a mut [DVec3],
-    pub delta: &'a mut [f64],
-    pub xi: &'a mut [DVec3],
+impl<'a> PairIndex<'a> {
+    pub fn of(list: &'a NeighborList) -> Self {
+        Self { rows: list.row_starts(), i: &list.i, j: &list.j, shift: &list.shift }
+    }
 }
 
-/// A specialised force loop. `compute` evaluates every listed pair, advancing the tangential
-/// stretch by `dt` (0 for a set-up evaluation that must leave it unchanged); `compute_pairs`
-/// evaluates the pairs of one [`PairOut`] (the loop body of `compute`, for a team's share).
+/// Results computed ahead by [`ForceKernel::boundary`]: the pairs (indices into the list,
+/// ascending) and their results, in the same order.
+#[derive(Clone, Copy, Default)]
+pub struct Ahead<'a> {
+    pub pairs: &'a [u32],
+    pub res: &'a [PairResult],
+}
+
+/// The ahead pairs that reach a sweep's spheres as their sphere j: `order` indexes `pairs` and
+/// `res` (all ahead pairs of a step and their results), ascending.
+#[derive(Clone, Copy, Default)]
+pub struct Incoming<'a> {
+    pub order: &'a [u32],
+    pub pairs: &'a [u32],
+    pub res: &'a [PairResult],
+}
+
+/// One sweep of [`ForceKernel::sweep`]: the spheres `lo..hi` and their rows of pairs.
+pub struct Sweep<'a> {
+    pub lo: usize,
+    pub hi: usize,
+    /// Stretch of the pairs `rows[lo]..rows[hi]`.
+    pub xi: &'a mut [DVec3],
+    /// Force and torque of the spheres `lo..hi`, overwritten.
+    pub f: &'a mut [DVec3],
+    pub t: &'a mut [DVec3],
+    /// Pairs of earlier rows whose sphere j is in `lo..hi`, computed ahead (they precede every
+    /// pair of these rows).
+    pub incoming: Incoming<'a>,
+    /// Pairs of these rows whose sphere j is at or past `hi`, computed ahead (stretch already
+    /// advanced), ascending.
+    pub outgoing: Ahead<'a>,
+    /// Append every touching pair of these rows here (an observation step).
+    pub record: Option<&'a mut Vec<Contact>>,
+}
+
+/// A specialised force loop, "Newton on": each listed pair is evaluated once and its force and
+/// torques are added to both spheres at once.
+///
+/// Sum order (thread-count independence): every sphere's force and torque are summed over its
+/// pairs in ascending pair order, starting from zero. A serial sweep over all rows does exactly
+/// that. A team splits the spheres into contiguous ranges: a pair whose j lies in a later range
+/// is evaluated ahead ([`ForceKernel::boundary`]); each range then starts its spheres from zero,
+/// adds the incoming ahead pairs (all of which precede its own rows), and sweeps its rows in
+/// order, so each addition happens in the same order and the bits do not depend on the split.
+/// The torque on sphere s from pair p is -c_s (e_n x F_t) with c_s = r_s - delta_p/2.
 pub trait ForceKernel: Send + Sync {
-    fn compute(&self, spheres: &Spheres, list: &mut NeighborList, out: &mut PairForces, dt: f64) {
-        let n = list.i.len();
-        out.resize(n);
-        assert_eq!(list.shift.len(), n, "neighbour list without image counts");
-        let kin = SphereKin::of(spheres);
-        let idx = PairIndex { i: &list.i, j: &list.j, shift: &list.shift };
-        out.f
-            .par_chunks_mut(CHUNK)
-            .zip(out.tor.par_chunks_mut(CHUNK))
-            .zip(out.delta.par_chunks_mut(CHUNK))
-            .zip(list.xi.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (((f, tor), delta), xi))| self.compute_pairs(&kin, idx, PairOut { base: c * CHUNK, f, tor, delta, xi }, dt));
+    /// Every listed pair, serially, into `f` and `t` (all spheres, overwritten), advancing the
+    /// tangential stretch by `dt` (0 for a set-up evaluation that must leave it unchanged);
+    /// the touching pairs are appended to `record` when given.
+    fn compute(&self, kin: &SphereKin, list: &mut NeighborList, f: &mut [DVec3], t: &mut [DVec3], record: Option<&mut Vec<Contact>>, dt: f64) {
+        let n = kin.x.len();
+        assert_eq!(list.shift.len(), list.len(), "neighbour list without image counts");
+        let (idx, xi) = list.split_stretch();
+        if idx.rows.is_empty() {
+            f.fill(DVec3::ZERO);
+            t.fill(DVec3::ZERO);
+            return;
+        }
+        self.sweep(kin, idx, Sweep { lo: 0, hi: n, xi, f, t, incoming: Incoming::default(), outgoing: Ahead::default(), record }, dt);
     }
-    fn compute_pairs(&self, kin: &SphereKin, idx: PairIndex, out: PairOut, dt: f64);
+    /// The pairs `pairs` (ascending, all of rows `lo..` with stretch slice `xi` starting at pair
+    /// `xi_base`): results into `out`, stretch advanced.
+    #[allow(clippy::too_many_arguments)]
+    fn boundary(&self, kin: &SphereKin, idx: PairIndex, pairs: &[u32], xi: &mut [DVec3], xi_base: usize, out: &mut [PairResult], dt: f64);
+    /// See [`Sweep`].
+    fn sweep(&self, kin: &SphereKin, idx: PairIndex, s: Sweep, dt: f64);
     /// Whether this kernel keeps tangential history.
     fn has_history(&self) -> bool;
     /// Whether this kernel evaluates damping terms.
@@ -204,8 +262,106 @@ struct Kernel<S, T, B> {
     clip: bool,
 }
 
-/// Pairs per rayon task: large enough to amortise scheduling, small enough to balance 2 cores.
-const CHUNK: usize = 1024;
+/// One evaluated touching pair inside the kernel: force on i, e_n x F_t, lever arms c_i, c_j.
+struct Touch {
+    f: DVec3,
+    tor: DVec3,
+    delta: f64,
+    ci: f64,
+    cj: f64,
+}
+
+impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
+    /// The contact law of pair (i, j) with image counts `sh` and stretch `xi` (see the module
+    /// doc for the geometry); `None` when apart (the stretch then reset, or, for a part whose
+    /// history outlives the contact, left for the next list rebuild to drop if still apart).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn pair(&self, kin: &SphereKin, i: usize, j: usize, sh: [i8; 3], xi: &mut DVec3, dt: f64) -> Option<Touch> {
+        let SphereKin { x, v, w, r, m } = *kin;
+        let d = if B::PERIODIC { self.b.shifted(x[i] - x[j], sh) } else { x[i] - x[j] };
+        let rsum = r[i] + r[j];
+        let d2 = d.length_squared();
+        if d2 >= rsum * rsum {
+            if T::HAS_HISTORY && !T::HISTORY_OUTLIVES_CONTACT {
+                *xi = DVec3::ZERO;
+            }
+            return None;
+        }
+        // The stored image counts give the minimum image of every pair that can touch.
+        debug_assert!(d == self.b.image(x[i] - x[j]), "pair ({i}, {j}): stale image counts");
+        let dist = d2.sqrt();
+        let en = d / dist;
+        let delta = rsum - dist;
+        let rstar = r[i] * r[j] / rsum;
+        let mstar = if S::USES_MSTAR { m[i] * m[j] / (m[i] + m[j]) } else { 0.0 };
+        let mstar = if S::USES_MSTAR && !mstar.is_finite() { m[i].min(m[j]) } else { mstar };
+        // Lever arms to the contact point (also those of the torques).
+        let ci = r[i] - 0.5 * delta;
+        let cj = r[j] - 0.5 * delta;
+        let vr = v[i] - v[j];
+        let vn = vr.dot(en);
+        let vt = vr - vn * en - (ci * w[i] + cj * w[j]).cross(en);
+        let c = self.s.coefficients(delta, rstar, mstar);
+        let mut fnorm = if S::DAMPED { c.kn * delta - c.gn * vn } else { c.kn * delta };
+        if self.clip {
+            fnorm = fnorm.max(0.0);
+        }
+        let ft = self.t.force(xi, en, vt, c.kt, c.gt, fnorm.abs(), self.mu, dt);
+        Some(Touch { f: fnorm * en + ft, tor: en.cross(ft), delta, ci, cj })
+    }
+
+    #[allow(clippy::needless_range_loop)]
+    fn sweep_rows<const RECORD: bool>(&self, kin: &SphereKin, idx: PairIndex, s: Sweep, dt: f64) {
+        let Sweep { lo, hi, xi, f, t, incoming, outgoing, mut record } = s;
+        let r = kin.r;
+        let (f, t) = (&mut f[..hi - lo], &mut t[..hi - lo]);
+        f.fill(DVec3::ZERO);
+        t.fill(DVec3::ZERO);
+        for &e in incoming.order {
+            let q = &incoming.res[e as usize];
+            if q.delta > 0.0 {
+                let j = idx.j[incoming.pairs[e as usize] as usize] as usize;
+                let c = r[j] - 0.5 * q.delta;
+                f[j - lo] -= q.f;
+                t[j - lo] += -c * q.tor;
+            }
+        }
+        let base = idx.rows[lo] as usize;
+        let xi = &mut xi[..idx.rows[hi] as usize - base];
+        let mut ahead = outgoing.pairs.iter().zip(outgoing.res).peekable();
+        let mut next_ahead = ahead.peek().map_or(u32::MAX, |a| *a.0);
+        for i in lo..hi {
+            let (fi, ti) = (i - lo, i - lo);
+            for p in idx.rows[i] as usize..idx.rows[i + 1] as usize {
+                if p as u32 == next_ahead {
+                    let q = ahead.next().unwrap().1;
+                    next_ahead = ahead.peek().map_or(u32::MAX, |a| *a.0);
+                    if q.delta > 0.0 {
+                        let c = r[i] - 0.5 * q.delta;
+                        f[fi] += q.f;
+                        t[ti] += -c * q.tor;
+                        if RECORD {
+                            record.as_mut().unwrap().push(Contact { pair: p as u32, f: q.f });
+                        }
+                    }
+                    continue;
+                }
+                let j = idx.j[p] as usize;
+                if let Some(c) = self.pair(kin, i, j, idx.shift[p], &mut xi[p - base], dt) {
+                    f[fi] += c.f;
+                    t[ti] += -c.ci * c.tor;
+                    f[j - lo] -= c.f;
+                    t[j - lo] += -c.cj * c.tor;
+                    if RECORD {
+                        record.as_mut().unwrap().push(Contact { pair: p as u32, f: c.f });
+                    }
+                }
+            }
+        }
+        debug_assert!(next_ahead == u32::MAX, "outgoing pair {next_ahead} is not in rows {lo}..{hi}");
+    }
+}
 
 impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
     fn has_history(&self) -> bool {
@@ -214,100 +370,21 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
     fn damped(&self) -> bool {
         S::DAMPED
     }
-    fn compute_pairs(&self, kin: &SphereKin, idx: PairIndex, out: PairOut, dt: f64) {
-        let SphereKin { x, v, w, r, m } = *kin;
-        let PairOut { base, f, tor: tq, delta: dl, xi } = out;
-        let n = f.len();
-        let (li, lj, sh) = (&idx.i[base..base + n], &idx.j[base..base + n], &idx.shift[base..base + n]);
-        let (tq, dl, xi) = (&mut tq[..n], &mut dl[..n], &mut xi[..n]);
-        for k in 0..n {
-            let (i, j) = (li[k] as usize, lj[k] as usize);
-            let d = if B::PERIODIC { self.b.shifted(x[i] - x[j], sh[k]) } else { x[i] - x[j] };
-            let rsum = r[i] + r[j];
-            let d2 = d.length_squared();
-            if d2 >= rsum * rsum {
-                // Apart: the stretch is reset (or, for a part whose history outlives the
-                // contact, left for the next list rebuild to drop if still apart there).
-                if T::HAS_HISTORY && !T::HISTORY_OUTLIVES_CONTACT {
-                    xi[k] = DVec3::ZERO;
-                }
-                f[k] = DVec3::ZERO;
-                tq[k] = DVec3::ZERO;
-                dl[k] = 0.0;
-                continue;
-            }
-            // The stored image counts give the minimum image of every pair that can touch.
-            debug_assert!(d == self.b.image(x[i] - x[j]), "pair ({i}, {j}): stale image counts");
-            let dist = d2.sqrt();
-            let en = d / dist;
-            let delta = rsum - dist;
-            let rstar = r[i] * r[j] / rsum;
-            let mstar = if S::USES_MSTAR { m[i] * m[j] / (m[i] + m[j]) } else { 0.0 };
-            let mstar = if S::USES_MSTAR && !mstar.is_finite() { m[i].min(m[j]) } else { mstar };
-            // Lever arms to the contact point (the same expression is used in `gather`).
-            let ci = r[i] - 0.5 * delta;
-            let cj = r[j] - 0.5 * delta;
-            let vr = v[i] - v[j];
-            let vn = vr.dot(en);
-            let vt = vr - vn * en - (ci * w[i] + cj * w[j]).cross(en);
-            let c = self.s.coefficients(delta, rstar, mstar);
-            let mut fnorm = if S::DAMPED { c.kn * delta - c.gn * vn } else { c.kn * delta };
-            if self.clip {
-                fnorm = fnorm.max(0.0);
-            }
-            let ft = self.t.force(&mut xi[k], en, vt, c.kt, c.gt, fnorm.abs(), self.mu, dt);
-            f[k] = fnorm * en + ft;
-            tq[k] = en.cross(ft);
-            dl[k] = delta;
+    fn boundary(&self, kin: &SphereKin, idx: PairIndex, pairs: &[u32], xi: &mut [DVec3], xi_base: usize, out: &mut [PairResult], dt: f64) {
+        for (&p, o) in pairs.iter().zip(out.iter_mut()) {
+            let p = p as usize;
+            let (i, j) = (idx.i[p] as usize, idx.j[p] as usize);
+            *o = match self.pair(kin, i, j, idx.shift[p], &mut xi[p - xi_base], dt) {
+                Some(c) => PairResult { f: c.f, tor: c.tor, delta: c.delta },
+                None => PairResult::default(),
+            };
         }
     }
-}
-
-/// Sum the pair results into per-sphere forces and torques, each sphere in a fixed order (its
-/// incident pairs as listed), so the result does not depend on the thread count. The torque on
-/// sphere s from pair p is -c_s (e_n x F_t) with c_s = r_s - delta_p/2, the lever arm of the kernel.
-pub fn gather(list: &NeighborList, pf: &PairForces, radius: &[f64], f: &mut [DVec3], t: &mut [DVec3]) {
-    let (inc_start, inc) = list.incidence();
-    let pairs = PairResults { f: &pf.f, tor: &pf.tor, delta: &pf.delta };
-    f.par_chunks_mut(GATHER_CHUNK).zip(t.par_chunks_mut(GATHER_CHUNK)).enumerate().for_each(|(c, (fs, ts))| gather_spheres(inc_start, inc, pairs, radius, c * GATHER_CHUNK, fs, ts));
-}
-
-/// What the gather reads of the pairs (see [`PairForces`]).
-#[derive(Clone, Copy)]
-pub struct PairResults<'a> {
-    pub f: &'a [DVec3],
-    pub tor: &'a [DVec3],
-    pub delta: &'a [f64],
-}
-
-/// Spheres per rayon task of the gather.
-const GATHER_CHUNK: usize = 256;
-
-/// [`gather`] for the spheres `s0..s0 + f.len()` (`f`, `t` hold exactly those spheres), given
-/// the list's incidence rows ([`NeighborList::incidence`]).
-pub fn gather_spheres(inc_start: &[u32], inc: &[u32], pf: PairResults, radius: &[f64], s0: usize, f: &mut [DVec3], t: &mut [DVec3]) {
-    if inc_start.is_empty() {
-        f.fill(DVec3::ZERO);
-        t.fill(DVec3::ZERO);
-        return;
-    }
-    for (k, (fs, ts)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
-        let s = s0 + k;
-        let mut fa = DVec3::ZERO;
-        let mut ta = DVec3::ZERO;
-        for &e in &inc[inc_start[s] as usize..inc_start[s + 1] as usize] {
-            let p = (e >> 1) as usize;
-            // Pairs that are apart hold zeros: adding them keeps the loop free of
-            // data-dependent branches.
-            let c = radius[s] - 0.5 * pf.delta[p];
-            if e & 1 == 0 {
-                fa += pf.f[p];
-            } else {
-                fa -= pf.f[p];
-            }
-            ta += -c * pf.tor[p];
+    fn sweep(&self, kin: &SphereKin, idx: PairIndex, s: Sweep, dt: f64) {
+        if s.record.is_some() {
+            self.sweep_rows::<true>(kin, idx, s, dt)
+        } else {
+            self.sweep_rows::<false>(kin, idx, s, dt)
         }
-        *fs = fa;
-        *ts = ta;
     }
 }
