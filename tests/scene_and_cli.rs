@@ -49,7 +49,8 @@ fn bad_scenes_are_refused_with_the_field_and_the_limit() {
     assert!(e.contains("particle[1].x"), "{e}");
     let e = build_err("[domain]\nlo = [0, 0, 0]\n");
     assert!(e.contains("hi") || e.contains("time"), "missing tables not named: {e}");
-    let shear = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
+    // The quick preset without its wall keys, so that each can be set once below.
+    let shear: String = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/presets/quick-rods-0.6.toml")).unwrap().lines().filter(|l| !l.starts_with("wall_")).map(|l| format!("{l}\n")).collect();
     let scene = Scene::from_toml(&shear.replace("shape_ratio = 0.6", "shape_ratio = 1.3")).unwrap();
     let e = granalign::scenarios::shear_run::run_shear(&scene, &std::env::temp_dir().join("granalign-never"), true).err().unwrap().to_string();
     assert!(e.contains("shear.shape_ratio") && e.contains("(-1, 1)"), "{e}");

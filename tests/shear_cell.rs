@@ -97,12 +97,37 @@ fn common_checks(s: &ShearSummary, rows: &[HashMap<String, f64>]) {
     assert!(z_end > dip + 0.05, "zeta did not recover: min {dip}, end {z_end}");
 }
 
+/// Both legs steady, homogeneous and mirror images of each other: the core's layer means lie
+/// within 10% of the span of their least-squares line, and after the reversal zeta returns to
+/// its steady value and alpha changes sign, within two standard errors (the blocking-plateau
+/// ones: the 0.5-strain blocks are correlated and understate the error, see steady.rs).
+fn steady_mirror_checks(s: &ShearSummary) {
+    let (l0, l1) = (&s.legs[0], &s.legs[1]);
+    assert!(l0.steady && l1.steady, "both legs should reach a steady state: {} {}", l0.steady, l1.steady);
+    for l in [l0, l1] {
+        let p = l.profile.as_ref().expect("a core velocity profile");
+        assert!(p.linearity < 0.10 && p.layers >= 5, "leg {}: core profile linear only to {:.1}% over {} layers", l.direction, 100.0 * p.linearity, p.layers);
+    }
+    let tol = |k: &str| 2.0 * (l0.se_plateau[k].powi(2) + l1.se_plateau[k].powi(2)).sqrt();
+    let (z0, z1) = (l0.get("zeta").mean, l1.get("zeta").mean);
+    assert!((z0 - z1).abs() < tol("zeta"), "zeta {z0} vs {z1} after reversal (2 s.e. = {})", tol("zeta"));
+    let (a, b) = (l0.get("alpha_deg").mean, l1.get("alpha_deg").mean);
+    assert!(a * b < 0.0 && (a + b).abs() < tol("alpha_deg"), "alpha {a} vs {b} is not mirrored (2 s.e. = {})", tol("alpha_deg"));
+}
+
 #[test]
 fn quick_rods_shear_reverse_and_realign_clockwise() {
     let (s, rows) = run_preset("quick-rods-0.6.toml");
     common_checks(&s, &rows);
     let (a, b) = (s.legs[0].get("alpha_deg").mean, s.legs[1].get("alpha_deg").mean);
     assert!(a > 0.0 && b < a, "alpha should be positive in forward shear and swing negative: {a}, {b}");
+    // Steady ordering in the band of the paper's Fig. 3(c) for r_g = 0.6 (about 0.5 to 0.7;
+    // measured 0.681 and 0.653, seed 1), homogeneous core (9.0% and 5.9%), mirrored legs.
+    for l in &s.legs {
+        let z = l.get("zeta").mean;
+        assert!((0.5..=0.7).contains(&z), "leg {}: steady zeta {z} outside the paper's band 0.5-0.7", l.direction);
+    }
+    steady_mirror_checks(&s);
     // The leading eigenvector turns clockwise (alpha decreasing) through the streamline, the
     // short way (less than 90 degrees), not counter-clockwise with the new vorticity.
     let (a0, end, max) = unwrapped_rotation(&rows);
@@ -118,22 +143,8 @@ fn quick_discs_shear_reverse_and_realign_clockwise() {
     // For discs k is the normal, a1 sits near -70 degrees; reversal mirrors it to about +70.
     let (a, b) = (s.legs[0].get("alpha_deg").mean, s.legs[1].get("alpha_deg").mean);
     assert!(a < -45.0 && b > 45.0, "disc normals should mirror: {a}, {b}");
-    // After the reversal the new steady state is the mirror image of the old one: zeta returns
-    // to its steady value and alpha changes sign, within two standard errors (the blocking-plateau
-    // ones: the 0.5-strain blocks are correlated and understate the error, see steady.rs).
-    let (l0, l1) = (&s.legs[0], &s.legs[1]);
-    assert!(l0.steady && l1.steady, "both disc legs should reach a steady state");
-    // The flow is homogeneous away from the walls: the core's layer means lie within 10% of the
-    // span of their least-squares line (measured 2.5% and 3.2%, seed 1).
-    for l in [l0, l1] {
-        let p = l.profile.as_ref().expect("a core velocity profile");
-        assert!(p.linearity < 0.10 && p.layers >= 5, "leg {}: core profile linear only to {:.1}% over {} layers", l.direction, 100.0 * p.linearity, p.layers);
-    }
-    let tol = |k: &str| 2.0 * (l0.se_plateau[k].powi(2) + l1.se_plateau[k].powi(2)).sqrt();
-    let dz = (l0.get("zeta").mean - l1.get("zeta").mean).abs();
-    assert!(dz < tol("zeta"), "zeta {} vs {} after reversal (2 s.e. = {})", l0.get("zeta").mean, l1.get("zeta").mean, tol("zeta"));
-    let da = (l0.get("alpha_deg").mean + l1.get("alpha_deg").mean).abs();
-    assert!(da < tol("alpha_deg"), "alpha {} vs {} is not mirrored (2 s.e. = {})", a, b, tol("alpha_deg"));
+    // Steady, homogeneous (core linear to 2.5% and 3.2%, seed 1) and mirrored.
+    steady_mirror_checks(&s);
     let (a0, end, max) = unwrapped_rotation(&rows);
     // Clockwise means alpha decreasing modulo 180: -70 -> -90 = +90 -> +70.
     assert!(end < a0 && a0 - end < 90.0, "rotation after reversal: from {a0} to {end}");
