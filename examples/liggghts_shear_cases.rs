@@ -86,8 +86,9 @@ fn main() {
             while sim.step <= upto {
                 if sim.step + 3 >= upto {
                     let tf = touching_forces(&sim);
-                    for p in 0..sim.list.i.len() {
-                        let (i, j) = (sim.list.i[p] as usize, sim.list.j[p] as usize);
+                    for p in 0..sim.list.len() {
+                        let (i, j) = sim.list.pair(p);
+                        let (i, j) = (i as usize, j as usize);
                         let (bi, bj) = (sim.spheres.body[i], sim.spheres.body[j]);
                         if let (true, Some((delta, f))) = (bodies.contains(&bi) || bodies.contains(&bj), tf.get(&p)) {
                             println!("step {} pair atoms {} {} bodies {} {} delta {:e} f {:?} xi {:?} shift {:?}", sim.step, i + 1, j + 1, bi as i64 + 1, bj as i64 + 1, delta, f, sim.list.xi[p], sim.list.shift[p]);
@@ -119,8 +120,8 @@ fn main() {
             }
             let l = sim.domain.length();
             let tf = touching_forces(&sim);
-            for p in 0..sim.list.i.len() {
-                let (i, j) = (sim.list.i[p], sim.list.j[p]);
+            for p in 0..sim.list.len() {
+                let (i, j) = sim.list.pair(p);
                 if (i, j) == (ai, aj) || (i, j) == (aj, ai) {
                     let (delta, f) = tf.get(&p).copied().unwrap_or((0.0, DVec3::ZERO));
                     let sh = sim.list.shift[p];
@@ -159,9 +160,9 @@ fn main() {
             while sim.step <= upto {
                 let mut now = std::collections::HashSet::new();
                 let tf = touching_forces(&sim);
-                for p in 0..sim.list.i.len() {
+                for p in 0..sim.list.len() {
                     if let Some(&(delta, f)) = tf.get(&p) {
-                        let (i, j) = (sim.list.i[p], sim.list.j[p]);
+                        let (i, j) = sim.list.pair(p);
                         now.insert((i, j));
                         if sim.step > 0 && !prev.contains(&(i, j)) && sim.spheres.body[i as usize] != sim.spheres.body[j as usize] {
                             let d = sim.spheres.x[i as usize] - sim.spheres.x[j as usize];

@@ -41,9 +41,9 @@ pub struct SphereCols {
     pub w: Col<DVec3>,
     pub f: Col<DVec3>,
     pub t: Col<DVec3>,
+    /// The contact mass: for a free sphere its own mass.
     pub mass: Col<f64>,
     pub radius: Col<f64>,
-    pub offset: Col<DVec3>,
 }
 
 impl SphereCols {
@@ -54,9 +54,8 @@ impl SphereCols {
             w: Col::new(&mut sp.w),
             f: Col::new(&mut sp.f),
             t: Col::new(&mut sp.t),
-            mass: Col::new(&mut sp.mass),
+            mass: Col::new(&mut sp.contact_mass),
             radius: Col::new(&mut sp.radius),
-            offset: Col::new(&mut sp.offset),
         }
     }
 }
@@ -77,6 +76,8 @@ pub struct BodyCols {
     pub inertia: Col<DVec3>,
     pub first: Col<u32>,
     pub count: Col<u32>,
+    pub shape_start: Col<u32>,
+    pub member_offset: Col<DVec3>,
 }
 
 impl BodyCols {
@@ -102,6 +103,8 @@ impl BodyCols {
             inertia: Col::new(&mut b.inertia),
             first: Col::new(&mut b.first),
             count: Col::new(&mut b.count),
+            shape_start: Col::new(&mut b.shape_start),
+            member_offset: Col::new(&mut b.member_offset),
         }
     }
     pub fn len(&self) -> usize {
@@ -117,6 +120,13 @@ impl BodyCols {
     pub unsafe fn spheres(self, k: usize) -> std::ops::Range<usize> {
         let s0 = self.first.get(k) as usize;
         s0..s0 + self.count.get(k) as usize
+    }
+    /// Body-frame offset of sphere `s` of body k (see [`Bodies::offset`]).
+    /// # Safety
+    /// `k < len`, `s` one of its spheres.
+    #[inline(always)]
+    pub unsafe fn offset(self, k: usize, s: usize) -> DVec3 {
+        self.member_offset.get(self.shape_start.get(k) as usize + s - self.first.get(k) as usize)
     }
 }
 
@@ -292,7 +302,7 @@ pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3],
     let (q, xb, vb, wb) = (b.q.get(k), b.x.get(k), b.v.get(k), b.w.get(k));
     let mut moved = false;
     for s in b.spheres(k) {
-        let r = q * sp.offset.get(s);
+        let r = q * b.offset(k, s);
         let x = xb + r;
         sp.x.set(s, x);
         sp.v.set(s, vb + wb.cross(r));
@@ -354,7 +364,7 @@ pub unsafe fn body_second_half(b: BodyCols, sp: SphereCols, k: usize, dt: f64, g
     let bw = spin_from_momentum(q, inertia, *bl);
     b.w.set(k, bw);
     for s in b.spheres(k) {
-        let r = q * sp.offset.get(s);
+        let r = q * b.offset(k, s);
         sp.v.set(s, *bv + bw.cross(r));
         sp.w.set(s, bw);
     }

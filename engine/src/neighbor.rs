@@ -16,8 +16,7 @@ use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct NeighborList {
-    /// Pair members, i < j.
-    pub i: Vec<u32>,
+    /// Second member j of each pair (the first, i < j, is the row: see `row_starts`).
     pub j: Vec<u32>,
     /// Tangential stretch per pair (m), as seen from i.
     pub xi: Vec<DVec3>,
@@ -67,15 +66,31 @@ impl NeighborList {
     }
 
     pub fn len(&self) -> usize {
-        self.i.len()
+        self.j.len()
     }
     pub fn is_empty(&self) -> bool {
-        self.i.is_empty()
+        self.j.is_empty()
     }
 
     /// The pairs for a force kernel to read, and their stretch to advance.
     pub fn split_stretch(&mut self) -> (crate::contact::PairIndex<'_>, &mut [DVec3]) {
-        (crate::contact::PairIndex { rows: &self.start, i: &self.i, j: &self.j, shift: &self.shift }, &mut self.xi)
+        (crate::contact::PairIndex { rows: &self.start, j: &self.j, shift: &self.shift }, &mut self.xi)
+    }
+
+    /// The spheres (i, j) of pair p (a binary search of the rows: for observers, not loops
+    /// over every pair; those use [`NeighborList::for_each_pair`]).
+    pub fn pair(&self, p: usize) -> (u32, u32) {
+        let i = self.start.partition_point(|&r| r as usize <= p) - 1;
+        (i as u32, self.j[p])
+    }
+
+    /// Call `f(p, i, j)` for every pair in order.
+    pub fn for_each_pair(&self, mut f: impl FnMut(usize, usize, usize)) {
+        for i in 0..self.start.len().saturating_sub(1) {
+            for p in self.start[i] as usize..self.start[i + 1] as usize {
+                f(p, i, self.j[p] as usize);
+            }
+        }
     }
 
     /// Row starts: the pairs (i, j) of sphere i are `row_starts()[i]..row_starts()[i + 1]`.
@@ -272,7 +287,6 @@ impl NeighborList {
                 }
             });
         }
-        self.i = new_i;
         self.j = new_j;
         self.xi = new_xi;
         self.shift = shift;

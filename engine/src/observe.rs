@@ -50,14 +50,13 @@ fn image(sim: &Simulation, d: DVec3) -> DVec3 {
 /// evaluated the last forces at), delta = r_i + r_j - |d| (m).
 pub fn for_touching(sim: &Simulation, mut f: impl FnMut(usize, usize, usize, f64)) {
     let sp = &sim.spheres;
-    for p in 0..sim.list.len() {
-        let (i, j) = (sim.list.i[p] as usize, sim.list.j[p] as usize);
+    sim.list.for_each_pair(|p, i, j| {
         let rsum = sp.radius[i] + sp.radius[j];
         let d2 = image(sim, sp.x[i] - sp.x[j]).length_squared();
         if d2 < rsum * rsum {
             f(p, i, j, rsum - d2.sqrt());
         }
-    }
+    });
 }
 
 /// Contact virial stress sigma_ab = (1/V) sum_contacts F_a d_b (Pa, compressive positive),
@@ -69,8 +68,8 @@ pub fn contact_stress(sim: &Simulation) -> [[f64; 3]; 3] {
     let mut s = [[0.0; 3]; 3];
     let sp = &sim.spheres;
     for c in rec.iter() {
-        let p = c.pair as usize;
-        let (i, j) = (sim.list.i[p] as usize, sim.list.j[p] as usize);
+        let (i, j) = sim.list.pair(c.pair as usize);
+        let (i, j) = (i as usize, j as usize);
         let d = image(sim, sp.x[i] - sp.x[j]).to_array();
         let f = c.f.to_array();
         for a in 0..3 {

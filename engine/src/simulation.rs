@@ -115,7 +115,7 @@ impl Simulation {
         let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
         let contact_mass = if motion == Motion::Prescribed && v == DVec3::ZERO { f64::INFINITY } else { mass };
         let g = self.new_grain();
-        let s = self.spheres.push(x, v, w, radius, mass, contact_mass, g, NO_BODY, motion);
+        let s = self.spheres.push(x, v, w, radius, contact_mass, g, NO_BODY, motion);
         match motion {
             Motion::Free => self.free.push(s as u32),
             _ => self.prescribed.push(s as u32),
@@ -132,12 +132,12 @@ impl Simulation {
         let g = self.new_grain();
         let q = q.normalize();
         let first = self.spheres.len() as u32;
-        let member_mass = shape.mass / shape.spheres.len() as f64;
         for m in &shape.spheres {
             let r = q * m.offset;
-            let s = self.spheres.push(x + r, v + w.cross(r), w, m.radius, member_mass, shape.mass, g, b, Motion::Clump);
-            self.spheres.offset[s] = m.offset;
+            self.spheres.push(x + r, v + w.cross(r), w, m.radius, shape.mass, g, b, Motion::Clump);
         }
+        let offsets: Vec<DVec3> = shape.spheres.iter().map(|m| m.offset).collect();
+        let shape_start = self.bodies.shape_of(&offsets);
         let lb = shape.inertia * (q.inverse() * w);
         let bd = &mut self.bodies;
         bd.x.push(x);
@@ -152,6 +152,7 @@ impl Simulation {
         bd.axis.push(shape.axis);
         bd.first.push(first);
         bd.count.push(shape.spheres.len() as u32);
+        bd.shape_start.push(shape_start);
         self.particles.push(Particle::Body(b));
         self.ready = false;
         self.particles.len() - 1
@@ -165,7 +166,7 @@ impl Simulation {
         let first = self.spheres.len() as u32;
         let m = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
         for &c in centres {
-            let s = self.spheres.push(c, DVec3::ZERO, DVec3::ZERO, radius, m, m, g, NO_BODY, Motion::Prescribed);
+            let s = self.spheres.push(c, DVec3::ZERO, DVec3::ZERO, radius, m, g, NO_BODY, Motion::Prescribed);
             self.prescribed.push(s as u32);
         }
         self.walls.push(Wall { first, count: centres.len() as u32, vx: 0.0, vy: 0.0, vz: 0.0, mass, load, force: DVec3::ZERO });
@@ -218,8 +219,9 @@ impl Simulation {
         let mut e = 0.0;
         for &s in &self.free {
             let s = s as usize;
-            let i = 0.4 * sp.mass[s] * sp.radius[s] * sp.radius[s];
-            e += 0.5 * sp.mass[s] * sp.v[s].length_squared() + 0.5 * i * sp.w[s].length_squared();
+            let m = sp.contact_mass[s];
+            let i = 0.4 * m * sp.radius[s] * sp.radius[s];
+            e += 0.5 * m * sp.v[s].length_squared() + 0.5 * i * sp.w[s].length_squared();
         }
         let b = &self.bodies;
         for k in 0..b.len() {
@@ -233,7 +235,7 @@ impl Simulation {
         let sp = &self.spheres;
         let mut p = DVec3::ZERO;
         for &s in &self.free {
-            p += sp.mass[s as usize] * sp.v[s as usize];
+            p += sp.contact_mass[s as usize] * sp.v[s as usize];
         }
         for k in 0..self.bodies.len() {
             p += self.bodies.mass[k] * self.bodies.v[k];

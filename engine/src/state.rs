@@ -35,13 +35,11 @@ pub struct Spheres {
     pub t: Vec<DVec3>,
     /// Radius, m.
     pub radius: Vec<f64>,
-    /// The sphere's own mass, kg (integration mass of a free sphere).
-    pub mass: Vec<f64>,
     /// Mass that enters the effective mass m* of a contact, kg: the whole body's mass for a clump
-    /// sphere (LIGGGHTS's rule), the sphere's own otherwise, `f64::INFINITY` for a frozen sphere.
+    /// sphere (LIGGGHTS's rule), the sphere's own otherwise (so also the integration mass of a
+    /// free sphere), `f64::INFINITY` for a frozen sphere. (A clump sphere's body-frame offset is
+    /// its body's shape's, [`Bodies::offset`].)
     pub contact_mass: Vec<f64>,
-    /// Body-frame offset of a clump sphere from its body's centre of mass (m); zero otherwise.
-    pub offset: Vec<DVec3>,
     /// Exclusion group: spheres of the same grain (one clump, one wall) never interact.
     pub grain: Vec<u32>,
     /// Owning rigid body, or [`NO_BODY`].
@@ -61,9 +59,7 @@ impl Spheres {
         self.f.shrink_to_fit();
         self.t.shrink_to_fit();
         self.radius.shrink_to_fit();
-        self.mass.shrink_to_fit();
         self.contact_mass.shrink_to_fit();
-        self.offset.shrink_to_fit();
         self.grain.shrink_to_fit();
         self.body.shrink_to_fit();
         self.motion.shrink_to_fit();
@@ -72,16 +68,14 @@ impl Spheres {
         self.x.is_empty()
     }
     #[allow(clippy::too_many_arguments)]
-    pub fn push(&mut self, x: DVec3, v: DVec3, w: DVec3, radius: f64, mass: f64, contact_mass: f64, grain: u32, body: u32, motion: Motion) -> usize {
+    pub fn push(&mut self, x: DVec3, v: DVec3, w: DVec3, radius: f64, contact_mass: f64, grain: u32, body: u32, motion: Motion) -> usize {
         self.x.push(x);
         self.v.push(v);
         self.w.push(w);
         self.f.push(DVec3::ZERO);
         self.t.push(DVec3::ZERO);
         self.radius.push(radius);
-        self.mass.push(mass);
         self.contact_mass.push(contact_mass);
-        self.offset.push(DVec3::ZERO);
         self.grain.push(grain);
         self.body.push(body);
         self.motion.push(motion);
@@ -114,11 +108,33 @@ pub struct Bodies {
     /// First sphere and number of spheres of the body in [`Spheres`].
     pub first: Vec<u32>,
     pub count: Vec<u32>,
+    /// Body-frame offsets of the body's spheres from its centre of mass (m):
+    /// `member_offset[shape_start[k]..shape_start[k] + count[k]]`, shared by all bodies of one
+    /// shape (`shapes` holds each distinct shape's start and count).
+    pub shape_start: Vec<u32>,
+    pub member_offset: Vec<DVec3>,
+    pub shapes: Vec<[u32; 2]>,
 }
 
 impl Bodies {
     pub fn len(&self) -> usize {
         self.x.len()
+    }
+    /// Body-frame offset (m) of sphere `s` of body `k`.
+    pub fn offset(&self, k: usize, s: usize) -> DVec3 {
+        self.member_offset[self.shape_start[k] as usize + s - self.first[k] as usize]
+    }
+    /// The start in `member_offset` of a shape with these offsets, added if new.
+    pub fn shape_of(&mut self, offsets: &[DVec3]) -> u32 {
+        for &[start, count] in &self.shapes {
+            if self.member_offset[start as usize..(start + count) as usize] == *offsets {
+                return start;
+            }
+        }
+        let start = self.member_offset.len() as u32;
+        self.member_offset.extend_from_slice(offsets);
+        self.shapes.push([start, offsets.len() as u32]);
+        start
     }
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()

@@ -48,8 +48,14 @@ impl Simulation {
         let mut rmin = f64::INFINITY;
         let mut rmax: f64 = 0.0;
         for s in 0..sp.len() {
-            if sp.motion[s] != Motion::Prescribed {
-                mmin = mmin.min(sp.mass[s]);
+            // Own mass: a free sphere's contact mass, a clump sphere's share of its body's.
+            match sp.motion[s] {
+                Motion::Free => mmin = mmin.min(sp.contact_mass[s]),
+                Motion::Clump => {
+                    let b = sp.body[s] as usize;
+                    mmin = mmin.min(self.bodies.mass[b] / self.bodies.count[b] as f64);
+                }
+                Motion::Prescribed => {}
             }
             rmin = rmin.min(sp.radius[s]);
             rmax = rmax.max(sp.radius[s]);
@@ -247,7 +253,6 @@ impl Simulation {
         let sc = integrate::SphereCols::new(&mut self.spheres);
         let bc = integrate::BodyCols::new(&mut self.bodies, ns);
         let xi = Col::new(&mut self.list.xi);
-        let contact_mass = Col::new(&mut self.spheres.contact_mass);
         // Thread 0 reaches the walls, the step counters, the profile and (for the observer) the
         // whole state through this pointer, never while another thread could touch them.
         let sim: *mut Simulation = self;
@@ -281,11 +286,11 @@ impl Simulation {
             }
             m
         };
-        let kin = || unsafe { contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: contact_mass.all() } };
+        let kin = || unsafe { contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: sc.mass.all() } };
         let ahead = |k: usize| {
             let r = parts.pairs(k);
             let a = parts.ahead_range(k);
-            unsafe { kernel.boundary(&kin(), contact::PairIndex::of(list), &parts.ahead[a.clone()], xi.range_mut(r.clone()), r.start, ahead_res.range_mut(a), dt) };
+            unsafe { kernel.boundary(&kin(), contact::PairIndex::of(list), &parts.ahead[a.clone()], &parts.ahead_first[a.clone()], xi.range_mut(r.clone()), r.start, ahead_res.range_mut(a), dt) };
         };
         let forces = |k: usize, step_no: u64| {
             let r = parts.pairs(k);
@@ -443,7 +448,8 @@ pub const TEAM_MIN_STEPS: u64 = 8;
 /// free sphere counts as a body).
 ///
 /// The pairs of thread k whose sphere j belongs to a later thread are its ahead pairs
-/// (`ahead[ahead_at[k]..ahead_at[k + 1]]`, all in pair order); `incoming[incoming_at[u]..]`
+/// (`ahead[ahead_at[k]..ahead_at[k + 1]]`, all in pair order, their spheres i in
+/// `ahead_first`); `incoming[incoming_at[u]..]`
 /// are the indices into `ahead` of those whose j belongs to thread u.
 struct TeamParts {
     spheres: Vec<usize>,
@@ -451,6 +457,7 @@ struct TeamParts {
     free: Vec<usize>,
     pairs: Vec<usize>,
     ahead: Vec<u32>,
+    ahead_first: Vec<u32>,
     ahead_at: Vec<usize>,
     incoming: Vec<u32>,
     incoming_at: Vec<usize>,
@@ -501,10 +508,17 @@ impl TeamParts {
         let free = spheres.iter().map(|&c| sim.free.partition_point(|&f| (f as usize) < c)).collect();
         let pairs: Vec<usize> = spheres.iter().map(|&c| rows[c] as usize).collect();
         let j = &sim.list.j;
-        let (mut ahead, mut ahead_at) = (Vec::new(), vec![0]);
+        let (mut ahead, mut ahead_first, mut ahead_at) = (Vec::new(), Vec::new(), vec![0]);
         for k in 0..threads {
             let hi = spheres[k + 1] as u32;
-            ahead.extend((pairs[k]..pairs[k + 1]).filter(|&p| j[p] >= hi).map(|p| p as u32));
+            for i in spheres[k]..spheres[k + 1] {
+                for p in rows[i] as usize..rows[i + 1] as usize {
+                    if j[p] >= hi {
+                        ahead.push(p as u32);
+                        ahead_first.push(i as u32);
+                    }
+                }
+            }
             ahead_at.push(ahead.len());
         }
         let (mut incoming, mut incoming_at) = (Vec::new(), vec![0]);
@@ -513,7 +527,7 @@ impl TeamParts {
             incoming.extend(ahead.iter().enumerate().filter(|(_, &p)| (lo..hi).contains(&j[p as usize])).map(|(e, _)| e as u32));
             incoming_at.push(incoming.len());
         }
-        Self { spheres, bodies, free, pairs, ahead, ahead_at, incoming, incoming_at }
+        Self { spheres, bodies, free, pairs, ahead, ahead_first, ahead_at, incoming, incoming_at }
     }
     fn ahead_range(&self, k: usize) -> std::ops::Range<usize> {
         self.ahead_at[k]..self.ahead_at[k + 1]

@@ -166,18 +166,17 @@ impl<'a> SphereKin<'a> {
 }
 
 /// The listed pairs a kernel reads: row starts (the pairs of sphere i are
-/// `rows[i]..rows[i + 1]`), first and second sphere, image counts; all pairs.
+/// `rows[i]..rows[i + 1]`), second sphere, image counts; all pairs.
 #[derive(Clone, Copy)]
 pub struct PairIndex<'a> {
     pub rows: &'a [u32],
-    pub i: &'a [u32],
     pub j: &'a [u32],
     pub shift: &'a [[i8; 3]],
 }
 
 impl<'a> PairIndex<'a> {
     pub fn of(list: &'a NeighborList) -> Self {
-        Self { rows: list.row_starts(), i: &list.i, j: &list.j, shift: &list.shift }
+        Self { rows: list.row_starts(), j: &list.j, shift: &list.shift }
     }
 }
 
@@ -242,10 +241,10 @@ pub trait ForceKernel: Send + Sync {
         }
         self.sweep(kin, idx, Sweep { lo: 0, hi: n, xi, f, t, incoming: Incoming::default(), outgoing: Ahead::default(), record }, dt);
     }
-    /// The pairs `pairs` (ascending, all of rows `lo..` with stretch slice `xi` starting at pair
-    /// `xi_base`): results into `out`, stretch advanced.
+    /// The pairs `pairs` (ascending, their first spheres `firsts`, all of rows `lo..` with
+    /// stretch slice `xi` starting at pair `xi_base`): results into `out`, stretch advanced.
     #[allow(clippy::too_many_arguments)]
-    fn boundary(&self, kin: &SphereKin, idx: PairIndex, pairs: &[u32], xi: &mut [DVec3], xi_base: usize, out: &mut [PairResult], dt: f64);
+    fn boundary(&self, kin: &SphereKin, idx: PairIndex, pairs: &[u32], firsts: &[u32], xi: &mut [DVec3], xi_base: usize, out: &mut [PairResult], dt: f64);
     /// See [`Sweep`].
     fn sweep(&self, kin: &SphereKin, idx: PairIndex, s: Sweep, dt: f64);
     /// Whether this kernel keeps tangential history.
@@ -370,10 +369,10 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
     fn damped(&self) -> bool {
         S::DAMPED
     }
-    fn boundary(&self, kin: &SphereKin, idx: PairIndex, pairs: &[u32], xi: &mut [DVec3], xi_base: usize, out: &mut [PairResult], dt: f64) {
-        for (&p, o) in pairs.iter().zip(out.iter_mut()) {
-            let p = p as usize;
-            let (i, j) = (idx.i[p] as usize, idx.j[p] as usize);
+    fn boundary(&self, kin: &SphereKin, idx: PairIndex, pairs: &[u32], firsts: &[u32], xi: &mut [DVec3], xi_base: usize, out: &mut [PairResult], dt: f64) {
+        for ((&p, &i), o) in pairs.iter().zip(firsts).zip(out.iter_mut()) {
+            let (p, i) = (p as usize, i as usize);
+            let j = idx.j[p] as usize;
             *o = match self.pair(kin, i, j, idx.shift[p], &mut xi[p - xi_base], dt) {
                 Some(c) => PairResult { f: c.f, tor: c.tor, delta: c.delta },
                 None => PairResult::default(),

@@ -89,7 +89,10 @@ impl BoxState {
         let sp = &sim.spheres;
         let first = b.first[0] as usize;
         let template = TemplateState {
-            spheres: (first..first + b.count[0] as usize).map(|s| [sp.offset[s].x, sp.offset[s].y, sp.offset[s].z, sp.radius[s]]).collect(),
+            spheres: (first..first + b.count[0] as usize).map(|s| {
+                let o = b.offset(0, s);
+                [o.x, o.y, o.z, sp.radius[s]]
+            }).collect(),
             mass: b.mass[0],
             inertia: b.inertia[0].to_array(),
             axis: b.axis[0].to_array(),
