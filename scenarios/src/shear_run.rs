@@ -44,6 +44,11 @@ fn io_err(dir: &Path) -> impl Fn(std::io::Error) -> SceneError + '_ {
 
 /// Run a scene that has a `[shear]` table.
 pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSummary, SceneError> {
+    if rayon::current_thread_index().is_none() {
+        // Run on a worker of the global pool: the list rebuilds' parallel loops then fork
+        // instead of waking the pool from outside each time (20-100 us per wake-up here).
+        return rayon::scope(|_| run_shear(scene, out_dir, quiet));
+    }
     let spec = scene.shear.as_ref().ok_or_else(|| SceneError("the scene has no [shear] table".into()))?;
     spec.validate().map_err(SceneError)?;
     let obs = scene.observe.clone().unwrap_or_default();
