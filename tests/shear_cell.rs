@@ -143,6 +143,12 @@ fn quick_discs_shear_reverse_and_realign_clockwise() {
     // For discs k is the normal, a1 sits near -70 degrees; reversal mirrors it to about +70.
     let (a, b) = (s.legs[0].get("alpha_deg").mean, s.legs[1].get("alpha_deg").mean);
     assert!(a < -45.0 && b > 45.0, "disc normals should mirror: {a}, {b}");
+    // Steady ordering near the paper's Fig. 3(c) at r_g = -0.4 (the model with the paper's
+    // parameters: 0.432), within the same +-0.1 as the rods' band 0.5-0.7 around 0.6.
+    for l in &s.legs {
+        let z = l.get("zeta").mean;
+        assert!((0.33..=0.53).contains(&z), "leg {}: steady disc zeta {z} outside 0.33-0.53", l.direction);
+    }
     // Steady, homogeneous (core linear to 2.5% and 3.2%, seed 1) and mirrored.
     steady_mirror_checks(&s);
     let (a0, end, max) = unwrapped_rotation(&rows);
