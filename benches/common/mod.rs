@@ -144,7 +144,6 @@ pub fn copy(sim: &Simulation) -> Simulation {
 /// pair, summed into the spheres' force and torque.
 #[allow(dead_code)]
 pub fn kernel_pass(sim: &mut Simulation, k: &dyn granalign::engine::contact::ForceKernel, dt: f64) {
-    let sp = &mut sim.spheres;
-    let kin = granalign::engine::contact::SphereKin { x: &sp.x, v: &sp.v, w: &sp.w, r: &sp.radius, m: &sp.contact_mass };
-    k.compute(&kin, &mut sim.list, &mut sp.f, &mut sp.t, None, dt);
+    let (kin, f, t) = granalign::engine::contact::SphereKin::split(&mut sim.spheres);
+    k.compute(&kin, &mut sim.list, f, t, None, dt);
 }

@@ -256,7 +256,7 @@ impl Simulation {
 
     /// Whether the forces of step `step` are recorded (see `record_every`).
     pub(crate) fn records(&self, step: u64) -> bool {
-        self.record_every > 0 && step.is_multiple_of(self.record_every)
+        crate::contact::records_at(self.record_every, step)
     }
 
     /// The recorded contacts of the current step, if its forces were recorded.

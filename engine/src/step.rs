@@ -124,9 +124,8 @@ impl Simulation {
         } else {
             None
         };
-        let sp = &mut self.spheres;
-        let kin = contact::SphereKin { x: &sp.x, v: &sp.v, w: &sp.w, r: &sp.radius, m: &sp.contact_mass };
-        kernel.compute(&kin, &mut self.list, &mut sp.f, &mut sp.t, record, dt);
+        let (kin, f, t) = contact::SphereKin::split(&mut self.spheres);
+        kernel.compute(&kin, &mut self.list, f, t, record, dt);
         clock.lap(&mut self.profile, |p| &mut p.kernel);
         integrate::sum_body_forces(&mut self.bodies, &mut self.spheres);
         for w in &mut self.walls {
@@ -292,12 +291,12 @@ impl Simulation {
             let a = parts.ahead_range(k);
             unsafe { kernel.boundary(&kin(), contact::PairIndex::of(list), &parts.ahead[a.clone()], &parts.ahead_first[a.clone()], xi.range_mut(r.clone()), r.start, ahead_res.range_mut(a), dt) };
         };
-        let forces = |k: usize, step_no: u64| {
+        let forces = |k: usize, record: bool| {
             let r = parts.pairs(k);
             let sr = parts.spheres(k);
             let a = parts.ahead_range(k);
             unsafe {
-                let record = (record_every > 0 && step_no.is_multiple_of(record_every)).then(|| {
+                let record = record.then(|| {
                     let v = records.at_mut(k);
                     v.clear();
                     v
@@ -342,16 +341,17 @@ impl Simulation {
                     }
                 }
                 let step_no = first_step + step + 1;
+                let record = contact::records_at(record_every, step_no);
                 ahead(k);
                 lead(Duty::Lap(Phase::Ahead));
                 barrier.wait();
                 lead(Duty::Lap(Phase::Wait));
-                forces(k, step_no);
+                forces(k, record);
                 lead(Duty::Lap(Phase::Kernel));
                 barrier.wait();
                 lead(Duty::Lap(Phase::Wait));
                 kick(k);
-                lead(Duty::Kick(step_no));
+                lead(Duty::Kick(record.then_some(step_no)));
                 if observed {
                     barrier.wait();
                     lead(Duty::Observe);
@@ -392,9 +392,9 @@ impl Simulation {
                         });
                         false
                     }
-                    Duty::Kick(step_no) => {
-                        if record_every > 0 && step_no.is_multiple_of(record_every) {
-                            unsafe { (*sim).contacts.step = Some(step_no) };
+                    Duty::Kick(recorded) => {
+                        if recorded.is_some() {
+                            unsafe { (*sim).contacts.step = recorded };
                         }
                         let walls = unsafe { &mut (*sim).walls };
                         for w in walls.iter_mut() {
@@ -554,8 +554,8 @@ impl TeamParts {
 enum Duty {
     Drift,
     Lap(Phase),
-    /// The end of step number `.0`.
-    Kick(u64),
+    /// The end of a step; its number if its contacts were recorded.
+    Kick(Option<u64>),
     Observe,
 }
 #[derive(Clone, Copy)]

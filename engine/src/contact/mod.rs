@@ -160,9 +160,16 @@ pub struct SphereKin<'a> {
 }
 
 impl<'a> SphereKin<'a> {
-    pub fn of(sp: &'a Spheres) -> Self {
-        Self { x: &sp.x, v: &sp.v, w: &sp.w, r: &sp.radius, m: &sp.contact_mass }
+    /// What the kernel reads of `sp`, and the force and torque columns it writes.
+    pub fn split(sp: &'a mut Spheres) -> (Self, &'a mut [DVec3], &'a mut [DVec3]) {
+        (Self { x: &sp.x, v: &sp.v, w: &sp.w, r: &sp.radius, m: &sp.contact_mass }, &mut sp.f, &mut sp.t)
     }
+}
+
+/// Whether the forces of step number `step` are recorded when every `every`-th is (0: none).
+#[inline]
+pub fn records_at(every: u64, step: u64) -> bool {
+    every > 0 && step.is_multiple_of(every)
 }
 
 /// The listed pairs a kernel reads: row starts (the pairs of sphere i are
@@ -331,15 +338,15 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
         let mut ahead = outgoing.pairs.iter().zip(outgoing.res).peekable();
         let mut next_ahead = ahead.peek().map_or(u32::MAX, |a| *a.0);
         for i in lo..hi {
-            let (fi, ti) = (i - lo, i - lo);
+            let k = i - lo;
             for p in idx.rows[i] as usize..idx.rows[i + 1] as usize {
                 if p as u32 == next_ahead {
                     let q = ahead.next().unwrap().1;
                     next_ahead = ahead.peek().map_or(u32::MAX, |a| *a.0);
                     if q.delta > 0.0 {
                         let c = r[i] - 0.5 * q.delta;
-                        f[fi] += q.f;
-                        t[ti] += -c * q.tor;
+                        f[k] += q.f;
+                        t[k] += -c * q.tor;
                         if RECORD {
                             record.as_mut().unwrap().push(Contact { pair: p as u32, f: q.f });
                         }
@@ -348,8 +355,8 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
                 }
                 let j = idx.j[p] as usize;
                 if let Some(c) = self.pair(kin, i, j, idx.shift[p], &mut xi[p - base], dt) {
-                    f[fi] += c.f;
-                    t[ti] += -c.ci * c.tor;
+                    f[k] += c.f;
+                    t[k] += -c.ci * c.tor;
                     f[j - lo] -= c.f;
                     t[j - lo] += -c.cj * c.tor;
                     if RECORD {
