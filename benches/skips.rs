@@ -113,7 +113,7 @@ fn parts(c: &mut Criterion) {
                 integrate::bodies_first_half(&mut r.bodies, dt, r.gravity, r.rotation);
                 integrate::place_body_spheres(&mut r.bodies, &mut r.spheres);
                 integrate::sum_body_forces(&mut r.bodies, &mut r.spheres);
-                integrate::bodies_second_half(&mut r.bodies, &mut r.spheres, dt, r.gravity);
+                integrate::bodies_second_half(&mut r.bodies, dt, r.gravity);
             })
         })
     });

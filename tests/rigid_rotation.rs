@@ -76,3 +76,35 @@ fn spin_about_intermediate_axis_flips_and_major_axis_is_stable() {
     }
     assert!(worst < 1e-2, "spin about the major axis wandered: transverse/axial = {worst:e}");
 }
+
+#[test]
+fn end_of_step_sphere_velocity_is_the_rigid_motion() {
+    // A dumbbell falling under gravity while it spins about its principal z axis: nothing touches,
+    // so v_b(t) = v0 + g t and w stays w0 (an exact rotation about a principal axis), and each
+    // sphere moves with v_b + w x (x_s - x_b). The stored clump-sphere velocity lags by the
+    // second half kick, g dt/2 = 4.9e-5 m/s here: `sphere_velocity` must not.
+    let shape = BodyShape {
+        spheres: vec![MemberSphere { offset: DVec3::new(-1e-3, 0.0, 0.0), radius: 7.5e-4 }, MemberSphere { offset: DVec3::new(1e-3, 0.0, 0.0), radius: 7.5e-4 }],
+        mass: 2e-5,
+        inertia: DVec3::new(1e-12, 2e-11, 2e-11),
+        axis: DVec3::X,
+    };
+    let (v0, w0, g, dt) = (DVec3::new(0.1, -0.05, 0.02), DVec3::new(0.0, 0.0, 40.0), DVec3::new(0.0, 0.0, -9.81), 1e-5);
+    for scheme in [RotationScheme::NoSquish, RotationScheme::Liggghts] {
+        let mut sim = Simulation::new(Domain::new(DVec3::splat(-1.0), DVec3::splat(1.0), [false; 3]), LawSpec::default(), scheme, 1e-4);
+        sim.gravity = g;
+        sim.add_clump(&shape, DVec3::ZERO, v0, w0, DQuat::IDENTITY);
+        sim.dt = dt;
+        sim.setup().unwrap();
+        sim.run(1000).unwrap();
+        let (xb, vb) = (sim.bodies.x[0], v0 + g * sim.time);
+        for s in 0..2 {
+            let (v, w) = sim.sphere_velocity(s);
+            let expect = vb + w0.cross(sim.spheres.x[s] - xb);
+            assert!((v - expect).length() < 1e-12, "{scheme:?}, sphere {s}: v = {v}, rigid motion {expect}");
+            assert!((w - w0).length() < 1e-9, "{scheme:?}, sphere {s}: w = {w}, expected {w0}");
+        }
+        // The stored value is the drift's (a half kick earlier), as documented.
+        assert!((sim.spheres.v[0] - (vb + w0.cross(sim.spheres.x[0] - xb))).length() > 1e-5, "{scheme:?}: stored clump-sphere velocity is already the end-of-step one");
+    }
+}

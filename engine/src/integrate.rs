@@ -351,29 +351,35 @@ pub fn sum_body_forces(b: &mut Bodies, sp: &mut Spheres) {
     each_body(c.len(), |k| unsafe { sum_body_force(c, s, k) });
 }
 
-/// Second half kick of body k, and the spin and sphere velocities at the end of the step.
+/// Second half kick of body k, and its spin at the end of the step.
+///
+/// The body's spheres are not touched: their v and w keep the values the contacts of this step
+/// saw (placed at the drift), and the next drift places them again before any force reads
+/// them. Writing the end-of-step values here would serve only observers, at ~70 instructions
+/// a sphere-step (10% of a rod step); [`clump_sphere_velocity`] gives those on demand.
 /// # Safety
-/// `k < b.len()`; body k and its spheres' v, w are written by this caller alone.
+/// `k < b.len()`; body k is written by this caller alone.
 #[inline]
-pub unsafe fn body_second_half(b: BodyCols, sp: SphereCols, k: usize, dt: f64, gravity: DVec3) {
+pub unsafe fn body_second_half(b: BodyCols, k: usize, dt: f64, gravity: DVec3) {
     let (q, inertia) = (b.q.get(k), b.inertia.get(k));
     let bv = b.v.at_mut(k);
     *bv += 0.5 * dt * (b.f.get(k) / b.mass.get(k) + gravity);
     let bl = b.l.at_mut(k);
     *bl += 0.5 * dt * b.t.get(k);
-    let bw = spin_from_momentum(q, inertia, *bl);
-    b.w.set(k, bw);
-    for s in b.spheres(k) {
-        let r = q * b.offset(k, s);
-        sp.v.set(s, *bv + bw.cross(r));
-        sp.w.set(s, bw);
-    }
+    b.w.set(k, spin_from_momentum(q, inertia, *bl));
 }
 
 /// Second half kick of every body (see [`body_second_half`]).
-pub fn bodies_second_half(b: &mut Bodies, sp: &mut Spheres, dt: f64, gravity: DVec3) {
-    let c = BodyCols::new(b, sp.len());
-    let s = SphereCols::new(sp);
-    // SAFETY: iteration k writes body k and its spheres only (ranges checked by BodyCols).
-    each_body(c.len(), |k| unsafe { body_second_half(c, s, k, dt, gravity) });
+pub fn bodies_second_half(b: &mut Bodies, dt: f64, gravity: DVec3) {
+    let c = BodyCols::new(b, usize::MAX);
+    // SAFETY: iteration k writes body k only.
+    each_body(c.len(), |k| unsafe { body_second_half(c, k, dt, gravity) });
+}
+
+/// Velocity (m/s) and spin (rad/s) of sphere `s` of body k from the body's current state:
+/// v = v_b + w_b x (R d), w = w_b, with R d the sphere's offset turned to the space frame (the
+/// expression of [`place_body`], so at the drift it gives the placed values bit for bit).
+pub fn clump_sphere_velocity(b: &Bodies, k: usize, s: usize) -> (DVec3, DVec3) {
+    let r = b.q[k] * b.offset(k, s);
+    (b.v[k] + b.w[k].cross(r), b.w[k])
 }

@@ -5,7 +5,7 @@
 //! in [`crate::step`].
 use crate::contact::{ContactRecord, ForceKernel, LawSpec};
 use crate::domain::Domain;
-use crate::integrate::RotationScheme;
+use crate::integrate::{self, RotationScheme};
 use crate::neighbor::NeighborList;
 use crate::state::{rotational_energy, spin_from_momentum, Bodies, Motion, Spheres, NO_BODY};
 use crate::wall::Wall;
@@ -196,6 +196,17 @@ impl Simulation {
     pub fn set_law(&mut self, law: LawSpec) {
         self.law = law;
         self.ready = false;
+    }
+
+    /// Velocity (m/s) and spin (rad/s) of sphere `s` at the end of the last step. For a clump
+    /// sphere this is computed from its body ([`integrate::clump_sphere_velocity`]): the stored
+    /// `spheres.v`, `spheres.w` of clump spheres are the values the contacts of the last step
+    /// saw (placed at the drift, before the second half kick).
+    pub fn sphere_velocity(&self, s: usize) -> (DVec3, DVec3) {
+        match self.spheres.motion[s] {
+            Motion::Clump => integrate::clump_sphere_velocity(&self.bodies, self.spheres.body[s] as usize, s),
+            _ => (self.spheres.v[s], self.spheres.w[s]),
+        }
     }
 
     /// Position, velocity, spin and orientation of scene particle `p`.

@@ -25,9 +25,11 @@ pub enum Motion {
 pub struct Spheres {
     /// Centre position, m.
     pub x: Vec<DVec3>,
-    /// Centre velocity, m/s.
+    /// Centre velocity, m/s. For a clump sphere: the velocity its contacts saw in the last force
+    /// evaluation (placed from the body at the drift); the end-of-step value is
+    /// `Simulation::sphere_velocity`.
     pub v: Vec<DVec3>,
-    /// Angular velocity, rad/s (for clump spheres: the body's).
+    /// Angular velocity, rad/s (for clump spheres: the body's, as for `v`).
     pub w: Vec<DVec3>,
     /// Force of the last evaluation, N.
     pub f: Vec<DVec3>,

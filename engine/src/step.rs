@@ -157,7 +157,7 @@ impl Simulation {
         }
         self.forces(dt, self.step + 1);
         clock.restart();
-        integrate::bodies_second_half(&mut self.bodies, &mut self.spheres, dt, g);
+        integrate::bodies_second_half(&mut self.bodies, dt, g);
         integrate::free_second_half(&mut self.spheres, &self.free, dt, g);
         for w in &mut self.walls {
             w.half_kick(&mut self.spheres, dt);
@@ -318,7 +318,7 @@ impl Simulation {
             for b in parts.bodies(k) {
                 unsafe {
                     integrate::sum_body_force(bc, sc, b);
-                    integrate::body_second_half(bc, sc, b, dt, g);
+                    integrate::body_second_half(bc, b, dt, g);
                 }
             }
             for &s in &free[parts.free(k)] {

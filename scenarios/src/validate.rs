@@ -280,11 +280,12 @@ pub fn compare_scene(case: &Case, scene: &Scene, ref_dir: &Path, quick: bool) ->
                     // LIGGGHTS's fix move sets a moving sphere's velocity in its first step (the
                     // step-0 dump shows 0); granalign's prescribed spheres carry it from the start.
                     // Nothing touches at step 0 in these cases, so this is not compared.
-                    let moving_prescribed = sp.motion[s] == Motion::Prescribed && sp.v[s] != DVec3::ZERO;
+                    let (v, w) = sim.sphere_velocity(s);
+                    let moving_prescribed = sp.motion[s] == Motion::Prescribed && v != DVec3::ZERO;
                     if !(sim.step == 0 && moving_prescribed) {
-                        w_v.add(&sp.v[s].to_array(), &v3(row, [cv, cv + 1, cv + 2]), &["vx", "vy", "vz"], sim.step, id);
+                        w_v.add(&v.to_array(), &v3(row, [cv, cv + 1, cv + 2]), &["vx", "vy", "vz"], sim.step, id);
                     }
-                    w_w.add(&sp.w[s].to_array(), &v3(row, [cw, cw + 1, cw + 2]), &["wx", "wy", "wz"], sim.step, id);
+                    w_w.add(&w.to_array(), &v3(row, [cw, cw + 1, cw + 2]), &["wx", "wy", "wz"], sim.step, id);
                 }
             }
         }

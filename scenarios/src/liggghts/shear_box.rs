@@ -558,11 +558,12 @@ pub fn compare_steps(case: &str, state: &BoxState, reference: &BoxReference, ste
                 } else {
                     sp.f[s]
                 };
+                let v_s = sim.sphere_velocity(s).0;
                 for i in 0..3 {
                     let d = image_1(sp.x[s][i] - r[cx + i], if i < 2 { l[i] } else { f64::INFINITY });
                     let d = if i == 2 { sp.x[s][i] - r[cx + i] } else { d };
                     put!(a[0], sp.x[s][i], r[cx + i], d, || format!("step {step}, atom {id}, {}", xyz[i]));
-                    put!(a[1], sp.v[s][i], r[cv + i], sp.v[s][i] - r[cv + i], || format!("step {step}, atom {id}, v{}", xyz[i]));
+                    put!(a[1], v_s[i], r[cv + i], v_s[i] - r[cv + i], || format!("step {step}, atom {id}, v{}", xyz[i]));
                     // A clump sphere's dumped force includes the forces between the overlapping
                     // spheres of its own body (LIGGGHTS does not exclude those pairs; they cancel
                     // in the body sums, which are compared): only wall spheres' forces here.
