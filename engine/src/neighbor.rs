@@ -8,7 +8,7 @@
 //!
 //! Pairs are stored by rows (all pairs of sphere i together, `row_starts`), the order in which
 //! the force kernel sums them (see [`crate::contact::ForceKernel`]).
-use crate::domain::Domain;
+use crate::domain::{Boundary, BoundaryKind, Domain};
 use crate::state::{Motion, Spheres};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -131,6 +131,13 @@ impl NeighborList {
     /// ([`crate::contact::ProjectLiggghts`], whose stretch outlives the contact) this is where
     /// LIGGGHTS 3.8.0 drops it (validation case (e) agrees over all 4000 steps with this rule,
     /// and parts from step 377 with "apart at the last force evaluation" instead).
+    ///
+    /// Three passes: bin every sphere into a cell of the grid (edge >= the largest cutoff
+    /// 2 r_max + skin), copy the spheres in cell order into one record each (position, radius,
+    /// index, grain: what the candidate test reads, contiguous per cell), then build the rows in
+    /// fixed chunks of [`ROW_CHUNK`] spheres: for sphere i every record of the 27 surrounding
+    /// cells is tested without an early exit (the j > i test alone would mispredict half the
+    /// time), the survivors sorted, and each given its image counts and carried stretch.
     pub fn build(&mut self, sp: &Spheres, domain: &Domain) -> Result<(), NeighborError> {
         let n = sp.len();
         if let Some(s) = sp.x.iter().position(|x| !x.is_finite()) {
@@ -138,8 +145,85 @@ impl NeighborList {
         }
         let rmax = sp.radius.iter().cloned().fold(0.0, f64::max);
         let cutoff = (2.0 * rmax + self.skin).max(f64::MIN_POSITIVE);
+        let grid = Grid::new(sp, domain, cutoff)?;
+        // Counting sort of spheres into cells (stable: ascending sphere index within a cell).
+        let cell: Vec<u32> = sp.x.par_iter().with_min_len(4096).map(|&x| grid.cell_of(domain, x) as u32).collect();
+        let mut cstart = vec![0u32; grid.cells() + 1];
+        for &c in &cell {
+            cstart[c as usize + 1] += 1;
+        }
+        for c in 0..grid.cells() {
+            cstart[c + 1] += cstart[c];
+        }
+        let mut fill = cstart.clone();
+        let mut members = vec![0u32; n];
+        for (s, &c) in cell.iter().enumerate() {
+            let f = &mut fill[c as usize];
+            members[*f as usize] = s as u32;
+            *f += 1;
+        }
+        let bins: Vec<Binned> = members
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&s| {
+                let s = s as usize;
+                Binned { x: domain.wrap(sp.x[s]), r: sp.radius[s], sphere: s as u32, grain: sp.grain[s], prescribed: sp.motion[s] == Motion::Prescribed }
+            })
+            .collect();
+        let old = (!self.xi.is_empty() && self.start.len() == n + 1).then_some(OldRows { start: &self.start, j: &self.j, xi: &self.xi });
+        let scan = Scan { sp, domain, grid: &grid, cell: &cell, cstart: &cstart, bins: &bins, skin: self.skin, old };
+        let chunks: Vec<Rows> = match domain.boundary() {
+            BoundaryKind::Open(b) => scan.all(b),
+            BoundaryKind::PeriodicXY(b) => scan.all(b),
+            BoundaryKind::General(b) => scan.all(b),
+        };
+        // Concatenate the chunks in order.
+        let npairs: usize = chunks.iter().map(|c| c.j.len()).sum();
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0u32);
+        let (mut j, mut shift, mut xi) = (Vec::with_capacity(npairs), Vec::with_capacity(npairs), Vec::with_capacity(npairs));
+        for c in &chunks {
+            for &k in &c.count {
+                start.push(start.last().unwrap() + k);
+            }
+            j.extend_from_slice(&c.j);
+            shift.extend_from_slice(&c.shift);
+            xi.extend_from_slice(&c.xi);
+        }
+        self.j = j;
+        self.xi = xi;
+        self.shift = shift;
+        self.start = start;
+        self.x_ref.clear();
+        self.x_ref.extend_from_slice(&sp.x);
+        self.builds += 1;
+        Ok(())
+    }
+}
+
+/// Spheres per task of the row pass of a build: a fixed split, so the list never depends on
+/// the thread count (it would not anyway: rows are concatenated in sphere order).
+const ROW_CHUNK: usize = 1024;
+
+/// The binning grid of a build: cells of edge >= the cutoff over the box (periodic axes) or the
+/// spheres' extent (other axes).
+struct Grid {
+    lo: DVec3,
+    csize: DVec3,
+    nc: [usize; 3],
+    /// Distinct neighbour coordinates (itself included) of each coordinate along each axis, with
+    /// the periodic wrap and no duplicates on short axes, and for each the image the wrap implies:
+    /// -1 if the neighbour is reached across the low face (its spheres' image is x - L), +1
+    /// across the high face, 0 otherwise.
+    near: [Vec<([(u32, i8); 3], u8)>; 3],
+    /// Whether the wrap shifts of `near` are the minimum image: not on a periodic axis of fewer
+    /// than 3 cells, where one neighbour cell is reached both across a face and not.
+    shifts_exact: bool,
+}
+
+impl Grid {
+    fn new(sp: &Spheres, domain: &Domain, cutoff: f64) -> Result<Self, NeighborError> {
         let l = domain.length();
-        // Bounds of the binning grid: the box along periodic axes, the spheres' extent otherwise.
         let mut lo = domain.lo;
         let mut hi = domain.hi;
         for k in 0..3 {
@@ -150,7 +234,7 @@ impl NeighborList {
             } else {
                 lo[k] = sp.x.iter().map(|x| x[k]).fold(f64::INFINITY, f64::min);
                 hi[k] = sp.x.iter().map(|x| x[k]).fold(f64::NEG_INFINITY, f64::max);
-                if n == 0 {
+                if sp.is_empty() {
                     lo[k] = 0.0;
                     hi[k] = 0.0;
                 }
@@ -162,137 +246,159 @@ impl NeighborList {
             nc[k] = ((span[k] / cutoff).floor() as usize).clamp(1, 1 << 20);
         }
         let csize = DVec3::new(span.x / nc[0] as f64, span.y / nc[1] as f64, span.z / nc[2] as f64);
-        let cell_of = |x: DVec3| -> [usize; 3] {
-            let y = domain.wrap(x);
-            let mut c = [0usize; 3];
-            for k in 0..3 {
-                let t = if csize[k] > 0.0 { ((y[k] - lo[k]) / csize[k]).floor() } else { 0.0 };
-                c[k] = (t.max(0.0) as usize).min(nc[k] - 1);
-            }
-            c
-        };
-        let flat = |c: [usize; 3]| (c[2] * nc[1] + c[1]) * nc[0] + c[0];
-        let ncell = nc[0] * nc[1] * nc[2];
-        // Counting sort of spheres into cells (stable: ascending sphere index within a cell).
-        let cells: Vec<[usize; 3]> = sp.x.par_iter().map(|&x| cell_of(x)).collect();
-        let mut cstart = vec![0u32; ncell + 1];
-        for c in &cells {
-            cstart[flat(*c) + 1] += 1;
+        let near = std::array::from_fn(|k| {
+            (0..nc[k])
+                .map(|c| {
+                    let mut out = [(0u32, 0i8); 3];
+                    let mut m = 0;
+                    for o in [-1i64, 0, 1] {
+                        let t = c as i64 + o;
+                        let (t, shift) = if domain.periodic[k] {
+                            (t.rem_euclid(nc[k] as i64), t.div_euclid(nc[k] as i64) as i8)
+                        } else if t < 0 || t >= nc[k] as i64 {
+                            continue;
+                        } else {
+                            (t, 0)
+                        };
+                        if !out[..m].iter().any(|&(u, _)| u == t as u32) {
+                            out[m] = (t as u32, shift);
+                            m += 1;
+                        }
+                    }
+                    (out, m as u8)
+                })
+                .collect()
+        });
+        let shifts_exact = (0..3).all(|k| !domain.periodic[k] || nc[k] >= 3);
+        Ok(Self { lo, csize, nc, near, shifts_exact })
+    }
+    fn cells(&self) -> usize {
+        self.nc[0] * self.nc[1] * self.nc[2]
+    }
+    fn flat(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.nc[1] + c[1]) * self.nc[0] + c[0]
+    }
+    fn coords(&self, f: usize) -> [usize; 3] {
+        [f % self.nc[0], (f / self.nc[0]) % self.nc[1], f / (self.nc[0] * self.nc[1])]
+    }
+    fn cell_of(&self, domain: &Domain, x: DVec3) -> usize {
+        let y = domain.wrap(x);
+        let mut c = [0usize; 3];
+        for k in 0..3 {
+            let t = if self.csize[k] > 0.0 { ((y[k] - self.lo[k]) / self.csize[k]).floor() } else { 0.0 };
+            c[k] = (t.max(0.0) as usize).min(self.nc[k] - 1);
         }
-        for c in 0..ncell {
-            cstart[c + 1] += cstart[c];
-        }
-        let mut fill = cstart.clone();
-        let mut members = vec![0u32; n];
-        for (s, c) in cells.iter().enumerate() {
-            let f = &mut fill[flat(*c)];
-            members[*f as usize] = s as u32;
-            *f += 1;
-        }
-        // Distinct neighbour cells along each axis (periodic wrap, no duplicates on short axes).
-        let axis_neighbors = |k: usize, c: usize| -> ([usize; 3], usize) {
-            let mut out = [0usize; 3];
-            let mut m = 0;
-            for o in [-1i64, 0, 1] {
-                let t = c as i64 + o;
-                let t = if domain.periodic[k] {
-                    t.rem_euclid(nc[k] as i64)
-                } else if t < 0 || t >= nc[k] as i64 {
-                    continue;
-                } else {
-                    t
-                } as usize;
-                if !out[..m].contains(&t) {
-                    out[m] = t;
-                    m += 1;
-                }
-            }
-            (out, m)
-        };
-        let boundary = domain.boundary();
-        let image = move |d: DVec3| -> DVec3 {
-            use crate::domain::{Boundary, BoundaryKind};
-            match boundary {
-                BoundaryKind::Open(b) => b.image(d),
-                BoundaryKind::PeriodicXY(b) => b.image(d),
-                BoundaryKind::General(b) => b.image(d),
-            }
-        };
-        let skin = self.skin;
-        let per_sphere: Vec<Vec<u32>> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let mut js = Vec::new();
-                let c = cells[i];
-                let (nx, mx) = axis_neighbors(0, c[0]);
-                let (ny, my) = axis_neighbors(1, c[1]);
-                let (nz, mz) = axis_neighbors(2, c[2]);
-                let prescribed_i = sp.motion[i] == Motion::Prescribed;
-                for &cz in &nz[..mz] {
-                    for &cy in &ny[..my] {
-                        for &cx in &nx[..mx] {
-                            let cf = flat([cx, cy, cz]);
-                            for &j in &members[cstart[cf] as usize..cstart[cf + 1] as usize] {
-                                let ju = j as usize;
-                                if ju <= i || sp.grain[ju] == sp.grain[i] {
-                                    continue;
-                                }
-                                if prescribed_i && sp.motion[ju] == Motion::Prescribed {
-                                    continue;
-                                }
-                                let rc = sp.radius[i] + sp.radius[ju] + skin;
-                                if image(sp.x[i] - sp.x[ju]).length_squared() < rc * rc {
-                                    js.push(j);
-                                }
+        self.flat(c)
+    }
+}
+
+/// A sphere as the candidate test reads it, stored in cell order.
+#[derive(Clone, Copy)]
+struct Binned {
+    /// Position wrapped into the box (the one binned).
+    x: DVec3,
+    r: f64,
+    sphere: u32,
+    grain: u32,
+    prescribed: bool,
+}
+
+/// The list being replaced, whose stretch is carried.
+#[derive(Clone, Copy)]
+struct OldRows<'a> {
+    start: &'a [u32],
+    j: &'a [u32],
+    xi: &'a [DVec3],
+}
+
+/// One chunk's rows: the pair count of each of its spheres, and per pair j, image counts and
+/// carried stretch.
+#[derive(Default)]
+struct Rows {
+    count: Vec<u32>,
+    j: Vec<u32>,
+    shift: Vec<[i8; 3]>,
+    xi: Vec<DVec3>,
+}
+
+/// What the row pass of a build reads.
+struct Scan<'a> {
+    sp: &'a Spheres,
+    domain: &'a Domain,
+    grid: &'a Grid,
+    cell: &'a [u32],
+    cstart: &'a [u32],
+    bins: &'a [Binned],
+    skin: f64,
+    old: Option<OldRows<'a>>,
+}
+
+impl Scan<'_> {
+    /// Every row, in chunks of [`ROW_CHUNK`] spheres.
+    fn all<B: Boundary>(&self, b: B) -> Vec<Rows> {
+        let n = self.sp.len();
+        (0..n.div_ceil(ROW_CHUNK)).into_par_iter().map(|c| self.rows(b, c * ROW_CHUNK..((c + 1) * ROW_CHUNK).min(n))).collect()
+    }
+
+    /// The rows of spheres `range`: pairs (i, j > i) of different grains, not both prescribed,
+    /// closer (minimum image) than r_i + r_j + skin.
+    fn rows<B: Boundary>(&self, b: B, range: std::ops::Range<usize>) -> Rows {
+        let (sp, g) = (self.sp, self.grid);
+        let mut out = Rows { count: Vec::with_capacity(range.len()), ..Default::default() };
+        let mut found: Vec<u32> = Vec::with_capacity(64);
+        let l = self.domain.length();
+        // The rounded test lets through everything within a relative 1e-9 of the cutoff (its
+        // error is ~1e-15): every pair the exact test takes. Without exact shifts, it lets
+        // everything through.
+        let slack = if g.shifts_exact { 1.0 + 1e-9 } else { f64::INFINITY };
+        for i in range {
+            found.clear();
+            let (xi, ri, gi) = (sp.x[i], sp.radius[i], sp.grain[i]);
+            let pi = sp.motion[i] == Motion::Prescribed;
+            let xw = self.domain.wrap(xi);
+            let c = g.coords(self.cell[i] as usize);
+            let ((nx, mx), (ny, my), (nz, mz)) = (g.near[0][c[0]], g.near[1][c[1]], g.near[2][c[2]]);
+            for &(cz, sz) in &nz[..mz as usize] {
+                for &(cy, sy) in &ny[..my as usize] {
+                    for &(cx, sx) in &nx[..mx as usize] {
+                        let cf = g.flat([cx as usize, cy as usize, cz as usize]);
+                        // Wrapped x_i moved by minus the neighbour cell's wrap: x_i_s - x_j
+                        // (wrapped) is the minimum image to within rounding (a few ulps of the
+                        // box length).
+                        let xs = xw - l * DVec3::new(sx as f64, sy as f64, sz as f64);
+                        for q in &self.bins[self.cstart[cf] as usize..self.cstart[cf + 1] as usize] {
+                            let rc = ri + q.r + self.skin;
+                            let maybe = (xs - q.x).length_squared() < rc * rc * slack;
+                            // `&`, not `&&`: one well-predicted branch (a few % are taken).
+                            // The exact test, the minimum image as the force kernel takes it,
+                            // decides for the few that pass the rounded one.
+                            if (q.sphere as usize > i) & (q.grain != gi) & !(pi & q.prescribed) & maybe && b.image(xi - sp.x[q.sphere as usize]).length_squared() < rc * rc {
+                                found.push(q.sphere);
                             }
                         }
                     }
                 }
-                js.sort_unstable();
-                js
-            })
-            .collect();
-        // Flatten, carrying history from the old list.
-        let mut start = vec![0u32; n + 1];
-        for i in 0..n {
-            start[i + 1] = start[i] + per_sphere[i].len() as u32;
-        }
-        let npairs = start[n] as usize;
-        let mut new_i = Vec::with_capacity(npairs);
-        let mut new_j = Vec::with_capacity(npairs);
-        for (i, js) in per_sphere.iter().enumerate() {
-            new_i.extend(std::iter::repeat_n(i as u32, js.len()));
-            new_j.extend_from_slice(js);
-        }
-        let shift: Vec<[i8; 3]> = (0..npairs)
-            .into_par_iter()
-            .with_min_len(1024)
-            .map(|p| crate::domain::image_counts(domain, sp.x[new_i[p] as usize] - sp.x[new_j[p] as usize]))
-            .collect();
-        let mut new_xi = vec![DVec3::ZERO; npairs];
-        if !self.xi.is_empty() && self.start.len() == n + 1 {
-            let (old_start, old_j, old_xi) = (&self.start, &self.j, &self.xi);
-            new_xi.par_chunks_mut(1024).enumerate().for_each(|(c, chunk)| {
-                for (k, h) in chunk.iter_mut().enumerate() {
-                    let p = c * 1024 + k;
-                    let i = new_i[p] as usize;
-                    let olds = &old_j[old_start[i] as usize..old_start[i + 1] as usize];
-                    if let Ok(q) = olds.binary_search(&new_j[p]) {
-                        let j = new_j[p] as usize;
-                        let rsum = sp.radius[i] + sp.radius[j];
-                        if image(sp.x[i] - sp.x[j]).length_squared() < rsum * rsum {
-                            *h = old_xi[old_start[i] as usize + q];
+            }
+            found.sort_unstable();
+            out.count.push(found.len() as u32);
+            let olds = self.old.map(|o| (&o.j[o.start[i] as usize..o.start[i + 1] as usize], &o.xi[o.start[i] as usize..]));
+            for &j in &found {
+                let ju = j as usize;
+                let d = xi - sp.x[ju];
+                out.j.push(j);
+                out.shift.push(crate::domain::image_counts(self.domain, d));
+                let mut h = DVec3::ZERO;
+                if let Some((old_j, old_xi)) = olds {
+                    if let Ok(q) = old_j.binary_search(&j) {
+                        let rsum = ri + sp.radius[ju];
+                        if b.image(d).length_squared() < rsum * rsum {
+                            h = old_xi[q];
                         }
                     }
                 }
-            });
+                out.xi.push(h);
+            }
         }
-        self.j = new_j;
-        self.xi = new_xi;
-        self.shift = shift;
-        self.start = start;
-        self.x_ref = sp.x.clone();
-        self.builds += 1;
-        Ok(())
+        out
     }
 }

@@ -1,0 +1,105 @@
+//! The Verlet list against a brute-force search over every pair: the same pairs, rows sorted,
+//! and the image counts of each, for open, slab-periodic (the shear cell) and triply periodic
+//! boxes, with short periodic axes (2 cells, where a neighbour cell is reached both across a face
+//! and not) and positions outside the box (the list must not assume wrapped positions).
+use granalign::engine::domain::{image_counts, Domain};
+use granalign::engine::glam::DVec3;
+use granalign::engine::neighbor::NeighborList;
+use granalign::engine::state::{Motion, Spheres, NO_BODY};
+
+/// A small deterministic generator (64-bit LCG, top 53 bits).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// `n` spheres of radius 0.5-1 mm in `domain`, some outside it by up to one box length along
+/// periodic axes, grains of 1-3 spheres, every 7th prescribed.
+fn spheres(n: usize, domain: &Domain, seed: u64) -> Spheres {
+    let mut rng = Lcg(seed);
+    let mut sp = Spheres::default();
+    let l = domain.length();
+    let mut grain = 0;
+    for s in 0..n {
+        let mut x = DVec3::ZERO;
+        for k in 0..3 {
+            x[k] = domain.lo[k] + rng.next() * l[k];
+            if domain.periodic[k] && s % 5 == 0 {
+                x[k] += (rng.next() * 2.0 - 1.0) * l[k];
+            }
+        }
+        if rng.next() < 0.5 {
+            grain += 1;
+        }
+        let motion = if s % 7 == 0 { Motion::Prescribed } else { Motion::Free };
+        sp.push(x, DVec3::ZERO, DVec3::ZERO, 5e-4 + 5e-4 * rng.next(), 1e-6, grain, NO_BODY, motion);
+    }
+    sp
+}
+
+/// Every pair (i < j) the list must hold, by the definition in `neighbor`'s documentation.
+fn brute_force(sp: &Spheres, domain: &Domain, skin: f64) -> Vec<(u32, u32)> {
+    let l = domain.length();
+    let mut out = Vec::new();
+    for i in 0..sp.len() {
+        for j in i + 1..sp.len() {
+            if sp.grain[i] == sp.grain[j] || (sp.motion[i] == Motion::Prescribed && sp.motion[j] == Motion::Prescribed) {
+                continue;
+            }
+            let mut d = sp.x[i] - sp.x[j];
+            for k in 0..3 {
+                if domain.periodic[k] {
+                    d[k] -= l[k] * (d[k] / l[k]).round();
+                }
+            }
+            let rc = sp.radius[i] + sp.radius[j] + skin;
+            if d.length_squared() < rc * rc {
+                out.push((i as u32, j as u32));
+            }
+        }
+    }
+    out
+}
+
+fn check(domain: Domain, n: usize, seed: u64) {
+    let skin = 2e-4;
+    let sp = spheres(n, &domain, seed);
+    let mut list = NeighborList::new(skin);
+    list.build(&sp, &domain).unwrap();
+    let mut got = Vec::new();
+    list.for_each_pair(|p, i, j| {
+        got.push((i as u32, j as u32));
+        assert_eq!(list.shift[p], image_counts(&domain, sp.x[i] - sp.x[j]), "pair ({i}, {j}): image counts");
+    });
+    let rows = list.row_starts();
+    for i in 0..sp.len() {
+        let r = &list.j[rows[i] as usize..rows[i + 1] as usize];
+        assert!(r.windows(2).all(|w| w[0] < w[1]), "row {i} not strictly ascending: {r:?}");
+    }
+    let want = brute_force(&sp, &domain, skin);
+    assert!(want.len() > n / 4, "too few pairs ({}) to test anything", want.len());
+    let missing: Vec<_> = want.iter().filter(|p| got.binary_search(p).is_err()).take(5).collect();
+    let extra: Vec<_> = got.iter().filter(|p| want.binary_search(p).is_err()).take(5).collect();
+    assert!(missing.is_empty() && extra.is_empty() && got.len() == want.len(), "{} listed, {} by brute force; missing {missing:?}, extra {extra:?}", got.len(), want.len());
+}
+
+#[test]
+fn list_matches_brute_force_in_an_open_box() {
+    check(Domain::new(DVec3::ZERO, DVec3::new(0.02, 0.015, 0.01), [false; 3]), 1500, 1);
+}
+
+#[test]
+fn list_matches_brute_force_in_the_shear_cells_slab() {
+    // Cutoff 2 r_max + skin <= 2.2 mm: 0.012 m is 5+ cells, 0.005 m only 2 along y.
+    check(Domain::new(DVec3::ZERO, DVec3::new(0.012, 0.012, 0.01), [true, true, false]), 1500, 2);
+    check(Domain::new(DVec3::new(-0.003, 0.0, 0.0), DVec3::new(0.009, 0.005, 0.01), [true, true, false]), 800, 3);
+}
+
+#[test]
+fn list_matches_brute_force_when_triply_periodic() {
+    check(Domain::new(DVec3::ZERO, DVec3::splat(0.011), [true; 3]), 1500, 4);
+    check(Domain::new(DVec3::ZERO, DVec3::new(0.005, 0.011, 0.0068), [true; 3]), 600, 5);
+}
