@@ -21,7 +21,11 @@ fn main() {
     sim.setup().unwrap();
     let b0 = sim.list.builds;
     let t0 = std::time::Instant::now();
-    sim.run(steps).unwrap();
+    // On a pool's worker, as `granalign run` and `bench` do: from outside a pool every parallel
+    // loop would be injected and its caller put to sleep, and on this VM waking a thread on the
+    // other core costs more than a one-thread step's parallel loops do.
+    let pool = rayon::ThreadPoolBuilder::new().build().expect("thread pool");
+    pool.install(|| sim.run(steps)).unwrap();
     let s = t0.elapsed().as_secs_f64();
     let (n, c) = (sim.spheres.len(), common::touching(&sim));
     println!("{scene}: {n} spheres, {c} touching, {} listed, {steps} steps, {} builds, {:.3e} sphere-steps/s", sim.list.len(), sim.list.builds - b0, (n as u64 * steps) as f64 / s);
