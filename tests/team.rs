@@ -101,5 +101,5 @@ fn team_run_keeps_the_profile() {
         sim.profile.take().unwrap()
     });
     assert_eq!(p.steps, STEPS);
-    assert!(p.rebuilds >= 3 && p.kernel > 0.0 && p.ahead > 0.0 && p.first_half > 0.0, "{p:?}");
+    assert!(p.rebuilds >= 3 && p.kernel > 0.0 && p.team_wait > 0.0 && p.first_half > 0.0, "{p:?}");
 }

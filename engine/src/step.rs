@@ -247,8 +247,11 @@ impl Simulation {
         let record_every = self.record_every;
         self.contacts.parts.resize_with(threads, Vec::new);
         let records = Col::new(&mut self.contacts.parts);
-        let mut ahead_res = vec![contact::PairResult::default(); parts.ahead.len()];
-        let ahead_res = Col::new(&mut ahead_res);
+        // Copies of the ahead pairs' stretch for the sweeps of their spheres j (see
+        // `contact::Incoming`), in `incoming` order (thread u's copies contiguous), taken by the
+        // owner of row i before its sweep advances it.
+        let mut incoming_xi = vec![glam::DVec3::ZERO; parts.incoming.len()];
+        let incoming_xi = Col::new(&mut incoming_xi);
         let sc = integrate::SphereCols::new(&mut self.spheres);
         let bc = integrate::BodyCols::new(&mut self.bodies, ns);
         let xi = Col::new(&mut self.list.xi);
@@ -286,15 +289,16 @@ impl Simulation {
             m
         };
         let kin = || unsafe { contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: sc.mass.all() } };
-        let ahead = |k: usize| {
-            let r = parts.pairs(k);
-            let a = parts.ahead_range(k);
-            unsafe { kernel.boundary(&kin(), contact::PairIndex::of(list), &parts.ahead[a.clone()], &parts.ahead_first[a.clone()], xi.range_mut(r.clone()), r.start, ahead_res.range_mut(a), dt) };
+        // Thread k's copies of the stretch of its ahead pairs (rows it owns, stable since its
+        // last sweep), for the later threads' sweeps after the next barrier.
+        let snapshot = |k: usize| {
+            for e in parts.ahead_range(k) {
+                unsafe { incoming_xi.set(parts.incoming_slot[e] as usize, xi.get(parts.ahead[e] as usize)) };
+            }
         };
         let forces = |k: usize, record: bool| {
             let r = parts.pairs(k);
             let sr = parts.spheres(k);
-            let a = parts.ahead_range(k);
             unsafe {
                 let record = record.then(|| {
                     let v = records.at_mut(k);
@@ -307,8 +311,7 @@ impl Simulation {
                     xi: xi.range_mut(r),
                     f: sc.f.range_mut(sr.clone()),
                     t: sc.t.range_mut(sr),
-                    incoming: contact::Incoming { order: parts.incoming(k), pairs: &parts.ahead, res: ahead_res.all() },
-                    outgoing: contact::Ahead { pairs: &parts.ahead[a.clone()], res: ahead_res.range(a) },
+                    incoming: contact::Incoming { order: parts.incoming(k), pairs: &parts.ahead, firsts: &parts.ahead_first, xi: incoming_xi.range_mut(parts.incoming_range(k)) },
                     record,
                 };
                 kernel.sweep(&kin(), contact::PairIndex::of(list), sweep, dt);
@@ -333,19 +336,20 @@ impl Simulation {
                     let mut m = drift(k);
                     m |= lead(Duty::Drift);
                     moved[k].store(m, Ordering::Relaxed);
+                    snapshot(k);
                     lead(Duty::Lap(Phase::Drift));
                     barrier.wait();
                     lead(Duty::Lap(Phase::Wait));
                     if moved.iter().any(|f| f.load(Ordering::Relaxed)) {
                         return (step, true);
                     }
+                } else {
+                    // Resumed at the forces after a rebuild: the copies still have to be taken.
+                    snapshot(k);
+                    barrier.wait();
                 }
                 let step_no = first_step + step + 1;
                 let record = contact::records_at(record_every, step_no);
-                ahead(k);
-                lead(Duty::Lap(Phase::Ahead));
-                barrier.wait();
-                lead(Duty::Lap(Phase::Wait));
                 forces(k, record);
                 lead(Duty::Lap(Phase::Kernel));
                 barrier.wait();
@@ -387,7 +391,6 @@ impl Simulation {
                         clock.lap(unsafe { &mut (*sim).profile }, |q| match p {
                             Phase::Drift => &mut q.first_half,
                             Phase::Kernel => &mut q.kernel,
-                            Phase::Ahead => &mut q.ahead,
                             Phase::Wait => &mut q.team_wait,
                         });
                         false
@@ -449,8 +452,8 @@ pub const TEAM_MIN_STEPS: u64 = 8;
 ///
 /// The pairs of thread k whose sphere j belongs to a later thread are its ahead pairs
 /// (`ahead[ahead_at[k]..ahead_at[k + 1]]`, all in pair order, their spheres i in
-/// `ahead_first`); `incoming[incoming_at[u]..]`
-/// are the indices into `ahead` of those whose j belongs to thread u.
+/// `ahead_first`); `incoming[incoming_at[u]..incoming_at[u + 1]]` are the indices into `ahead`
+/// of those whose j belongs to thread u.
 struct TeamParts {
     spheres: Vec<usize>,
     bodies: Vec<usize>,
@@ -461,6 +464,8 @@ struct TeamParts {
     ahead_at: Vec<usize>,
     incoming: Vec<u32>,
     incoming_at: Vec<usize>,
+    /// Position in `incoming` of each ahead pair.
+    incoming_slot: Vec<u32>,
 }
 
 impl TeamParts {
@@ -527,13 +532,20 @@ impl TeamParts {
             incoming.extend(ahead.iter().enumerate().filter(|(_, &p)| (lo..hi).contains(&j[p as usize])).map(|(e, _)| e as u32));
             incoming_at.push(incoming.len());
         }
-        Self { spheres, bodies, free, pairs, ahead, ahead_first, ahead_at, incoming, incoming_at }
+        let mut incoming_slot = vec![0u32; ahead.len()];
+        for (m, &e) in incoming.iter().enumerate() {
+            incoming_slot[e as usize] = m as u32;
+        }
+        Self { spheres, bodies, free, pairs, ahead, ahead_first, ahead_at, incoming, incoming_at, incoming_slot }
     }
     fn ahead_range(&self, k: usize) -> std::ops::Range<usize> {
         self.ahead_at[k]..self.ahead_at[k + 1]
     }
+    fn incoming_range(&self, k: usize) -> std::ops::Range<usize> {
+        self.incoming_at[k]..self.incoming_at[k + 1]
+    }
     fn incoming(&self, k: usize) -> &[u32] {
-        &self.incoming[self.incoming_at[k]..self.incoming_at[k + 1]]
+        &self.incoming[self.incoming_range(k)]
     }
     fn spheres(&self, k: usize) -> std::ops::Range<usize> {
         self.spheres[k]..self.spheres[k + 1]
@@ -561,7 +573,6 @@ enum Duty {
 #[derive(Clone, Copy)]
 enum Phase {
     Drift,
-    Ahead,
     Kernel,
     Wait,
 }
@@ -581,10 +592,9 @@ pub struct StepProfile {
     pub rebuild_check: f64,
     /// Wrapping into the box and the Verlet list build with its history carry.
     pub rebuild: f64,
-    /// Pair forces (the contact law, added to both spheres); on a team, `ahead` is the pairs
-    /// between two threads' spheres, evaluated first.
+    /// Pair forces (the contact law, added to both spheres; on a team a pair between two
+    /// threads' spheres is evaluated by both, each adding to its own sphere).
     pub kernel: f64,
-    pub ahead: f64,
     /// Body and wall force sums.
     pub body_sums: f64,
     /// Second half kicks.
@@ -597,13 +607,12 @@ pub struct StepProfile {
 
 impl StepProfile {
     /// (phase name, seconds) in step order.
-    pub fn phases(&self) -> [(&'static str, f64); 9] {
+    pub fn phases(&self) -> [(&'static str, f64); 8] {
         [
             ("first_half", self.first_half),
             ("place_spheres", self.place_spheres),
             ("rebuild_check", self.rebuild_check),
             ("rebuild", self.rebuild),
-            ("ahead", self.ahead),
             ("kernel", self.kernel),
             ("body_sums", self.body_sums),
             ("second_half", self.second_half),

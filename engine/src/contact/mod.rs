@@ -108,15 +108,6 @@ impl LawSpec {
     }
 }
 
-/// The result of one touching pair whose two spheres are summed by different threads (see
-/// [`ForceKernel::boundary`]): force on i (N), e_n x F_t (N), overlap (m; 0 when apart).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PairResult {
-    pub f: DVec3,
-    pub tor: DVec3,
-    pub delta: f64,
-}
-
 /// One touching pair of a recorded force evaluation: the pair's index in the list and the
 /// force on its sphere i (N; j gets the opposite).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -187,21 +178,18 @@ impl<'a> PairIndex<'a> {
     }
 }
 
-/// Results computed ahead by [`ForceKernel::boundary`]: the pairs (indices into the list,
-/// ascending) and their results, in the same order.
-#[derive(Clone, Copy, Default)]
-pub struct Ahead<'a> {
-    pub pairs: &'a [u32],
-    pub res: &'a [PairResult],
-}
-
-/// The ahead pairs that reach a sweep's spheres as their sphere j: `order` indexes `pairs` and
-/// `res` (all ahead pairs of a step and their results), ascending.
-#[derive(Clone, Copy, Default)]
+/// The pairs of earlier rows whose sphere j a sweep sums (on a team: pairs between an earlier
+/// thread's sphere i and this thread's j). The sweep evaluates each again for its j side, from a
+/// copy of the pair's stretch taken before the owner of row i advances it, so both sides see
+/// the same force bit for bit and only the owner writes the stretch. `order` indexes `pairs`
+/// (the list's pair indices) and `firsts` (their spheres i), ascending; `xi[m]` is the copy for
+/// `order[m]`.
+#[derive(Default)]
 pub struct Incoming<'a> {
     pub order: &'a [u32],
     pub pairs: &'a [u32],
-    pub res: &'a [PairResult],
+    pub firsts: &'a [u32],
+    pub xi: &'a mut [DVec3],
 }
 
 /// One sweep of [`ForceKernel::sweep`]: the spheres `lo..hi` and their rows of pairs.
@@ -213,12 +201,9 @@ pub struct Sweep<'a> {
     /// Force and torque of the spheres `lo..hi`, overwritten.
     pub f: &'a mut [DVec3],
     pub t: &'a mut [DVec3],
-    /// Pairs of earlier rows whose sphere j is in `lo..hi`, computed ahead (they precede every
-    /// pair of these rows).
+    /// Pairs of earlier rows whose sphere j is in `lo..hi` (they precede every pair of these
+    /// rows). Pairs of these rows whose j is at or past `hi` add to sphere i only.
     pub incoming: Incoming<'a>,
-    /// Pairs of these rows whose sphere j is at or past `hi`, computed ahead (stretch already
-    /// advanced), ascending.
-    pub outgoing: Ahead<'a>,
     /// Append every touching pair of these rows here (an observation step).
     pub record: Option<&'a mut Vec<Contact>>,
 }
@@ -228,10 +213,11 @@ pub struct Sweep<'a> {
 ///
 /// Sum order (thread-count independence): every sphere's force and torque are summed over its
 /// pairs in ascending pair order, starting from zero. A serial sweep over all rows does exactly
-/// that. A team splits the spheres into contiguous ranges: a pair whose j lies in a later range
-/// is evaluated ahead ([`ForceKernel::boundary`]); each range then starts its spheres from zero,
-/// adds the incoming ahead pairs (all of which precede its own rows), and sweeps its rows in
-/// order, so each addition happens in the same order and the bits do not depend on the split.
+/// that. A team splits the spheres into contiguous ranges: each range starts its spheres from
+/// zero, adds the pairs of earlier ranges that reach them ([`Incoming`], all of which precede
+/// its own rows, evaluated again there), and sweeps its rows in order, adding a pair whose j
+/// lies in a later range to i only; so each addition happens in the same order and the bits do
+/// not depend on the split.
 /// The torque on sphere s from pair p is -c_s (e_n x F_t) with c_s = r_s - delta_p/2.
 pub trait ForceKernel: Send + Sync {
     /// Every listed pair, serially, into `f` and `t` (all spheres, overwritten), advancing the
@@ -246,12 +232,8 @@ pub trait ForceKernel: Send + Sync {
             t.fill(DVec3::ZERO);
             return;
         }
-        self.sweep(kin, idx, Sweep { lo: 0, hi: n, xi, f, t, incoming: Incoming::default(), outgoing: Ahead::default(), record }, dt);
+        self.sweep(kin, idx, Sweep { lo: 0, hi: n, xi, f, t, incoming: Incoming::default(), record }, dt);
     }
-    /// The pairs `pairs` (ascending, their first spheres `firsts`, all of rows `lo..` with
-    /// stretch slice `xi` starting at pair `xi_base`): results into `out`, stretch advanced.
-    #[allow(clippy::too_many_arguments)]
-    fn boundary(&self, kin: &SphereKin, idx: PairIndex, pairs: &[u32], firsts: &[u32], xi: &mut [DVec3], xi_base: usize, out: &mut [PairResult], dt: f64);
     /// See [`Sweep`].
     fn sweep(&self, kin: &SphereKin, idx: PairIndex, s: Sweep, dt: f64);
     /// Whether this kernel keeps tangential history.
@@ -272,7 +254,6 @@ struct Kernel<S, T, B> {
 struct Touch {
     f: DVec3,
     tor: DVec3,
-    delta: f64,
     ci: f64,
     cj: f64,
 }
@@ -314,58 +295,45 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
             fnorm = fnorm.max(0.0);
         }
         let ft = self.t.force(xi, en, vt, c.kt, c.gt, fnorm.abs(), self.mu, dt);
-        Some(Touch { f: fnorm * en + ft, tor: en.cross(ft), delta, ci, cj })
+        Some(Touch { f: fnorm * en + ft, tor: en.cross(ft), ci, cj })
     }
 
     #[allow(clippy::needless_range_loop)]
     fn sweep_rows<const RECORD: bool>(&self, kin: &SphereKin, idx: PairIndex, s: Sweep, dt: f64) {
-        let Sweep { lo, hi, xi, f, t, incoming, outgoing, mut record } = s;
-        let r = kin.r;
+        let Sweep { lo, hi, xi, f, t, incoming, mut record } = s;
         let (f, t) = (&mut f[..hi - lo], &mut t[..hi - lo]);
         f.fill(DVec3::ZERO);
         t.fill(DVec3::ZERO);
-        for &e in incoming.order {
-            let q = &incoming.res[e as usize];
-            if q.delta > 0.0 {
-                let j = idx.j[incoming.pairs[e as usize] as usize] as usize;
-                let c = r[j] - 0.5 * q.delta;
-                f[j - lo] -= q.f;
-                t[j - lo] += -c * q.tor;
+        for (&e, xi_e) in incoming.order.iter().zip(incoming.xi.iter_mut()) {
+            let e = e as usize;
+            let (p, i) = (incoming.pairs[e] as usize, incoming.firsts[e] as usize);
+            let j = idx.j[p] as usize;
+            debug_assert!(i < lo && (lo..hi).contains(&j), "incoming pair {p} ({i}, {j}) does not reach {lo}..{hi} from before");
+            if let Some(c) = self.pair(kin, i, j, idx.shift[p], xi_e, dt) {
+                f[j - lo] -= c.f;
+                t[j - lo] += -c.cj * c.tor;
             }
         }
         let base = idx.rows[lo] as usize;
         let xi = &mut xi[..idx.rows[hi] as usize - base];
-        let mut ahead = outgoing.pairs.iter().zip(outgoing.res).peekable();
-        let mut next_ahead = ahead.peek().map_or(u32::MAX, |a| *a.0);
         for i in lo..hi {
             let k = i - lo;
             for p in idx.rows[i] as usize..idx.rows[i + 1] as usize {
-                if p as u32 == next_ahead {
-                    let q = ahead.next().unwrap().1;
-                    next_ahead = ahead.peek().map_or(u32::MAX, |a| *a.0);
-                    if q.delta > 0.0 {
-                        let c = r[i] - 0.5 * q.delta;
-                        f[k] += q.f;
-                        t[k] += -c * q.tor;
-                        if RECORD {
-                            record.as_mut().unwrap().push(Contact { pair: p as u32, f: q.f });
-                        }
-                    }
-                    continue;
-                }
                 let j = idx.j[p] as usize;
                 if let Some(c) = self.pair(kin, i, j, idx.shift[p], &mut xi[p - base], dt) {
                     f[k] += c.f;
                     t[k] += -c.ci * c.tor;
-                    f[j - lo] -= c.f;
-                    t[j - lo] += -c.cj * c.tor;
+                    // A j past `hi` is summed by a later sweep (its incoming pair).
+                    if j < hi {
+                        f[j - lo] -= c.f;
+                        t[j - lo] += -c.cj * c.tor;
+                    }
                     if RECORD {
                         record.as_mut().unwrap().push(Contact { pair: p as u32, f: c.f });
                     }
                 }
             }
         }
-        debug_assert!(next_ahead == u32::MAX, "outgoing pair {next_ahead} is not in rows {lo}..{hi}");
     }
 }
 
@@ -375,16 +343,6 @@ impl<S: Stiffness, T: Tangential, B: Boundary> ForceKernel for Kernel<S, T, B> {
     }
     fn damped(&self) -> bool {
         S::DAMPED
-    }
-    fn boundary(&self, kin: &SphereKin, idx: PairIndex, pairs: &[u32], firsts: &[u32], xi: &mut [DVec3], xi_base: usize, out: &mut [PairResult], dt: f64) {
-        for ((&p, &i), o) in pairs.iter().zip(firsts).zip(out.iter_mut()) {
-            let (p, i) = (p as usize, i as usize);
-            let j = idx.j[p] as usize;
-            *o = match self.pair(kin, i, j, idx.shift[p], &mut xi[p - xi_base], dt) {
-                Some(c) => PairResult { f: c.f, tor: c.tor, delta: c.delta },
-                None => PairResult::default(),
-            };
-        }
     }
     fn sweep(&self, kin: &SphereKin, idx: PairIndex, s: Sweep, dt: f64) {
         if s.record.is_some() {
