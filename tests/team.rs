@@ -103,3 +103,25 @@ fn team_run_keeps_the_profile() {
     assert_eq!(p.steps, STEPS);
     assert!(p.rebuilds >= 3 && p.kernel > 0.0 && p.team_wait > 0.0 && p.first_half > 0.0, "{p:?}");
 }
+
+/// A set-up after steps (a new law, LIGGGHTS's start without stretch) evaluates the forces of
+/// the end-of-step state: the clump spheres' velocities there are their bodies' (the stored ones
+/// are the last drift's, before the second half kick), so it gives the forces of a state whose
+/// sphere velocities are set to `Simulation::sphere_velocity`, bit for bit.
+#[test]
+fn set_up_after_steps_sees_end_of_step_velocities() {
+    for scheme in [RotationScheme::NoSquish, RotationScheme::Liggghts] {
+        let mut sim = cell();
+        sim.rotation = scheme;
+        sim.run(100).unwrap();
+        let mut want = serde_json::from_str::<Simulation>(&serde_json::to_string(&sim).unwrap()).unwrap();
+        for s in 0..want.spheres.len() {
+            let (v, w) = sim.sphere_velocity(s);
+            (want.spheres.v[s], want.spheres.w[s]) = (v, w);
+        }
+        sim.setup().unwrap();
+        want.setup().unwrap();
+        let (f, g): (Vec<u64>, Vec<u64>) = (sim.spheres.f.iter().flat_map(|x| x.to_array().map(f64::to_bits)).collect(), want.spheres.f.iter().flat_map(|x| x.to_array().map(f64::to_bits)).collect());
+        assert!(f == g, "{scheme:?}: set-up forces differ from those at the end-of-step velocities");
+    }
+}

@@ -82,6 +82,10 @@ impl Simulation {
         }
         self.kernel = Some(self.law.kernel_with(self.domain.boundary(), self.keep_damping_terms));
         self.spheres.shrink_to_fit();
+        // Clump spheres from their bodies: after steps their stored velocities are the last
+        // drift's (the second half kick does not write them), and this evaluation must see the
+        // end-of-step ones (a no-op for spheres just added by `add_clump`).
+        integrate::place_body_spheres(&mut self.bodies, &mut self.spheres);
         self.rebuild()?;
         self.forces(0.0, self.step);
         self.ready = true;
