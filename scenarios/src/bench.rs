@@ -50,7 +50,7 @@ pub struct BenchArgs {
     /// validation/cases/quick_rods_liggghts.toml.
     #[arg(long)]
     pub scene: Option<PathBuf>,
-    /// Also time each phase of granalign's step (list rebuild, kernel, gather, ...) and print
+    /// Also time each phase of granalign's step (drift, list rebuild, kernel, kick, waiting at barriers, ...) and print
     /// the share of each per run: what stays serial or scales badly at 2 threads.
     #[arg(long)]
     pub phases: bool,
