@@ -322,10 +322,10 @@ pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3],
     let (q, xb, vb, wb) = (b.q.get(k), b.x.get(k), b.v.get(k), b.w.get(k));
     let mut moved = false;
     for s in b.spheres(k) {
-        let r = q * b.offset(k, s);
+        let (r, v) = rigid_motion(q, vb, wb, b.offset(k, s));
         let x = xb + r;
         sp.x.set(s, x);
-        sp.v.set(s, vb + wb.cross(r));
+        sp.v.set(s, v);
         sp.w.set(s, wb);
         if let Some(x0) = x_ref.get(s) {
             moved |= (x - *x0).length_squared() > lim2;
@@ -396,12 +396,19 @@ pub fn bodies_second_half(b: &mut Bodies, dt: f64, gravity: DVec3) {
     each_body(c.len(), |k| unsafe { body_second_half(c, k, dt, gravity) });
 }
 
-/// Velocity (m/s) and spin (rad/s) of sphere `s` of body k from the body's current state:
-/// v = v_b + w_b x (R d), w = w_b, with R d the sphere's offset turned to the space frame (the
-/// expression of [`place_body`], so at the drift it gives the placed values bit for bit).
+/// The body-frame offset `d` of a point turned to the space frame, r = R d (m), and the point's
+/// velocity v = v_b + w_b x r (m/s), for a body of orientation q, velocity v_b and spin w_b.
+#[inline(always)]
+fn rigid_motion(q: DQuat, vb: DVec3, wb: DVec3, d: DVec3) -> (DVec3, DVec3) {
+    let r = q * d;
+    (r, vb + wb.cross(r))
+}
+
+/// Velocity (m/s) and spin (rad/s) of sphere `s` of body k from the body's current state (the
+/// same [`rigid_motion`] as [`place_body`], so at the drift it gives the placed values bit for
+/// bit).
 pub fn clump_sphere_velocity(b: &Bodies, k: usize, s: usize) -> (DVec3, DVec3) {
-    let r = b.q[k] * b.offset(k, s);
-    (b.v[k] + b.w[k].cross(r), b.w[k])
+    (rigid_motion(b.q[k], b.v[k], b.w[k], b.offset(k, s)).1, b.w[k])
 }
 
 #[cfg(test)]

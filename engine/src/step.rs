@@ -336,11 +336,12 @@ impl Simulation {
         let member = |k: usize, mut on_lead: Option<&mut dyn FnMut(Duty) -> bool>| -> (u64, bool) {
             let mut lead = |d: Duty| on_lead.as_mut().map_or(false, |f| f(d));
             for step in 0..n {
+                // The stretch is as the last sweep left it, so the copies can be taken first.
+                snapshot(k);
                 if !(step == 0 && at_forces) {
                     let mut m = drift(k);
                     m |= lead(Duty::Drift);
                     moved[k].store(m, Ordering::Relaxed);
-                    snapshot(k);
                     lead(Duty::Lap(Phase::Drift));
                     barrier.wait();
                     lead(Duty::Lap(Phase::Wait));
@@ -348,8 +349,7 @@ impl Simulation {
                         return (step, true);
                     }
                 } else {
-                    // Resumed at the forces after a rebuild: the copies still have to be taken.
-                    snapshot(k);
+                    // Resumed at the forces after a rebuild: the copies must be visible.
                     barrier.wait();
                 }
                 let step_no = first_step + step + 1;
