@@ -5,6 +5,8 @@
 //!
 //! runs `PROFILE_STEPS` (default 200) whole steps of the cached `PROFILE_SCENE` (peers, rods or
 //! spheres; default peers) after the set-up. Instructions per sphere-step = Ir / (spheres x steps).
+//! With `PROFILE_BUILDS=n` it runs n neighbour-list builds of the set-up state instead (the
+//! build's cost per sphere: Ir(n) - Ir(0), over spheres x n).
 mod common;
 
 fn main() {
@@ -19,6 +21,15 @@ fn main() {
         _ => common::peers(),
     };
     sim.setup().unwrap();
+    // `PROFILE_BUILDS=n`: n list builds of the set-up state instead of steps (the build alone).
+    if let Some(builds) = std::env::var("PROFILE_BUILDS").ok().and_then(|s| s.parse::<u32>().ok()) {
+        let t0 = std::time::Instant::now();
+        for _ in 0..builds {
+            sim.list.build(&sim.spheres, &sim.domain).unwrap();
+        }
+        println!("{scene}: {} spheres, {builds} builds, {:.1} us per build", sim.spheres.len(), t0.elapsed().as_secs_f64() * 1e6 / builds.max(1) as f64);
+        return;
+    }
     let b0 = sim.list.builds;
     let t0 = std::time::Instant::now();
     // On a pool's worker, as `granalign run` and `bench` do: from outside a pool every parallel

@@ -36,15 +36,15 @@ impl Domain {
     }
     /// Wrap a position into the box along the periodic directions.
     pub fn wrap(&self, x: DVec3) -> DVec3 {
-        let l = self.length();
-        let mut y = x;
+        let (l, lo) = (self.length().to_array(), self.lo.to_array());
+        let mut y = x.to_array();
         for k in 0..3 {
             if self.periodic[k] {
-                let s = ((x[k] - self.lo[k]) / l[k]).floor();
-                y[k] = x[k] - s * l[k];
+                let s = floor_exact((y[k] - lo[k]) / l[k]);
+                y[k] -= s * l[k];
             }
         }
-        y
+        DVec3::from_array(y)
     }
 }
 
@@ -58,6 +58,8 @@ pub trait Boundary: Copy + Send + Sync + 'static {
     /// bit for bit `image(d)` for every pair that can touch before the next rebuild (see
     /// `neighbor`), without the rounding.
     fn shifted(&self, d: DVec3, n: [i8; 3]) -> DVec3;
+    /// [`image_counts`] of `d` for this boundary, bit for bit (the list build's, per pair).
+    fn counts(&self, d: DVec3) -> [i8; 3];
 }
 
 /// The image counts `round(d / L)` along the periodic directions of `domain` (0 elsewhere).
@@ -90,6 +92,22 @@ pub fn round_image(t: f64) -> f64 {
     }
 }
 
+/// `t.floor()` bit for bit (signed zero kept), without the library call that `f64::floor` is on
+/// the x86-64 baseline target (no SSE4.1 `roundsd`): a truncating conversion, one step down for
+/// negative non-integers, the sign copied back for -0.0 and -0.x. Beyond 2^52 (where every f64
+/// is an integer) and for NaN, it falls back to `floor`.
+#[inline(always)]
+pub fn floor_exact(t: f64) -> f64 {
+    const BIG: f64 = 4503599627370496.0; // 2^52
+    if t.abs() < BIG {
+        let s = (t as i64) as f64;
+        let s = if s > t { s - 1.0 } else { s };
+        s.copysign(t)
+    } else {
+        t.floor()
+    }
+}
+
 /// No periodic direction: the separation is used as it is.
 #[derive(Clone, Copy, Debug)]
 pub struct Open;
@@ -102,6 +120,10 @@ impl Boundary for Open {
     #[inline(always)]
     fn shifted(&self, d: DVec3, _n: [i8; 3]) -> DVec3 {
         d
+    }
+    #[inline(always)]
+    fn counts(&self, _d: DVec3) -> [i8; 3] {
+        [0; 3]
     }
 }
 
@@ -123,6 +145,10 @@ impl Boundary for PeriodicXY {
     fn image(&self, d: DVec3) -> DVec3 {
         DVec3::new(d.x - self.lx * round_image(d.x * self.inv_lx), d.y - self.ly * round_image(d.y * self.inv_ly), d.z)
     }
+    #[inline(always)]
+    fn counts(&self, d: DVec3) -> [i8; 3] {
+        [round_image(d.x * self.inv_lx) as i8, round_image(d.y * self.inv_ly) as i8, 0]
+    }
 }
 
 /// Any other combination of periodic directions.
@@ -142,6 +168,12 @@ impl Boundary for General {
     fn image(&self, d: DVec3) -> DVec3 {
         let t = d * self.inv_l;
         d - self.mask * self.l * DVec3::new(round_image(t.x), round_image(t.y), round_image(t.z))
+    }
+    #[inline(always)]
+    fn counts(&self, d: DVec3) -> [i8; 3] {
+        let t = d * self.inv_l;
+        let c = |k: usize| if self.mask[k] != 0.0 { round_image(t[k]) as i8 } else { 0 };
+        [c(0), c(1), c(2)]
     }
 }
 
@@ -177,5 +209,38 @@ mod tests {
             }
         }
         assert!((d.wrap(DVec3::new(-0.25, 4.5, 7.0)) - DVec3::new(0.75, 0.5, 7.0)).length() < 1e-15);
+    }
+
+    #[test]
+    fn floor_exact_is_floor() {
+        let special = [0.0, -0.0, 0.3, -0.3, 1.0, -1.0, 0.99999999999999989, -0.99999999999999989, -1e-300, 1e-300, 2.5, -2.5, 4503599627370495.5, -4503599627370495.5, 4503599627370496.0, -4503599627370497.0, 1e300, -1e300, f64::INFINITY, f64::NEG_INFINITY, f64::MIN_POSITIVE, -f64::MIN_POSITIVE];
+        for t in special {
+            assert_eq!(floor_exact(t).to_bits(), t.floor().to_bits(), "floor_exact({t})");
+        }
+        assert!(floor_exact(f64::NAN).is_nan());
+        for k in 0..=200000 {
+            let t = -10.0 + 1e-4 * k as f64;
+            for u in [t, t.next_up(), t.next_down()] {
+                assert_eq!(floor_exact(u).to_bits(), u.floor().to_bits(), "floor_exact({u})");
+            }
+        }
+    }
+
+    #[test]
+    fn boundary_counts_are_image_counts() {
+        let l = DVec3::new(1.0, 2.0, 3.0);
+        let ds = [DVec3::new(0.9, -1.7, 2.5), DVec3::new(-0.4, 0.6, -2.9), DVec3::new(0.5, -1.0, 1.5), DVec3::new(-0.5, 1.0, -1.5), DVec3::new(2.2, -3.3, 4.4)];
+        for p in [[false; 3], [true, true, false], [true, false, true], [true; 3]] {
+            let dom = Domain::new(DVec3::ZERO, l, p);
+            for d in ds {
+                let want = image_counts(&dom, d);
+                let got = match dom.boundary() {
+                    BoundaryKind::Open(b) => b.counts(d),
+                    BoundaryKind::PeriodicXY(b) => b.counts(d),
+                    BoundaryKind::General(b) => b.counts(d),
+                };
+                assert_eq!(got, want, "{p:?} {d}");
+            }
+        }
     }
 }
