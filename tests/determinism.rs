@@ -1,6 +1,7 @@
 //! Results must not depend on the thread count: a dense 600-sphere packing run with 1 and with
-//! 2 threads writes byte-identical trajectories (600 >= `TEAM_MIN_SPHERES`, so the 2-thread run
-//! integrates free spheres on a team; tests/team.rs does clumps and walls).
+//! 2 threads writes byte-identical trajectories (600 >= `TEAM_MIN_SPHERES`, and
+//! `parallel_min_spheres` lowered to 0, so the 2-thread run integrates free spheres on a team of
+//! two; tests/team.rs does clumps and walls).
 use granalign::engine::contact::LawSpec;
 use granalign::engine::domain::Domain;
 use granalign::engine::glam::DVec3;
@@ -34,6 +35,7 @@ fn packing() -> Simulation {
         }
     }
     sim.choose_dt(1.0, None, 50.0).unwrap();
+    sim.parallel_min_spheres = 0;
     sim
 }
 

@@ -1,7 +1,8 @@
 //! The team of threads (engine/src/team.rs) must not change a single bit: the quick rod cell
 //! (clumps, two load-controlled walls, periodic x and y, list rebuilds during the run) run step
-//! by step on one thread, as one team run on 2 threads and as an observed run on 3 threads ends
-//! in the same state, and the observer sees every step.
+//! by step on one thread, as one team run on 1 thread (the fused passes) and on 2 threads, and as
+//! an observed run on 3 threads ends in the same state, and the observer sees every step. The
+//! cell is below the default `parallel_min_spheres`, which the tests lower to 0.
 use granalign::engine::integrate::RotationScheme;
 use granalign::engine::shape::ClumpTemplate;
 use granalign::engine::Simulation;
@@ -24,6 +25,7 @@ fn cell() -> Simulation {
     sim.walls[top].vx = 1.0;
     sim.walls[bottom].vx = -1.0;
     sim.setup().unwrap();
+    sim.parallel_min_spheres = 0;
     sim
 }
 
@@ -73,6 +75,12 @@ fn team_runs_are_bit_identical_to_single_steps() {
         assert!(sim.list.builds >= b0 + 3, "only {} rebuilds: the run does not test the team's rebuild hand-over", sim.list.builds - b0);
         fingerprint(&sim)
     });
+    let team1 = in_pool(1, || {
+        let mut sim = cell();
+        sim.run(STEPS).unwrap();
+        fingerprint(&sim)
+    });
+    assert!(reference == team1, "a 1-thread team run differs from the single steps");
     let team2 = in_pool(2, || {
         let mut sim = cell();
         sim.run(STEPS).unwrap();

@@ -67,6 +67,11 @@ pub struct Simulation {
     /// specialisation (see [`LawSpec::kernel_with`]; for tests and benchmarks). Not saved.
     #[serde(skip)]
     pub keep_damping_terms: bool,
+    /// Fewest spheres for which `run` uses more than one thread (default
+    /// [`crate::step::PARALLEL_MIN_SPHERES`]; tests set it lower to run small scenes on a team
+    /// of threads). Not saved.
+    #[serde(skip, default = "default_parallel_min_spheres")]
+    pub parallel_min_spheres: usize,
     /// Per-phase wall times of the steps run while set (see [`crate::step::StepProfile`]).
     #[serde(skip)]
     pub profile: Option<crate::step::StepProfile>,
@@ -74,6 +79,10 @@ pub struct Simulation {
     pub(crate) kernel: Option<Box<dyn ForceKernel>>,
     #[serde(skip)]
     pub(crate) ready: bool,
+}
+
+fn default_parallel_min_spheres() -> usize {
+    crate::step::PARALLEL_MIN_SPHERES
 }
 
 impl Simulation {
@@ -97,6 +106,7 @@ impl Simulation {
             time: 0.0,
             next_grain: 0,
             keep_damping_terms: false,
+            parallel_min_spheres: crate::step::PARALLEL_MIN_SPHERES,
             profile: None,
             kernel: None,
             ready: false,

@@ -187,14 +187,17 @@ impl Simulation {
         self.run_steps(n, Some(&mut after_step))
     }
 
-    /// With more than one rayon thread (`rayon::current_num_threads()`, e.g. `RAYON_NUM_THREADS`
-    /// or a pool's `install`) and at least [`TEAM_MIN_SPHERES`] spheres and [`TEAM_MIN_STEPS`]
-    /// steps, the steps run on a team of that many threads ([`crate::team`]); otherwise one
-    /// [`Simulation::step`] at a time. Both give the same state to the last bit.
+    /// With at least [`TEAM_MIN_SPHERES`] spheres and [`TEAM_MIN_STEPS`] steps, the steps run
+    /// as a team ([`crate::team`]): on `rayon::current_num_threads()` threads (e.g.
+    /// `RAYON_NUM_THREADS` or a pool's `install`) when the scene has at least
+    /// [`Simulation::parallel_min_spheres`] spheres, else on the calling thread alone, whose
+    /// team step still fuses the passes over memory (drift with placing and the rebuild test,
+    /// force sums with the kick). Otherwise one [`Simulation::step`] at a time. All give the
+    /// same state to the last bit.
     fn run_steps(&mut self, n: u64, mut after_step: Option<&mut dyn FnMut(&Simulation)>) -> Result<(), StepError> {
-        let threads = rayon::current_num_threads();
+        let threads = if self.spheres.len() >= self.parallel_min_spheres { rayon::current_num_threads().max(1) } else { 1 };
         let mut done = 0;
-        if threads >= 2 && n >= TEAM_MIN_STEPS && self.spheres.len() >= TEAM_MIN_SPHERES {
+        if n >= TEAM_MIN_STEPS && self.spheres.len() >= TEAM_MIN_SPHERES {
             let mut at_forces = false;
             while done < n {
                 if !self.ready || self.list.reference_positions().len() != self.spheres.len() {
@@ -440,9 +443,14 @@ impl Simulation {
     }
 }
 
-/// Below this many spheres, or steps in one call, `run` steps one at a time: starting a team's
-/// threads costs about 0.1 ms here.
+/// Below this many spheres, or steps in one call, `run` steps one at a time (a team run
+/// re-cuts its parts at every list rebuild, and starting threads costs about 0.1 ms here).
 pub const TEAM_MIN_SPHERES: usize = 512;
+/// The default of [`Simulation::parallel_min_spheres`]: below it a second thread costs more
+/// than it gains on this kind of machine (two vCPUs; `cargo bench --bench scaling` and the
+/// quick rod cell: 0.87 to 0.9 of the 1-thread rate at 1008 spheres, 0.77 to 1.0 at 1912, 1.05
+/// to 1.5 from 7242 up).
+pub const PARALLEL_MIN_SPHERES: usize = 4096;
 pub const TEAM_MIN_STEPS: u64 = 8;
 
 /// Each team thread's share: a contiguous range of spheres (no body split between two), with
