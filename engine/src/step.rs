@@ -453,20 +453,23 @@ pub const TEAM_MIN_SPHERES: usize = 512;
 pub const PARALLEL_MIN_SPHERES: usize = 4096;
 pub const TEAM_MIN_STEPS: u64 = 8;
 
-/// Each team thread's share: a contiguous range of spheres (no body split between two), with
-/// the bodies and free spheres in it, and the pairs whose first sphere is in it (pairs are
-/// stored by rows i). Keeping a thread's pairs, summed spheres and moved spheres the same
-/// keeps most of the data a thread reads in its own cache when the spheres are in spatial
-/// order. The ranges balance an estimated cost, the shares of a step measured at one thread on
-/// the quick rod cell (`granalign bench --phases`): the kernel 0.32 over the listed pairs, the
-/// gather 0.17 over the spheres, integrating and placing the bodies 0.51 over the bodies (a
-/// free sphere counts as a body).
+/// Each team thread's share, cut twice, as the two halves of a step are separated by barriers:
+/// for the kernel, a contiguous range of spheres with the pairs whose first sphere is in it
+/// (pairs are stored by rows i), balancing listed pairs (weight 0.94) and spheres (0.06, the
+/// sums' zeroing and row loop); for the drift and kick, a contiguous range of whole bodies and
+/// free spheres, balancing bodies (0.8 each, a free sphere counting as one) and clump spheres
+/// (0.2, placing). The weights are the shares measured at one thread on the paper scene
+/// (`granalign bench --phases --scene validation/cases/paper_rods_liggghts.toml`: kernel 62% of
+/// a step, drift and kick 38%, placing the spheres 19% of those). The two ranges of a thread
+/// overlap all but a few boundary spheres when the spheres are in spatial order, so most of
+/// what a thread reads stays in its own cache.
 ///
-/// The pairs of thread k whose sphere j belongs to a later thread are its ahead pairs
-/// (`ahead[ahead_at[k]..ahead_at[k + 1]]`, all in pair order, their spheres i in
+/// The pairs of thread k whose sphere j belongs to a later thread's kernel range are its ahead
+/// pairs (`ahead[ahead_at[k]..ahead_at[k + 1]]`, all in pair order, their spheres i in
 /// `ahead_first`); `incoming[incoming_at[u]..incoming_at[u + 1]]` are the indices into `ahead`
 /// of those whose j belongs to thread u.
 struct TeamParts {
+    /// Kernel cuts (sphere indices).
     spheres: Vec<usize>,
     bodies: Vec<usize>,
     free: Vec<usize>,
@@ -480,49 +483,49 @@ struct TeamParts {
     incoming_slot: Vec<u32>,
 }
 
+/// Cuts of `0..n` into `threads` contiguous ranges of about equal summed `cost`, each cut moved
+/// by `align` (to the start of the body it falls in, for the mover cuts).
+fn balanced_cuts(n: usize, threads: usize, cost: impl Fn(usize) -> f64, align: impl Fn(usize) -> usize) -> Vec<usize> {
+    let total: f64 = (0..n).map(&cost).sum();
+    let mut cuts = vec![0usize; threads + 1];
+    let (mut s, mut acc) = (0usize, 0.0);
+    for k in 1..threads {
+        let target = total * k as f64 / threads as f64;
+        while s < n && acc < target {
+            acc += cost(s);
+            s += 1;
+        }
+        cuts[k] = if s < n { align(s) } else { s }.max(cuts[k - 1]);
+    }
+    cuts[threads] = n;
+    cuts
+}
+
 impl TeamParts {
     fn new(sim: &Simulation, threads: usize) -> Self {
+        use crate::state::{Motion, NO_BODY};
         let ns = sim.spheres.len();
         let rows = sim.list.row_starts();
         let np = sim.list.len();
         let first = &sim.bodies.first;
+        let (body, motion) = (&sim.spheres.body, &sim.spheres.motion);
+        let per = |share: f64, count: usize| if count > 0 { share / count as f64 } else { 0.0 };
+        let (w_pair, w_sphere) = (per(0.94, np), per(0.06, ns));
+        let spheres = balanced_cuts(ns, threads, |s| w_sphere + w_pair * (rows[s + 1] - rows[s]) as f64, |s| s);
         let movers = sim.bodies.len() + sim.free.len();
-        let w_pair = if np > 0 { 0.32 / np as f64 } else { 0.0 };
-        let w_sphere = if ns > 0 { 0.17 / ns as f64 } else { 0.0 };
-        let w_mover = if movers > 0 { 0.51 / movers as f64 } else { 0.0 };
-        let cost = |s: usize| -> f64 {
-            let b = sim.spheres.body[s];
-            let mover = match sim.spheres.motion[s] {
-                crate::state::Motion::Free => true,
-                crate::state::Motion::Clump => first[b as usize] as usize == s,
-                crate::state::Motion::Prescribed => false,
-            };
-            w_sphere + w_pair * (rows[s + 1] - rows[s]) as f64 + if mover { w_mover } else { 0.0 }
+        let clump_spheres = motion.iter().filter(|m| **m == Motion::Clump).count();
+        let (w_mover, w_placed) = (per(0.8, movers), per(0.2, clump_spheres));
+        let mover_cost = |s: usize| match motion[s] {
+            Motion::Free => w_mover,
+            Motion::Clump => w_placed + if first[body[s] as usize] as usize == s { w_mover } else { 0.0 },
+            Motion::Prescribed => 0.0,
         };
-        let total: f64 = (0..ns).map(cost).sum();
-        let mut spheres = vec![0usize; threads + 1];
-        let mut s = 0usize;
-        let mut acc = 0.0;
-        for k in 1..threads {
-            let target = total * k as f64 / threads as f64;
-            while s < ns && acc < target {
-                acc += cost(s);
-                s += 1;
-            }
-            // Do not split a body: move the cut to the start of the body it falls in.
-            let mut cut = s;
-            if cut < ns {
-                let b = sim.spheres.body[cut];
-                if b != crate::state::NO_BODY {
-                    cut = first[b as usize] as usize;
-                }
-            }
-            spheres[k] = cut.max(spheres[k - 1]);
-        }
-        spheres[threads] = ns;
-        let bodies = spheres.iter().map(|&c| first.partition_point(|&f| (f as usize) < c)).collect();
+        // Do not split a body: move the cut to the start of the body it falls in.
+        let body_start = |s: usize| if body[s] != NO_BODY { first[body[s] as usize] as usize } else { s };
+        let mover_cuts = balanced_cuts(ns, threads, mover_cost, body_start);
+        let bodies = mover_cuts.iter().map(|&c| first.partition_point(|&f| (f as usize) < c)).collect();
         debug_assert!(sim.free.windows(2).all(|w| w[0] < w[1]), "free spheres out of order");
-        let free = spheres.iter().map(|&c| sim.free.partition_point(|&f| (f as usize) < c)).collect();
+        let free = mover_cuts.iter().map(|&c| sim.free.partition_point(|&f| (f as usize) < c)).collect();
         let pairs: Vec<usize> = spheres.iter().map(|&c| rows[c] as usize).collect();
         let j = &sim.list.j;
         let (mut ahead, mut ahead_first, mut ahead_at) = (Vec::new(), Vec::new(), vec![0]);
