@@ -290,6 +290,10 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
         }
     }
     println!("granalign speed-up 1 -> 2 threads: {:.2}", rep.speedup_2);
+    let min = granalign_engine::step::PARALLEL_MIN_SPHERES;
+    if let Some(r) = rep.runs.iter().find(|r| r.engine == "granalign" && r.spheres < min) {
+        println!("note: {} spheres is below parallel_min_spheres ({min}): granalign steps on one thread at '2 threads' too (only its list build uses the second)", r.spheres);
+    }
     if let Some(s) = rep.liggghts_speedup_2 {
         println!("LIGGGHTS speed-up 1 -> 2 ranks: {s:.2}");
     }
