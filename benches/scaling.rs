@@ -5,7 +5,8 @@
 //! the median over 5 repeats of sphere-steps/s per thread count, and the live heap bytes per
 //! sphere after set-up and the steps (counted by a global allocator wrapper: state, Verlet list
 //! with history, pair buffers, incident CSR).
-//! `SCALING_SIZES=1,2,4` picks the tiling factors k (k^3 copies).
+//! `SCALING_SIZES=1,2,4` picks the tiling factors k (k^3 copies); `SCALING_PHASES=1` adds, per
+//! size, where one more 1-thread repeat spends its time (`StepProfile`, ns per sphere-step).
 mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -71,5 +72,15 @@ fn main() {
             rate[ti] = median(reps);
         }
         println!("| {n} | {contacts:.2} | {steps} x 5 | {:.3e} | {:.3e} | {:.2} | {:.0} | {:.0} |", rate[0], rate[1], rate[1] / rate[0], live as f64 / n as f64, peak as f64 / n as f64);
+        if std::env::var_os("SCALING_PHASES").is_some() {
+            // Where the time of one more 1-thread repeat goes, in ns per sphere-step.
+            let mut s = common::copy(&sim);
+            s.profile = Some(Default::default());
+            common::pool(1).install(|| s.run(steps)).unwrap();
+            let p = s.profile.take().unwrap();
+            let per = 1e9 / (n as f64 * steps as f64);
+            let line: Vec<String> = p.phases().iter().filter(|(_, t)| *t * per >= 0.05).map(|(name, t)| format!("{name} {:.1}", t * per)).collect();
+            println!("|   phases, 1 thread, ns per sphere-step: {} ({} rebuilds) | | | | | | | |", line.join(", "), p.rebuilds);
+        }
     }
 }
