@@ -188,6 +188,19 @@ pub enum BoundaryKind {
 #[cfg(test)]
 mod tests {
     use super::*;
+    /// `ours` and `lib` give the same bits at the `special` values, at every step of 1e-4 from
+    /// `from` for `steps` steps and one ulp either side, and both NaN at NaN.
+    fn agrees_bitwise(name: &str, ours: fn(f64) -> f64, lib: fn(f64) -> f64, special: &[f64], from: f64, steps: u32) {
+        let grid = (0..=steps).flat_map(|k| {
+            let t = from + 1e-4 * k as f64;
+            [t, t.next_up(), t.next_down()]
+        });
+        for u in special.iter().copied().chain(grid) {
+            assert_eq!(ours(u).to_bits(), lib(u).to_bits(), "{name}({u})");
+        }
+        assert!(ours(f64::NAN).is_nan(), "{name}(NaN)");
+    }
+
     #[test]
     fn minimum_image_matches_general() {
         let d = Domain::new(DVec3::ZERO, DVec3::new(1.0, 2.0, 3.0), [true, true, false]);
@@ -198,32 +211,15 @@ mod tests {
             let w = p.image(v);
             assert!(w.x.abs() <= 0.5 && w.y.abs() <= 1.0 && w.z == v.z);
         }
-        for t in [0.0, -0.0, 0.3, -0.3, 0.49999999999999994, 0.5, -0.5, 1.4999999999999998, 1.5, -1.5, 2.4999999999999996, 2.5, -3.7, 1e300, f64::INFINITY] {
-            assert_eq!(round_image(t).to_bits(), t.round().to_bits(), "round_image({t})");
-        }
-        assert!(round_image(f64::NAN).is_nan());
-        for k in 0..=60000 {
-            let t = -3.0 + 1e-4 * k as f64;
-            for u in [t, t.next_up(), t.next_down()] {
-                assert_eq!(round_image(u).to_bits(), u.round().to_bits(), "round_image({u})");
-            }
-        }
+        let special = [0.0, -0.0, 0.3, -0.3, 0.49999999999999994, 0.5, -0.5, 1.4999999999999998, 1.5, -1.5, 2.4999999999999996, 2.5, -3.7, 1e300, f64::INFINITY];
+        agrees_bitwise("round_image", round_image, f64::round, &special, -3.0, 60000);
         assert!((d.wrap(DVec3::new(-0.25, 4.5, 7.0)) - DVec3::new(0.75, 0.5, 7.0)).length() < 1e-15);
     }
 
     #[test]
     fn floor_exact_is_floor() {
         let special = [0.0, -0.0, 0.3, -0.3, 1.0, -1.0, 0.99999999999999989, -0.99999999999999989, -1e-300, 1e-300, 2.5, -2.5, 4503599627370495.5, -4503599627370495.5, 4503599627370496.0, -4503599627370497.0, 1e300, -1e300, f64::INFINITY, f64::NEG_INFINITY, f64::MIN_POSITIVE, -f64::MIN_POSITIVE];
-        for t in special {
-            assert_eq!(floor_exact(t).to_bits(), t.floor().to_bits(), "floor_exact({t})");
-        }
-        assert!(floor_exact(f64::NAN).is_nan());
-        for k in 0..=200000 {
-            let t = -10.0 + 1e-4 * k as f64;
-            for u in [t, t.next_up(), t.next_down()] {
-                assert_eq!(floor_exact(u).to_bits(), u.floor().to_bits(), "floor_exact({u})");
-            }
-        }
+        agrees_bitwise("floor_exact", floor_exact, f64::floor, &special, -10.0, 200000);
     }
 
     #[test]

@@ -393,13 +393,15 @@ impl Scan<'_> {
             for &j in &found {
                 let ju = j as usize;
                 let d = xi - sp.x[ju];
+                let n = b.counts(d);
                 out.j.push(j);
-                out.shift.push(b.counts(d));
+                out.shift.push(n);
                 let mut h = DVec3::ZERO;
                 if let Some((old_j, old_xi)) = olds {
                     if let Ok(q) = old_j.binary_search(&j) {
                         let rsum = ri + sp.radius[ju];
-                        if b.image(d).length_squared() < rsum * rsum {
+                        // The counts just found give the minimum image (`Boundary::shifted`).
+                        if b.shifted(d, n).length_squared() < rsum * rsum {
                             h = old_xi[q];
                         }
                     }

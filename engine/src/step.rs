@@ -232,16 +232,17 @@ impl Simulation {
     /// force evaluation: the step in progress then stopped after its drift, and the next call
     /// (`at_forces`) resumes it at the forces.
     ///
-    /// Phases of a step, each thread on its own part of each item list, barrier after each:
-    /// 1. drift: half kick, drift and placing of its free spheres and bodies (thread 0: the
-    ///    walls and the prescribed spheres), each moved sphere tested against the rebuild limit;
-    /// 2. ahead: its pairs whose second sphere belongs to a later thread (results kept);
-    /// 3. kernel: its spheres from zero, the ahead pairs that reach them, then its rows of pairs
-    ///    (see [`contact::ForceKernel`] for why the sums do not depend on the split);
-    /// 4. kick: force sums and second half kick of its bodies, of its free spheres (thread 0: the
+    /// Phases of a step, each thread on its own parts (`TeamParts`), barrier after the first two:
+    /// 1. drift: copies of the stretch of its ahead pairs (for the later threads' sweeps), then
+    ///    half kick, drift and placing of its free spheres and bodies (thread 0: the walls and
+    ///    the prescribed spheres), each moved sphere tested against the rebuild limit;
+    /// 2. kernel: its kernel range of spheres from zero, the earlier threads' pairs that reach
+    ///    them (evaluated again from the copies), then its rows of pairs (see
+    ///    [`contact::ForceKernel`] for why the sums do not depend on the split);
+    /// 3. kick: force sums and second half kick of its bodies, of its free spheres (thread 0: the
     ///    walls' force sums and half kicks), then, with an observer, a barrier, the observer on
     ///    thread 0, and a barrier. Phase 1 of the next step needs no barrier before it: each
-    ///    thread's phase 1 reads only what its own phase 4 wrote.
+    ///    thread's phase 1 reads only what its own phases 2 and 3 wrote.
     fn team_steps<'b>(&mut self, n: u64, at_forces: bool, threads: usize, mut after_step: Option<&mut (dyn FnMut(&Simulation) + 'b)>) -> (u64, bool) {
         use crate::team::{Col, SpinBarrier};
         use std::sync::atomic::{AtomicBool, Ordering};
