@@ -103,3 +103,27 @@ fn list_matches_brute_force_when_triply_periodic() {
     check(Domain::new(DVec3::ZERO, DVec3::splat(0.011), [true; 3]), 1500, 4);
     check(Domain::new(DVec3::ZERO, DVec3::new(0.005, 0.011, 0.0068), [true; 3]), 600, 5);
 }
+
+#[test]
+fn a_sparse_open_scene_is_binned_coarsely_and_still_finds_its_pairs() {
+    // A dense clump of 300 spheres and three strays up to 1 km away along each axis: one cell
+    // per cutoff (~2.2 mm) over that span would be ~1e17 cells (the build used to ask for them
+    // and abort); the grid is coarsened to at most 4 cells per sphere and the list must still
+    // hold exactly the brute-force pairs.
+    let domain = Domain::new(DVec3::ZERO, DVec3::splat(0.006), [false; 3]);
+    let mut sp = spheres(300, &domain, 6);
+    for (k, far) in [DVec3::new(1000.0, 0.0, 0.0), DVec3::new(0.0, -800.0, 3.0), DVec3::new(5.0, 5.0, 900.0)].into_iter().enumerate() {
+        sp.push(far, DVec3::ZERO, DVec3::ZERO, 1e-3, 1e-6, 10_000 + k as u32, NO_BODY, Motion::Free);
+    }
+    // A partner touching the first stray, so that the far cells must be searched too.
+    sp.push(DVec3::new(1000.0015, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 1e-3, 1e-6, 20_000, NO_BODY, Motion::Free);
+    let skin = 2e-4;
+    let mut list = NeighborList::new(skin);
+    list.build(&sp, &domain).unwrap();
+    let mut got = Vec::new();
+    list.for_each_pair(|_, i, j| got.push((i as u32, j as u32)));
+    let want = brute_force(&sp, &domain, skin);
+    assert!(want.contains(&(300, 303)), "the strays' pair is not in the brute-force list");
+    assert!(want.len() > 100, "too few pairs ({}) to test anything", want.len());
+    assert_eq!(got, want);
+}

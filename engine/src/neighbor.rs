@@ -139,29 +139,44 @@ impl NeighborList {
     /// whose last (highest) sphere index is past i has every record tested without an early
     /// exit (the j > i test alone would mispredict half the time), the survivors sorted, and
     /// each given its image counts and carried stretch. Skipping the cells wholly below i took
-    /// 13% off a build of the peers scene (3948 -> 3417 instructions per sphere).
+    /// 13% off a build of the peers scene (3948 -> 3417 instructions per sphere); testing that
+    /// against one stored highest index per cell, summing a neighbour's flat index from offsets
+    /// stored per axis, and keeping each sphere's cell coordinates and wrapped position from the
+    /// binning (no integer divisions, one wrap less) took it to 2872.
     pub fn build(&mut self, sp: &Spheres, domain: &Domain) -> Result<(), NeighborError> {
         let n = sp.len();
-        if let Some(s) = sp.x.iter().position(|x| !x.is_finite()) {
+        // One pass for the finiteness test and the extent of the spheres (min and max are exact
+        // and order-free).
+        let (mut lo, mut hi, mut finite) = (DVec3::INFINITY, DVec3::NEG_INFINITY, true);
+        for x in &sp.x {
+            finite &= x.is_finite();
+            lo = lo.min(*x);
+            hi = hi.max(*x);
+        }
+        if !finite {
+            let s = sp.x.iter().position(|x| !x.is_finite()).expect("a non-finite position");
             return Err(NeighborError::NonFinite { sphere: s });
         }
         let rmax = sp.radius.iter().cloned().fold(0.0, f64::max);
         let cutoff = (2.0 * rmax + self.skin).max(f64::MIN_POSITIVE);
-        let grid = Grid::new(sp, domain, cutoff)?;
+        let grid = Grid::new(sp.len(), (lo, hi), domain, cutoff)?;
         // Counting sort of spheres into cells (stable: ascending sphere index within a cell).
-        let cell: Vec<u32> = sp.x.par_iter().with_min_len(4096).map(|&x| grid.cell_of(domain, x) as u32).collect();
+        let coords: Vec<[u32; 3]> = sp.x.par_iter().with_min_len(4096).map(|&x| grid.coords_of(domain.wrap(x))).collect();
         let mut cstart = vec![0u32; grid.cells() + 1];
-        for &c in &cell {
-            cstart[c as usize + 1] += 1;
+        for c in &coords {
+            cstart[grid.flat(c) + 1] += 1;
         }
         for c in 0..grid.cells() {
             cstart[c + 1] += cstart[c];
         }
         let mut fill = cstart.clone();
         let mut members = vec![0u32; n];
-        for (s, &c) in cell.iter().enumerate() {
-            let f = &mut fill[c as usize];
+        // Where each sphere's record is in `bins` (its wrapped position for the row pass).
+        let mut slot = vec![0u32; n];
+        for (s, c) in coords.iter().enumerate() {
+            let f = &mut fill[grid.flat(c)];
             members[*f as usize] = s as u32;
+            slot[s] = *f;
             *f += 1;
         }
         let bins: Vec<Binned> = members
@@ -173,7 +188,8 @@ impl NeighborList {
             })
             .collect();
         let old = (!self.xi.is_empty() && self.start.len() == n + 1).then_some(OldRows { start: &self.start, j: &self.j, xi: &self.xi });
-        let scan = Scan { sp, domain, grid: &grid, cell: &cell, cstart: &cstart, bins: &bins, skin: self.skin, old };
+        let last: Vec<u32> = (0..grid.cells()).map(|c| if cstart[c + 1] > cstart[c] { members[cstart[c + 1] as usize - 1] } else { 0 }).collect();
+        let scan = Scan { sp, domain, grid: &grid, coords: &coords, slot: &slot, cstart: &cstart, last: &last, bins: &bins, skin: self.skin, old };
         let chunks: Vec<Rows> = match domain.boundary() {
             BoundaryKind::Open(b) => scan.all(b),
             BoundaryKind::PeriodicXY(b) => scan.all(b),
@@ -214,9 +230,10 @@ struct Grid {
     csize: DVec3,
     nc: [usize; 3],
     /// Distinct neighbour coordinates (itself included) of each coordinate along each axis, with
-    /// the periodic wrap and no duplicates on short axes, and for each the image the wrap implies:
-    /// -1 if the neighbour is reached across the low face (its spheres' image is x - L), +1
-    /// across the high face, 0 otherwise.
+    /// the periodic wrap and no duplicates on short axes, each as its part of the flat cell index
+    /// (coordinate times the axis's stride, so a neighbour cell is the sum of three), and for
+    /// each the image the wrap implies: -1 if the neighbour is reached across the low face (its
+    /// spheres' image is x - L), +1 across the high face, 0 otherwise.
     near: [Vec<([(u32, i8); 3], u8)>; 3],
     /// Whether the wrap shifts of `near` are the minimum image: not on a periodic axis of fewer
     /// than 3 cells, where one neighbour cell is reached both across a face and not.
@@ -224,7 +241,8 @@ struct Grid {
 }
 
 impl Grid {
-    fn new(sp: &Spheres, domain: &Domain, cutoff: f64) -> Result<Self, NeighborError> {
+    /// The grid for `n` spheres whose positions span `extent` (lowest and highest coordinates).
+    fn new(n: usize, extent: (DVec3, DVec3), domain: &Domain, cutoff: f64) -> Result<Self, NeighborError> {
         let l = domain.length();
         let mut lo = domain.lo;
         let mut hi = domain.hi;
@@ -233,13 +251,12 @@ impl Grid {
                 if l[k] < 2.0 * cutoff {
                     return Err(NeighborError::BoxTooSmall { axis: k, length: l[k], needed: 2.0 * cutoff });
                 }
+            } else if n == 0 {
+                lo[k] = 0.0;
+                hi[k] = 0.0;
             } else {
-                lo[k] = sp.x.iter().map(|x| x[k]).fold(f64::INFINITY, f64::min);
-                hi[k] = sp.x.iter().map(|x| x[k]).fold(f64::NEG_INFINITY, f64::max);
-                if sp.is_empty() {
-                    lo[k] = 0.0;
-                    hi[k] = 0.0;
-                }
+                lo[k] = extent.0[k];
+                hi[k] = extent.1[k];
             }
         }
         let span = hi - lo;
@@ -247,7 +264,17 @@ impl Grid {
         for k in 0..3 {
             nc[k] = ((span[k] / cutoff).floor() as usize).clamp(1, 1 << 20);
         }
+        // A sparse scene (spheres flung far apart in an open box) would ask for more cells than
+        // memory holds: coarsen the finest axes until there are at most 4 cells per sphere.
+        // Larger cells find the same pairs (every cell stays at least one cutoff wide), only
+        // with more candidates each.
+        let limit = (4 * n).max(64);
+        while nc[0] * nc[1] * nc[2] > limit {
+            let k = (0..3).max_by_key(|&k| nc[k]).expect("three axes");
+            nc[k] = nc[k].div_ceil(2);
+        }
         let csize = DVec3::new(span.x / nc[0] as f64, span.y / nc[1] as f64, span.z / nc[2] as f64);
+        let stride = [1, nc[0] as u32, (nc[0] * nc[1]) as u32];
         let near = std::array::from_fn(|k| {
             (0..nc[k])
                 .map(|c| {
@@ -262,8 +289,9 @@ impl Grid {
                         } else {
                             (t, 0)
                         };
-                        if !out[..m].iter().any(|&(u, _)| u == t as u32) {
-                            out[m] = (t as u32, shift);
+                        let t = t as u32 * stride[k];
+                        if !out[..m].iter().any(|&(u, _)| u == t) {
+                            out[m] = (t, shift);
                             m += 1;
                         }
                     }
@@ -277,20 +305,18 @@ impl Grid {
     fn cells(&self) -> usize {
         self.nc[0] * self.nc[1] * self.nc[2]
     }
-    fn flat(&self, c: [usize; 3]) -> usize {
-        (c[2] * self.nc[1] + c[1]) * self.nc[0] + c[0]
+    fn flat(&self, c: &[u32; 3]) -> usize {
+        (c[2] as usize * self.nc[1] + c[1] as usize) * self.nc[0] + c[0] as usize
     }
-    fn coords(&self, f: usize) -> [usize; 3] {
-        [f % self.nc[0], (f / self.nc[0]) % self.nc[1], f / (self.nc[0] * self.nc[1])]
-    }
-    fn cell_of(&self, domain: &Domain, x: DVec3) -> usize {
-        let y = domain.wrap(x);
-        let mut c = [0usize; 3];
+    /// The cell coordinates of a wrapped position (clamped to the grid). For t >= 0 the cast
+    /// truncates, which is the floor; t < 0 (and NaN) go to cell 0.
+    fn coords_of(&self, y: DVec3) -> [u32; 3] {
+        let mut c = [0u32; 3];
         for k in 0..3 {
-            let t = if self.csize[k] > 0.0 { ((y[k] - self.lo[k]) / self.csize[k]).floor() } else { 0.0 };
-            c[k] = (t.max(0.0) as usize).min(self.nc[k] - 1);
+            let t = if self.csize[k] > 0.0 { (y[k] - self.lo[k]) / self.csize[k] } else { 0.0 };
+            c[k] = (t.max(0.0) as usize).min(self.nc[k] - 1) as u32;
         }
-        self.flat(c)
+        c
     }
 }
 
@@ -328,8 +354,12 @@ struct Scan<'a> {
     sp: &'a Spheres,
     domain: &'a Domain,
     grid: &'a Grid,
-    cell: &'a [u32],
+    /// Cell coordinates of each sphere, and where its record is in `bins`.
+    coords: &'a [[u32; 3]],
+    slot: &'a [u32],
     cstart: &'a [u32],
+    /// Highest sphere index in each cell (0 for an empty one).
+    last: &'a [u32],
     bins: &'a [Binned],
     skin: f64,
     old: Option<OldRows<'a>>,
@@ -357,23 +387,24 @@ impl Scan<'_> {
             found.clear();
             let (xi, ri, gi) = (sp.x[i], sp.radius[i], sp.grain[i]);
             let pi = sp.motion[i] == Motion::Prescribed;
-            let xw = self.domain.wrap(xi);
-            let c = g.coords(self.cell[i] as usize);
-            let ((nx, mx), (ny, my), (nz, mz)) = (g.near[0][c[0]], g.near[1][c[1]], g.near[2][c[2]]);
-            for &(cz, sz) in &nz[..mz as usize] {
-                for &(cy, sy) in &ny[..my as usize] {
-                    for &(cx, sx) in &nx[..mx as usize] {
-                        let cf = g.flat([cx as usize, cy as usize, cz as usize]);
+            let xw = self.bins[self.slot[i] as usize].x;
+            let c = self.coords[i];
+            let ((nx, mx), (ny, my), (nz, mz)) = (g.near[0][c[0] as usize], g.near[1][c[1] as usize], g.near[2][c[2] as usize]);
+            for &(oz, sz) in &nz[..mz as usize] {
+                for &(oy, sy) in &ny[..my as usize] {
+                    for &(ox, sx) in &nx[..mx as usize] {
+                        let cf = (oz + oy + ox) as usize;
+                        // A cell holds its spheres in ascending index: if its last is not past
+                        // i, none is (whole cells below i's in storage order are common; an
+                        // empty cell's "last" is 0).
+                        if self.last[cf] as usize <= i {
+                            continue;
+                        }
                         // Wrapped x_i moved by minus the neighbour cell's wrap: x_i_s - x_j
                         // (wrapped) is the minimum image to within rounding (a few ulps of the
                         // box length).
                         let xs = xw - l * DVec3::new(sx as f64, sy as f64, sz as f64);
                         let cell = &self.bins[self.cstart[cf] as usize..self.cstart[cf + 1] as usize];
-                        // A cell holds its spheres in ascending index: if its last is not past
-                        // i, none is (whole cells below i's in storage order are common).
-                        if cell.last().map_or(true, |q| q.sphere as usize <= i) {
-                            continue;
-                        }
                         for q in cell {
                             let rc = ri + q.r + self.skin;
                             let maybe = (xs - q.x).length_squared() < rc * rc * slack;
