@@ -533,7 +533,14 @@ impl TeamParts {
         for k in 0..threads {
             let hi = spheres[k + 1] as u32;
             for i in spheres[k]..spheres[k + 1] {
-                for p in rows[i] as usize..rows[i + 1] as usize {
+                let row = rows[i] as usize..rows[i + 1] as usize;
+                // A row is sorted by j: only a row whose last j is past the range has ahead pairs
+                // (most rows have none; scanning every pair was 130 us a rebuild on the paper
+                // scene).
+                if row.is_empty() || j[row.end - 1] < hi {
+                    continue;
+                }
+                for p in row {
                     if j[p] >= hi {
                         ahead.push(p as u32);
                         ahead_first.push(i as u32);
@@ -670,15 +677,20 @@ fn wrap_into_box(sim: &mut Simulation) {
         let s = s as usize;
         sim.spheres.x[s] = d.wrap(sim.spheres.x[s]);
     }
-    let mut moved = false;
-    for k in 0..sim.bodies.len() {
-        let y = d.wrap(sim.bodies.x[k]);
-        if y != sim.bodies.x[k] {
-            sim.bodies.x[k] = y;
-            moved = true;
+    // Only the bodies that wrapped are placed again (a few per rebuild in a shear cell; placing
+    // the others would rewrite their spheres with the same bits, as nothing moved them since
+    // the drift placed them).
+    let bc = integrate::BodyCols::new(&mut sim.bodies, sim.spheres.len());
+    let sc = integrate::SphereCols::new(&mut sim.spheres);
+    for k in 0..bc.len() {
+        // SAFETY: one thread; body k and its spheres are in range (checked by BodyCols).
+        unsafe {
+            let x = bc.x.get(k);
+            let y = d.wrap(x);
+            if y != x {
+                bc.x.set(k, y);
+                integrate::place_body(bc, sc, k, &[], 0.0);
+            }
         }
-    }
-    if moved {
-        integrate::place_body_spheres(&mut sim.bodies, &mut sim.spheres);
     }
 }
