@@ -7,6 +7,9 @@
 //! with history, pair buffers, incident CSR).
 //! `SCALING_SIZES=1,2,4` picks the tiling factors k (k^3 copies); `SCALING_PHASES=1` adds, per
 //! size, where one more 1-thread repeat spends its time (`StepProfile`, ns per sphere-step).
+//! `SCALING_ORDER=tiles|lattice|morton|random` stores the bodies copy after copy (default), by
+//! cells of one rod length (z slowest), in Morton order of those cells, or shuffled: how much
+//! the storage order costs once the state leaves the caches.
 mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -40,13 +43,17 @@ fn main() {
         return; // cargo bench -- --list
     }
     let sizes: Vec<usize> = std::env::var("SCALING_SIZES").ok().map(|s| s.split(',').map(|x| x.trim().parse().unwrap()).collect()).unwrap_or(vec![1, 2, 4, 7, 10]);
+    let order = common::Order::from_env();
     let base = common::rods_small();
     let tpl = common::template(0.6);
+    if order != common::Order::Tiles {
+        println!("bodies stored in {order:?} order");
+    }
     println!("| spheres | contacts/sphere | steps | 1 thread (sphere-steps/s) | 2 threads | speed-up | live bytes/sphere | peak bytes/sphere |");
     println!("|---|---|---|---|---|---|---|---|");
     for k in sizes {
         let before = LIVE.load(Ordering::Relaxed);
-        let mut sim = common::tiled(&base, &tpl, k);
+        let mut sim = common::tiled_in_order(&base, &tpl, k, order);
         let n = sim.spheres.len();
         PEAK.store(LIVE.load(Ordering::Relaxed), Ordering::Relaxed);
         sim.setup().unwrap();

@@ -98,24 +98,73 @@ pub fn peers() -> Simulation {
     })
 }
 
+/// Storage order of the bodies of [`tiled_in_order`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Order {
+    /// Copy after copy (each copy's bodies in the base packing's order).
+    Tiles,
+    /// By cells of one rod length, z slowest, then y, then x (as `shear.grain_order = "lattice"`
+    /// with coarser layers).
+    Lattice,
+    /// By the Morton (Z-order) code of those cells.
+    Morton,
+    /// Shuffled (seeded): what a long run's mixing tends towards.
+    Random,
+}
+
+impl Order {
+    pub fn from_env() -> Self {
+        match std::env::var("SCALING_ORDER").as_deref() {
+            Ok("lattice") => Order::Lattice,
+            Ok("morton") => Order::Morton,
+            Ok("random") => Order::Random,
+            Ok("tiles") | Err(_) => Order::Tiles,
+            Ok(other) => panic!("SCALING_ORDER={other}: expected tiles, lattice, morton or random"),
+        }
+    }
+}
+
 /// `k x k x k` periodic copies of a triply periodic clump packing `base` (all bodies of the
-/// shape `tpl`): the same local structure, and so the same contacts per sphere, at any size.
-pub fn tiled(base: &Simulation, tpl: &ClumpTemplate, k: usize) -> Simulation {
+/// shape `tpl`): the same local structure, and so the same contacts per sphere, at any size;
+/// the bodies stored in `order`.
+pub fn tiled_in_order(base: &Simulation, tpl: &ClumpTemplate, k: usize, order: Order) -> Simulation {
     let l = base.domain.length();
     let dom = Domain::new(base.domain.lo, base.domain.lo + l * k as f64, [true; 3]);
     let mut sim = Simulation::new(dom, base.law, base.rotation, base.list.skin);
     let shape = body_shape(tpl);
     let b = &base.bodies;
+    let mut items = Vec::with_capacity(k * k * k * b.len());
     for a in 0..k {
         for bb in 0..k {
             for c in 0..k {
                 let shift = DVec3::new(a as f64, bb as f64, c as f64) * l;
                 for n in 0..b.len() {
-                    let w = granalign::engine::state::spin_from_momentum(b.q[n], b.inertia[n], b.l[n]);
-                    sim.add_clump(&shape, base.domain.wrap(b.x[n]) + shift, b.v[n], w, b.q[n]);
+                    items.push((base.domain.wrap(b.x[n]) + shift, n));
                 }
             }
         }
+    }
+    let cell = tpl.extents().0.max(1e-12);
+    let coords = |x: DVec3| [0, 1, 2].map(|d| ((x[d] - dom.lo[d]) / cell) as u64);
+    match order {
+        Order::Tiles => {}
+        Order::Lattice => items.sort_by_key(|(x, _)| {
+            let c = coords(*x);
+            (c[2] << 42) | (c[1] << 21) | c[0]
+        }),
+        Order::Morton => items.sort_by_key(|(x, _)| {
+            let c = coords(*x);
+            (0..21).fold(0u64, |m, bit| m | (0..3).fold(0u64, |m, d| m | (((c[d] >> bit) & 1) << (3 * bit + d))))
+        }),
+        Order::Random => {
+            use rand::seq::SliceRandom;
+            use rand::SeedableRng;
+            items.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(1));
+        }
+    }
+    for (x, n) in items {
+        let w = granalign::engine::state::spin_from_momentum(b.q[n], b.inertia[n], b.l[n]);
+        sim.add_clump(&shape, x, b.v[n], w, b.q[n]);
     }
     sim.dt = base.dt;
     sim
