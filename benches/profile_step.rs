@@ -3,8 +3,16 @@
 //!   cargo bench --no-run && RAYON_NUM_THREADS=1 valgrind --tool=callgrind \
 //!     --collect-atstart=no --toggle-collect='*Simulation*run*' target/release/deps/profile_step-HASH
 //!
-//! runs `PROFILE_STEPS` (default 200) whole steps of the cached `PROFILE_SCENE` (peers, rods or
-//! spheres; default peers) after the set-up. Instructions per sphere-step = Ir / (spheres x steps).
+//! runs `PROFILE_STEPS` (default 200) whole steps of the cached `PROFILE_SCENE` (peers, rods,
+//! spheres, or tiled: k^3 copies of the scaling bench's packing, k = `PROFILE_TILES`, default 7;
+//! default peers) after the set-up. Instructions per sphere-step = Ir / (spheres x steps).
+//! The kernel's cache misses past the caches (BENCHMARKS.md, the limit):
+//!
+//!   RAYON_NUM_THREADS=1 PROFILE_SCENE=tiled PROFILE_STEPS=16 valgrind --tool=callgrind \
+//!     --cache-sim=yes --D1=49152,12,64 --LL=2097152,16,64 --toggle-collect='*ForceKernel*sweep*' \
+//!     target/release/deps/profile_step-HASH
+//!
+//! (17 force evaluations: the set-up's and 16 steps'.)
 //! With `PROFILE_BUILDS=n` it runs n neighbour-list builds of the set-up state instead (the
 //! build's cost per sphere: Ir(n) - Ir(0), over spheres x n).
 mod common;
@@ -18,6 +26,12 @@ fn main() {
     let mut sim = match scene.as_str() {
         "rods" => common::rods(),
         "spheres" => common::spheres(),
+        // `PROFILE_TILES` (default 7) ^3 copies of the scaling bench's 144-rod packing, in tile
+        // order: 345,744 spheres, past the caches.
+        "tiled" => {
+            let k = std::env::var("PROFILE_TILES").ok().and_then(|s| s.parse().ok()).unwrap_or(7);
+            common::tiled_in_order(&common::rods_small(), &common::template(0.6), k, common::Order::Tiles)
+        }
         _ => common::peers(),
     };
     sim.setup().unwrap();
