@@ -5,7 +5,8 @@
 //!
 //! runs `PROFILE_STEPS` (default 200) whole steps of the cached `PROFILE_SCENE` (peers, rods,
 //! spheres, or tiled: k^3 copies of the scaling bench's packing, k = `PROFILE_TILES`, default 7;
-//! default peers) after the set-up. Instructions per sphere-step = Ir / (spheres x steps).
+//! default peers) after the set-up, with `PROFILE_ROTATION=liggghts` in fix multisphere's
+//! rotation step instead of NO_SQUISH. Instructions per sphere-step = Ir / (spheres x steps).
 //! The kernel's cache misses past the caches (BENCHMARKS.md, the limit):
 //!
 //!   RAYON_NUM_THREADS=1 PROFILE_SCENE=tiled PROFILE_STEPS=16 valgrind --tool=callgrind \
@@ -34,6 +35,10 @@ fn main() {
         }
         _ => common::peers(),
     };
+    // `PROFILE_ROTATION=liggghts`: fix multisphere's rotation step instead of NO_SQUISH.
+    if std::env::var("PROFILE_ROTATION").as_deref() == Ok("liggghts") {
+        sim.rotation = granalign::engine::integrate::RotationScheme::Liggghts;
+    }
     sim.setup().unwrap();
     // `PROFILE_BUILDS=n`: n list builds of the set-up state instead of steps (the build alone).
     if let Some(builds) = std::env::var("PROFILE_BUILDS").ok().and_then(|s| s.parse::<u32>().ok()) {
