@@ -62,8 +62,9 @@ enum Law {
 /// The quick rod cell with LIGGGHTS's law (validation case (f)), which both engines run.
 const LIG_SCENE: &str = "validation/cases/quick_rods_liggghts.toml";
 /// LIGGGHTS's time steps for the LIGGGHTS-law points: its usual one (the case's, 1e-5 s:
-/// 10% of the Rayleigh time of a d = 1.5 mm sphere of Y = 5 MPa, inside LIGGGHTS's usual
-/// 10-20%) and half of it, the reference's.
+/// 10.6% of the Rayleigh time pi r sqrt(rho/G)/(0.1631 nu + 0.8766) = 9.45e-5 s of a d = 1.5 mm
+/// sphere of Y = 5 MPa, nu = 0.45, the fraction 0.1 of the example in LIGGGHTS's
+/// `fix check/timestep/gran` documentation) and half of it, the reference's.
 const LIG_DTS: [f64; 2] = [1e-5, 5e-6];
 
 #[derive(Clone, Debug)]
