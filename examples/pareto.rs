@@ -356,6 +356,14 @@ fn point(axis: &'static str, label: String, c: &Config, r: &RunResult, w: f64, a
     }
 }
 
+/// The CSV row of a reference run `r` (steps per contact `spc`) with its means `aref`, `muref`.
+fn reference_row(axis: &str, label: &str, spc: f64, r: &RunResult, aref: &[(f64, f64); 6], muref: (f64, f64)) -> String {
+    format!(
+        "{axis},{label},{spc},{:e},0.2,8,250,{REF_WINDOW},{:.2},{:.2},0,0,0,0,0,{},{},{},{},{},{},{},{},false,false\n",
+        r.dt, r.wall_s, r.cpu_s, aref[0].0, aref[1].0, aref[2].0, aref[3].0, aref[4].0, aref[5].0, muref.0, muref.1
+    )
+}
+
 /// Points not dominated in (wall time, error).
 fn front(pts: &[(f64, f64)]) -> Vec<bool> {
     pts.iter().map(|p| !pts.iter().any(|q| q.0 <= p.0 && q.1 <= p.1 && (q.0 < p.0 || q.1 < p.1))).collect()
@@ -429,14 +437,8 @@ fn main() {
 
 
     let mut csv = String::from("axis,label,steps_per_contact,dt,skin_mm,cell_d,grains,window_strain,wall_s,cpu_s,err_A,err_A_se,A_noise,err_mu,err_mu_se,A11,A22,A33,A12,A13,A23,mu_eff,mu_eff_se,front_A,front_mu\n");
-    csv += &format!(
-        "reference,seed 2 t_c/46 window {REF_WINDOW},46,{:e},0.2,8,250,{REF_WINDOW},{:.2},{:.2},0,0,0,0,0,{},{},{},{},{},{},{},{},false,false\n",
-        rref.dt, rref.wall_s, rref.cpu_s, aref[0].0, aref[1].0, aref[2].0, aref[3].0, aref[4].0, aref[5].0, muref.0, muref.1
-    );
-    csv += &format!(
-        "lig-reference,LIGGGHTS law seed 2 dt {:e} window {REF_WINDOW},{},{:e},0.2,8,250,{REF_WINDOW},{:.2},{:.2},0,0,0,0,0,{},{},{},{},{},{},{},{},false,false\n",
-        lig_rref.dt, lig_rref.t_c / lig_rref.dt, lig_rref.dt, lig_rref.wall_s, lig_rref.cpu_s, lig_aref[0].0, lig_aref[1].0, lig_aref[2].0, lig_aref[3].0, lig_aref[4].0, lig_aref[5].0, lig_muref.0, lig_muref.1
-    );
+    csv += &reference_row("reference", &format!("seed 2 t_c/46 window {REF_WINDOW}"), 46.0, &rref, &aref, muref);
+    csv += &reference_row("lig-reference", &format!("LIGGGHTS law seed 2 dt {:e} window {REF_WINDOW}", lig_rref.dt), lig_rref.t_c / lig_rref.dt, &lig_rref, &lig_aref, lig_muref);
     for p in &points {
         csv += &format!(
             "{},{},{},{:e},{},{},{},{},{:.2},{:.2},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{}\n",

@@ -142,7 +142,8 @@ impl NeighborList {
     /// 13% off a build of the peers scene (3948 -> 3417 instructions per sphere); testing that
     /// against one stored highest index per cell, summing a neighbour's flat index from offsets
     /// stored per axis, and keeping each sphere's cell coordinates and wrapped position from the
-    /// binning (no integer divisions, one wrap less) took it to 2872.
+    /// binning (no integer divisions, one wrap less) took it to 2872, and 2882 with the
+    /// finiteness test and the extent in one pass (which reads x once instead of three times).
     pub fn build(&mut self, sp: &Spheres, domain: &Domain) -> Result<(), NeighborError> {
         let n = sp.len();
         // One pass for the finiteness test and the extent of the spheres (min and max are exact
@@ -159,7 +160,7 @@ impl NeighborList {
         }
         let rmax = sp.radius.iter().cloned().fold(0.0, f64::max);
         let cutoff = (2.0 * rmax + self.skin).max(f64::MIN_POSITIVE);
-        let grid = Grid::new(sp.len(), (lo, hi), domain, cutoff)?;
+        let grid = Grid::new(n, (lo, hi), domain, cutoff)?;
         // Counting sort of spheres into cells (stable: ascending sphere index within a cell).
         let coords: Vec<[u32; 3]> = sp.x.par_iter().with_min_len(4096).map(|&x| grid.coords_of(domain.wrap(x))).collect();
         let mut cstart = vec![0u32; grid.cells() + 1];
@@ -404,8 +405,7 @@ impl Scan<'_> {
                         // (wrapped) is the minimum image to within rounding (a few ulps of the
                         // box length).
                         let xs = xw - l * DVec3::new(sx as f64, sy as f64, sz as f64);
-                        let cell = &self.bins[self.cstart[cf] as usize..self.cstart[cf + 1] as usize];
-                        for q in cell {
+                        for q in &self.bins[self.cstart[cf] as usize..self.cstart[cf + 1] as usize] {
                             let rc = ri + q.r + self.skin;
                             let maybe = (xs - q.x).length_squared() < rc * rc * slack;
                             // `&`, not `&&`: one well-predicted branch (a few % are taken).
