@@ -11,14 +11,14 @@ use granalign::scenarios::shear;
 
 const STEPS: u64 = 400;
 
-fn cell() -> Simulation {
+fn cell_with(rotation: RotationScheme) -> Simulation {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let scene = Scene::from_file(&root.join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
     let mut spec = scene.shear.clone().unwrap();
     spec.grains = 120;
     let law = scene.law().unwrap();
     let tpl = ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, scene.material.density).unwrap();
-    let (mut sim, _) = shear::prepare(&spec, law, RotationScheme::NoSquish, scene.neighbor.skin, &tpl, 1e-5, |_| {}).unwrap();
+    let (mut sim, _) = shear::prepare(&spec, law, rotation, scene.neighbor.skin, &tpl, 1e-5, |_| {}).unwrap();
     let (bottom, top) = shear::add_walls(&mut sim, &spec, scene.material.density);
     sim.set_law(law);
     // Shear fast so that the list is rebuilt several times within the run.
@@ -27,6 +27,10 @@ fn cell() -> Simulation {
     sim.setup().unwrap();
     sim.parallel_min_spheres = 0;
     sim
+}
+
+fn cell() -> Simulation {
+    cell_with(RotationScheme::NoSquish)
 }
 
 /// Every evolving number of the state, as bits.
@@ -64,6 +68,17 @@ fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
 
 #[test]
 fn team_runs_are_bit_identical_to_single_steps() {
+    team_runs_match_single_steps(cell);
+}
+
+/// The team integrates bodies two at a time in two f64 lanes (engine/src/lanes.rs), the single
+/// steps one at a time: LIGGGHTS's rotation step has its own lane version.
+#[test]
+fn team_runs_with_liggghts_rotation_are_bit_identical_to_single_steps() {
+    team_runs_match_single_steps(|| cell_with(RotationScheme::Liggghts));
+}
+
+fn team_runs_match_single_steps(cell: impl Fn() -> Simulation + Sync) {
     let start = cell();
     assert!(start.spheres.len() >= granalign::engine::step::TEAM_MIN_SPHERES, "the cell is too small to run on a team");
     let reference = in_pool(1, || {

@@ -19,6 +19,7 @@
 //!   Richardson iteration for dq/dt = 1/2 (0, w) (x) q with the spin re-derived at the half step.
 //!   Not symplectic: its energy drifts slowly. Kept to reproduce LIGGGHTS number by number; the
 //!   contact forces then see the mid-rotation spin w_h, as LIGGGHTS's do.
+use crate::lanes::{Q2, V2, F2};
 use crate::state::{spin_from_momentum, Bodies, Spheres};
 use crate::team::Col;
 use glam::{DQuat, DVec3};
@@ -249,6 +250,64 @@ pub fn no_squish(q: DQuat, inertia: DVec3, l: DVec3, h: f64) -> DQuat {
     q.normalize()
 }
 
+/// [`sin_cos_small`] in two lanes: the polynomials when both lanes are small, else each lane
+/// on its own.
+#[inline(always)]
+fn sin_cos_small2(x: F2) -> (F2, F2) {
+    const SMALL: f64 = 1.0 / 4096.0;
+    if x.all_abs_lt(SMALL) {
+        let x2 = x * x;
+        let c = |v: f64| F2::splat(v);
+        let s = x + x * x2 * (c(-1.0 / 6.0) + x2 * (c(1.0 / 120.0) - x2 / c(5040.0)));
+        let co = c(1.0) + x2 * (c(-0.5) + x2 * (c(1.0 / 24.0) - x2 / c(720.0)));
+        (s, co)
+    } else {
+        let (sa, ca) = sin_cos_small(x.a());
+        let (sb, cb) = sin_cos_small(x.b());
+        (F2::new(sa, sb), F2::new(ca, cb))
+    }
+}
+
+/// [`principal_rotation`] in two lanes (each lane that function's result to the last bit).
+#[inline(always)]
+fn principal_rotation2<const K: usize>(q: Q2, lb: V2, inertia: V2, h: f64) -> (Q2, V2) {
+    let k = K;
+    let theta = lb.get(k) / inertia.get(k) * F2::splat(h);
+    let (sh, ch) = sin_cos_small2(F2::splat(0.5) * theta);
+    let two = F2::splat(2.0);
+    let s = two * sh * ch;
+    let c = F2::splat(1.0) - two * sh * sh;
+    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    let mut out = lb;
+    out.set(a, c * lb.get(a) + s * lb.get(b));
+    out.set(b, -s * lb.get(a) + c * lb.get(b));
+    let (qv, qw) = (V2 { x: q.x, y: q.y, z: q.z }, q.w);
+    let mut v = qv.scale(ch);
+    v.set(k, v.get(k) + qw * sh);
+    v.set(a, v.get(a) + qv.get(b) * sh);
+    v.set(b, v.get(b) - qv.get(a) * sh);
+    let w = qw * ch - qv.get(k) * sh;
+    (Q2 { x: v.x, y: v.y, z: v.z, w }, out)
+}
+
+/// [`no_squish`] for two bodies side by side, one per lane.
+#[inline(always)]
+fn no_squish2(q: Q2, inertia: V2, l: V2, h: f64) -> Q2 {
+    let lb = q.conjugate().rotate(l);
+    let (q, lb) = principal_rotation2::<2>(q, lb, inertia, 0.5 * h);
+    let (q, lb) = principal_rotation2::<1>(q, lb, inertia, 0.5 * h);
+    let (q, lb) = principal_rotation2::<0>(q, lb, inertia, h);
+    let (q, lb) = principal_rotation2::<1>(q, lb, inertia, 0.5 * h);
+    let (q, _) = principal_rotation2::<2>(q, lb, inertia, 0.5 * h);
+    q.normalize()
+}
+
+/// [`spin_from_momentum`] in two lanes.
+#[inline(always)]
+fn spin2(q: Q2, inertia: V2, l: V2) -> V2 {
+    q.rotate(q.conjugate().rotate(l).div(inertia))
+}
+
 #[inline]
 fn omega_times(w: DVec3, q: DQuat) -> DQuat {
     DQuat::from_xyzw(w.x, w.y, w.z, 0.0) * q
@@ -304,6 +363,124 @@ pub unsafe fn body_first_half(b: BodyCols, k: usize, dt: f64, gravity: DVec3, sc
     }
 }
 
+/// [`liggghts_richardson`] for two bodies side by side, one per lane (each lane that function's
+/// result to the last bit).
+#[inline(always)]
+fn liggghts_richardson2(q: Q2, inertia: V2, l: V2, dt: f64) -> (Q2, V2) {
+    let spin = |q: Q2| spin2(q, inertia, l);
+    let add_scaled = |q: Q2, s: f64, d: Q2| {
+        let s = F2::splat(s);
+        Q2 { x: q.x + s * d.x, y: q.y + s * d.y, z: q.z + s * d.z, w: q.w + s * d.w }
+    };
+    let w0 = spin(q);
+    let q_full = add_scaled(q, 0.5 * dt, Q2::pure(w0).mul(q)).normalize();
+    let q_h = add_scaled(q, 0.25 * dt, Q2::pure(w0).mul(q)).normalize();
+    let w_h = spin(q_h);
+    let q_h = add_scaled(q_h, 0.25 * dt, Q2::pure(w_h).mul(q_h)).normalize();
+    let two = F2::splat(2.0);
+    let q_new = Q2 { x: two * q_h.x - q_full.x, y: two * q_h.y - q_full.y, z: two * q_h.z - q_full.z, w: two * q_h.w - q_full.w }.normalize();
+    (q_new, w_h)
+}
+
+/// [`body_first_half`] of bodies k and k + 1 side by side in two lanes ([`crate::lanes`]), each
+/// lane that function's result to the last bit. A rotation step is a chain of dependent
+/// operations (NO_SQUISH: five sub-rotations in a row, then a normalisation and the spin;
+/// LIGGGHTS's Richardson step: four normalisations and two spins in a row), so one body at a time
+/// waits on latency; two chains in one instruction stream take about as long as one (the paper
+/// scene's drift, LIGGGHTS's rotation step: 330 -> 180 ms per 1000 steps at one thread).
+/// # Safety
+/// `k + 1 < b.len()`; both bodies are written by this caller alone.
+#[inline]
+unsafe fn body_pair_first_half(b: BodyCols, k: usize, dt: f64, gravity: DVec3, scheme: RotationScheme) {
+    let j = k + 1;
+    let pair = |c: Col<DVec3>| V2::new(c.get(k), c.get(j));
+    let (m, inertia) = (F2::new(b.mass.get(k), b.mass.get(j)), pair(b.inertia));
+    let (f, t) = (pair(b.f), pair(b.t));
+    // v += (dt/2)(F/m + g); x += dt v; L += (dt/2) T, in glam's order.
+    let half = F2::splat(0.5 * dt);
+    let v = pair(b.v) + (f.div_scalar(m) + V2::splat(gravity)).scale(half);
+    let x = pair(b.x) + v.scale(F2::splat(dt));
+    let l = pair(b.l) + t.scale(half);
+    let q0 = Q2::new(b.q.get(k), b.q.get(j));
+    let (q, w) = match scheme {
+        RotationScheme::NoSquish => {
+            let q = no_squish2(q0, inertia, l, dt);
+            (q, spin2(q, inertia, l))
+        }
+        RotationScheme::Liggghts => liggghts_richardson2(q0, inertia, l, dt),
+    };
+    for (i, lane) in [(k, 0), (j, 1)] {
+        let pick = |v: V2| if lane == 0 { v.a() } else { v.b() };
+        b.v.set(i, pick(v));
+        b.x.set(i, pick(x));
+        b.l.set(i, pick(l));
+        b.w.set(i, pick(w));
+        b.q.set(i, if lane == 0 { q.a() } else { q.b() });
+    }
+}
+
+/// [`body_second_half`] of bodies k and k + 1 in two lanes (each lane that function's result to
+/// the last bit; the spin is a chain of two rotations and a division).
+/// # Safety
+/// As [`body_pair_first_half`].
+#[inline]
+unsafe fn body_pair_second_half(b: BodyCols, k: usize, dt: f64, gravity: DVec3) {
+    let j = k + 1;
+    let pair = |c: Col<DVec3>| V2::new(c.get(k), c.get(j));
+    let half = F2::splat(0.5 * dt);
+    let m = F2::new(b.mass.get(k), b.mass.get(j));
+    let v = pair(b.v) + (pair(b.f).div_scalar(m) + V2::splat(gravity)).scale(half);
+    let l = pair(b.l) + pair(b.t).scale(half);
+    let w = spin2(Q2::new(b.q.get(k), b.q.get(j)), pair(b.inertia), l);
+    for (i, lane) in [(k, 0), (j, 1)] {
+        let pick = |v: V2| if lane == 0 { v.a() } else { v.b() };
+        b.v.set(i, pick(v));
+        b.l.set(i, pick(l));
+        b.w.set(i, pick(w));
+    }
+}
+
+/// Force sums and second half kicks of bodies `r`, two at a time (see
+/// [`body_pair_second_half`]).
+/// # Safety
+/// `r` within `b`; these bodies are written by this caller alone; nobody writes their spheres'
+/// x, f, t.
+pub unsafe fn kick_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>, dt: f64, gravity: DVec3) {
+    let mut k = r.start;
+    while k + 2 <= r.end {
+        sum_body_force(b, sp, k);
+        sum_body_force(b, sp, k + 1);
+        body_pair_second_half(b, k, dt, gravity);
+        k += 2;
+    }
+    if k < r.end {
+        sum_body_force(b, sp, k);
+        body_second_half(b, k, dt, gravity);
+    }
+}
+
+/// First half kick, drift and rotation of bodies `r` (two at a time, see
+/// [`body_pair_first_half`]) and the placing of their spheres (see [`place_body`]); returns
+/// whether a sphere moved more than sqrt(`lim2`) from its place in `x_ref`.
+/// # Safety
+/// `r` within `b`; these bodies and their spheres are written by this caller alone.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn drift_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>, dt: f64, gravity: DVec3, scheme: RotationScheme, x_ref: &[DVec3], lim2: f64) -> bool {
+    let mut moved = false;
+    let mut k = r.start;
+    while k + 2 <= r.end {
+        body_pair_first_half(b, k, dt, gravity, scheme);
+        moved |= place_body(b, sp, k, x_ref, lim2);
+        moved |= place_body(b, sp, k + 1, x_ref, lim2);
+        k += 2;
+    }
+    if k < r.end {
+        body_first_half(b, k, dt, gravity, scheme);
+        moved |= place_body(b, sp, k, x_ref, lim2);
+    }
+    moved
+}
+
 /// First half kick, drift and rotation of every body. Each body on its own, so the result does
 /// not depend on the thread count.
 pub fn bodies_first_half(b: &mut Bodies, dt: f64, gravity: DVec3, scheme: RotationScheme) {
@@ -315,20 +492,48 @@ pub fn bodies_first_half(b: &mut Bodies, dt: f64, gravity: DVec3, scheme: Rotati
 /// Place the spheres of body k: x = x_b + R d, v = v_b + w x (R d), spin w. Returns whether
 /// one of them moved more than sqrt(`lim2`) from its place in `x_ref` (pass an empty `x_ref`
 /// to skip the test).
+///
+/// Two spheres at a time in two f64 lanes ([`crate::lanes`]), each lane the scalar
+/// [`rigid_motion`] to the last bit, an odd last sphere on its own: a third of the instructions of
+/// a rod step went to placing its spheres one at a time.
 /// # Safety
-/// `k < b.len()`; body k's spheres are written by this caller alone.
+/// `k < b.len()`; body k's spheres are written by this caller alone; `x_ref` is empty or
+/// covers them.
 #[inline]
 pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3], lim2: f64) -> bool {
+    use crate::lanes::Rotor;
     let (q, xb, vb, wb) = (b.q.get(k), b.x.get(k), b.v.get(k), b.w.get(k));
+    let spheres = b.spheres(k);
+    let test = !x_ref.is_empty();
+    debug_assert!(!test || x_ref.len() >= spheres.end, "x_ref does not cover body {k}");
     let mut moved = false;
-    for s in b.spheres(k) {
+    let rot = Rotor::new(q);
+    let (xb2, vb2, wb2, lim) = (V2::splat(xb), V2::splat(vb), V2::splat(wb), F2::splat(lim2));
+    let mut s = spheres.start;
+    while s + 2 <= spheres.end {
+        let r = rot.turn(V2::new(b.offset(k, s), b.offset(k, s + 1)));
+        let x = xb2 + r;
+        let v = vb2 + wb2.cross(r);
+        sp.x.set(s, x.a());
+        sp.x.set(s + 1, x.b());
+        sp.v.set(s, v.a());
+        sp.v.set(s + 1, v.b());
+        sp.w.set(s, wb);
+        sp.w.set(s + 1, wb);
+        if test {
+            let e = x - V2::new(x_ref[s], x_ref[s + 1]);
+            moved |= e.dot(e).any_gt(lim);
+        }
+        s += 2;
+    }
+    if s < spheres.end {
         let (r, v) = rigid_motion(q, vb, wb, b.offset(k, s));
         let x = xb + r;
         sp.x.set(s, x);
         sp.v.set(s, v);
         sp.w.set(s, wb);
-        if let Some(x0) = x_ref.get(s) {
-            moved |= (x - *x0).length_squared() > lim2;
+        if test {
+            moved |= (x - x_ref[s]).length_squared() > lim2;
         }
     }
     moved
@@ -413,7 +618,42 @@ pub fn clump_sphere_velocity(b: &Bodies, k: usize, s: usize) -> (DVec3, DVec3) {
 
 #[cfg(test)]
 mod tests {
-    use super::sin_cos_small;
+    use super::*;
+
+    fn uniform(st: &mut u64) -> f64 {
+        *st = st.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*st >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn two_lane_rotation_steps_are_the_one_body_steps_to_the_bit() {
+        // Random unit quaternions, rod-like inertia and momenta from tiny to large, so that the
+        // half angles of NO_SQUISH fall below and above the polynomial limit, in one lane or both.
+        let mut st: u64 = 3;
+        let bits = |q: DQuat| q.to_array().map(f64::to_bits);
+        let mut mixed = 0;
+        for _ in 0..20_000 {
+            let mut draw = || {
+                let q = DQuat::from_xyzw(uniform(&mut st) - 0.5, uniform(&mut st) - 0.5, uniform(&mut st) - 0.5, uniform(&mut st) - 0.5).normalize();
+                let inertia = DVec3::new(1.0 + uniform(&mut st), 3.0 + uniform(&mut st), 3.0 + uniform(&mut st)) * 1e-9;
+                let l = DVec3::new(uniform(&mut st) - 0.5, uniform(&mut st) - 0.5, uniform(&mut st) - 0.5) * 1e-9 * 10f64.powf(6.0 * uniform(&mut st) - 3.0);
+                (q, inertia, l)
+            };
+            let ((qa, ia, la), (qb, ib, lb)) = (draw(), draw());
+            let h = 1e-3;
+            let (q2, i2, l2) = (Q2::new(qa, qb), V2::new(ia, ib), V2::new(la, lb));
+            let n = no_squish2(q2, i2, l2, h);
+            assert_eq!((bits(n.a()), bits(n.b())), (bits(no_squish(qa, ia, la, h)), bits(no_squish(qb, ib, lb, h))));
+            let (r, w) = liggghts_richardson2(q2, i2, l2, h);
+            let ((ra, wa), (rb, wb)) = (liggghts_richardson(qa, ia, la, h), liggghts_richardson(qb, ib, lb, h));
+            assert_eq!((bits(r.a()), bits(r.b()), w.a(), w.b()), (bits(ra), bits(rb), wa, wb));
+            let s = spin2(q2, i2, l2);
+            assert_eq!((s.a(), s.b()), (spin_from_momentum(qa, ia, la), spin_from_momentum(qb, ib, lb)));
+            let small = |q: DQuat, i: DVec3, l: DVec3| ((q.inverse() * l) / i * h * 0.25).abs().max_element() < 1.0 / 4096.0;
+            mixed += (small(qa, ia, la) != small(qb, ib, lb)) as u32;
+        }
+        assert!(mixed > 1000, "only {mixed} draws put one lane past the polynomial limit");
+    }
 
     #[test]
     fn small_angle_sin_cos_is_the_library_value() {

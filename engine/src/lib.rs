@@ -10,6 +10,7 @@
 pub mod contact;
 pub mod domain;
 pub mod integrate;
+pub mod lanes;
 pub mod neighbor;
 pub mod observe;
 pub mod shape;

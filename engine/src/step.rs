@@ -288,12 +288,7 @@ impl Simulation {
                     m |= (sc.x.get(s) - x_ref[s]).length_squared() > lim2;
                 }
             }
-            for b in parts.bodies(k) {
-                unsafe {
-                    integrate::body_first_half(bc, b, dt, g, scheme);
-                    m |= integrate::place_body(bc, sc, b, x_ref, lim2);
-                }
-            }
+            m |= unsafe { integrate::drift_bodies(bc, sc, parts.bodies(k), dt, g, scheme, x_ref, lim2) };
             m
         };
         let kin = || unsafe { contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: sc.mass.all() } };
@@ -326,12 +321,7 @@ impl Simulation {
             }
         };
         let kick = |k: usize| {
-            for b in parts.bodies(k) {
-                unsafe {
-                    integrate::sum_body_force(bc, sc, b);
-                    integrate::body_second_half(bc, b, dt, g);
-                }
-            }
+            unsafe { integrate::kick_bodies(bc, sc, parts.bodies(k), dt, g) };
             for &s in &free[parts.free(k)] {
                 unsafe { integrate::half_kick_sphere(sc, s as usize, dt, g) };
             }
