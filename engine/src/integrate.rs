@@ -19,7 +19,7 @@
 //!   Richardson iteration for dq/dt = 1/2 (0, w) (x) q with the spin re-derived at the half step.
 //!   Not symplectic: its energy drifts slowly. Kept to reproduce LIGGGHTS number by number; the
 //!   contact forces then see the mid-rotation spin w_h, as LIGGGHTS's do.
-use crate::lanes::{Q2, V2, F2};
+use crate::lanes::{Lanes, Q, V, V2, F2, F4};
 use crate::state::{spin_from_momentum, Bodies, Spheres};
 use crate::team::Col;
 use glam::{DQuat, DVec3};
@@ -250,62 +250,64 @@ pub fn no_squish(q: DQuat, inertia: DVec3, l: DVec3, h: f64) -> DQuat {
     q.normalize()
 }
 
-/// [`sin_cos_small`] in two lanes: the polynomials when both lanes are small, else each lane
-/// on its own.
+/// [`sin_cos_small`] in lanes: the polynomials when every lane is small, else each lane on
+/// its own.
 #[inline(always)]
-fn sin_cos_small2(x: F2) -> (F2, F2) {
+fn sin_cos_small_lanes<L: Lanes>(x: L) -> (L, L) {
     const SMALL: f64 = 1.0 / 4096.0;
     if x.all_abs_lt(SMALL) {
         let x2 = x * x;
-        let c = |v: f64| F2::splat(v);
+        let c = |v: f64| L::splat(v);
         let s = x + x * x2 * (c(-1.0 / 6.0) + x2 * (c(1.0 / 120.0) - x2 / c(5040.0)));
         let co = c(1.0) + x2 * (c(-0.5) + x2 * (c(1.0 / 24.0) - x2 / c(720.0)));
         (s, co)
     } else {
-        let (sa, ca) = sin_cos_small(x.a());
-        let (sb, cb) = sin_cos_small(x.b());
-        (F2::new(sa, sb), F2::new(ca, cb))
+        let mut sc = [(0.0, 0.0); 4];
+        for (i, v) in sc.iter_mut().enumerate().take(L::N) {
+            *v = sin_cos_small(x.lane(i));
+        }
+        (L::from_fn(|i| sc[i].0), L::from_fn(|i| sc[i].1))
     }
 }
 
-/// [`principal_rotation`] in two lanes (each lane that function's result to the last bit).
+/// [`principal_rotation`] in lanes (each lane that function's result to the last bit).
 #[inline(always)]
-fn principal_rotation2<const K: usize>(q: Q2, lb: V2, inertia: V2, h: f64) -> (Q2, V2) {
+fn principal_rotation_lanes<L: Lanes, const K: usize>(q: Q<L>, lb: V<L>, inertia: V<L>, h: f64) -> (Q<L>, V<L>) {
     let k = K;
-    let theta = lb.get(k) / inertia.get(k) * F2::splat(h);
-    let (sh, ch) = sin_cos_small2(F2::splat(0.5) * theta);
-    let two = F2::splat(2.0);
+    let theta = lb.get(k) / inertia.get(k) * L::splat(h);
+    let (sh, ch) = sin_cos_small_lanes(L::splat(0.5) * theta);
+    let two = L::splat(2.0);
     let s = two * sh * ch;
-    let c = F2::splat(1.0) - two * sh * sh;
+    let c = L::splat(1.0) - two * sh * sh;
     let (a, b) = ((k + 1) % 3, (k + 2) % 3);
     let mut out = lb;
     out.set(a, c * lb.get(a) + s * lb.get(b));
     out.set(b, -s * lb.get(a) + c * lb.get(b));
-    let (qv, qw) = (V2 { x: q.x, y: q.y, z: q.z }, q.w);
+    let (qv, qw) = (V { x: q.x, y: q.y, z: q.z }, q.w);
     let mut v = qv.scale(ch);
     v.set(k, v.get(k) + qw * sh);
     v.set(a, v.get(a) + qv.get(b) * sh);
     v.set(b, v.get(b) - qv.get(a) * sh);
     let w = qw * ch - qv.get(k) * sh;
-    (Q2 { x: v.x, y: v.y, z: v.z, w }, out)
+    (Q { x: v.x, y: v.y, z: v.z, w }, out)
 }
 
-/// [`no_squish`] for two bodies side by side, one per lane.
+/// [`no_squish`] for several bodies side by side, one per lane.
 #[inline(always)]
-fn no_squish2(q: Q2, inertia: V2, l: V2, h: f64) -> Q2 {
+fn no_squish_lanes<L: Lanes>(q: Q<L>, inertia: V<L>, l: V<L>, h: f64) -> Q<L> {
     let lb = q.conjugate().rotate(l);
-    let (q, lb) = principal_rotation2::<2>(q, lb, inertia, 0.5 * h);
-    let (q, lb) = principal_rotation2::<1>(q, lb, inertia, 0.5 * h);
-    let (q, lb) = principal_rotation2::<0>(q, lb, inertia, h);
-    let (q, lb) = principal_rotation2::<1>(q, lb, inertia, 0.5 * h);
-    let (q, _) = principal_rotation2::<2>(q, lb, inertia, 0.5 * h);
+    let (q, lb) = principal_rotation_lanes::<L, 2>(q, lb, inertia, 0.5 * h);
+    let (q, lb) = principal_rotation_lanes::<L, 1>(q, lb, inertia, 0.5 * h);
+    let (q, lb) = principal_rotation_lanes::<L, 0>(q, lb, inertia, h);
+    let (q, lb) = principal_rotation_lanes::<L, 1>(q, lb, inertia, 0.5 * h);
+    let (q, _) = principal_rotation_lanes::<L, 2>(q, lb, inertia, 0.5 * h);
     q.normalize()
 }
 
-/// [`spin_from_momentum`] in two lanes.
+/// [`spin_from_momentum`] in lanes.
 #[inline(always)]
-fn spin2(q: Q2, inertia: V2, l: V2) -> V2 {
-    q.rotate(q.conjugate().rotate(l).div(inertia))
+fn spin_lanes<L: Lanes>(q: Q<L>, inertia: V<L>, l: V<L>) -> V<L> {
+    q.rotate(q.conjugate().rotate(l).div_by(inertia))
 }
 
 #[inline]
@@ -363,94 +365,98 @@ pub unsafe fn body_first_half(b: BodyCols, k: usize, dt: f64, gravity: DVec3, sc
     }
 }
 
-/// [`liggghts_richardson`] for two bodies side by side, one per lane (each lane that function's
-/// result to the last bit).
+/// [`liggghts_richardson`] for several bodies side by side, one per lane (each lane that
+/// function's result to the last bit).
 #[inline(always)]
-fn liggghts_richardson2(q: Q2, inertia: V2, l: V2, dt: f64) -> (Q2, V2) {
-    let spin = |q: Q2| spin2(q, inertia, l);
-    let add_scaled = |q: Q2, s: f64, d: Q2| {
-        let s = F2::splat(s);
-        Q2 { x: q.x + s * d.x, y: q.y + s * d.y, z: q.z + s * d.z, w: q.w + s * d.w }
+fn liggghts_richardson_lanes<L: Lanes>(q: Q<L>, inertia: V<L>, l: V<L>, dt: f64) -> (Q<L>, V<L>) {
+    let spin = |q: Q<L>| spin_lanes(q, inertia, l);
+    let add_scaled = |q: Q<L>, s: f64, d: Q<L>| {
+        let s = L::splat(s);
+        Q { x: q.x + s * d.x, y: q.y + s * d.y, z: q.z + s * d.z, w: q.w + s * d.w }
     };
     let w0 = spin(q);
-    let q_full = add_scaled(q, 0.5 * dt, Q2::pure(w0).mul(q)).normalize();
-    let q_h = add_scaled(q, 0.25 * dt, Q2::pure(w0).mul(q)).normalize();
+    let q_full = add_scaled(q, 0.5 * dt, Q::pure(w0).product(q)).normalize();
+    let q_h = add_scaled(q, 0.25 * dt, Q::pure(w0).product(q)).normalize();
     let w_h = spin(q_h);
-    let q_h = add_scaled(q_h, 0.25 * dt, Q2::pure(w_h).mul(q_h)).normalize();
-    let two = F2::splat(2.0);
-    let q_new = Q2 { x: two * q_h.x - q_full.x, y: two * q_h.y - q_full.y, z: two * q_h.z - q_full.z, w: two * q_h.w - q_full.w }.normalize();
+    let q_h = add_scaled(q_h, 0.25 * dt, Q::pure(w_h).product(q_h)).normalize();
+    let two = L::splat(2.0);
+    let q_new = Q { x: two * q_h.x - q_full.x, y: two * q_h.y - q_full.y, z: two * q_h.z - q_full.z, w: two * q_h.w - q_full.w }.normalize();
     (q_new, w_h)
 }
 
-/// [`body_first_half`] of bodies k and k + 1 side by side in two lanes ([`crate::lanes`]), each
+/// [`body_first_half`] of bodies `k..k + L::N` side by side in lanes ([`crate::lanes`]), each
 /// lane that function's result to the last bit. A rotation step is a chain of dependent
 /// operations (NO_SQUISH: five sub-rotations in a row, then a normalisation and the spin;
 /// LIGGGHTS's Richardson step: four normalisations and two spins in a row), so one body at a time
-/// waits on latency; two chains in one instruction stream take about as long as one (the paper
-/// scene's drift, LIGGGHTS's rotation step: 330 -> 180 ms per 1000 steps at one thread).
+/// waits on latency; several chains in one instruction stream take about as long as one (the
+/// paper scene's drift, LIGGGHTS's rotation step: 330 -> 180 ms per 1000 steps at one thread
+/// with two lanes).
 /// # Safety
-/// `k + 1 < b.len()`; both bodies are written by this caller alone.
+/// `k + L::N <= b.len()`; these bodies are written by this caller alone.
 #[inline]
-unsafe fn body_pair_first_half(b: BodyCols, k: usize, dt: f64, gravity: DVec3, scheme: RotationScheme) {
-    let j = k + 1;
-    let pair = |c: Col<DVec3>| V2::new(c.get(k), c.get(j));
-    let (m, inertia) = (F2::new(b.mass.get(k), b.mass.get(j)), pair(b.inertia));
-    let (f, t) = (pair(b.f), pair(b.t));
+unsafe fn bodies_first_half_lanes<L: Lanes>(b: BodyCols, k: usize, dt: f64, gravity: DVec3, scheme: RotationScheme) {
+    let lanes = |c: Col<DVec3>| V::<L>::from_fn(|i| c.get(k + i));
+    let (m, inertia) = (L::from_fn(|i| b.mass.get(k + i)), lanes(b.inertia));
+    let (f, t) = (lanes(b.f), lanes(b.t));
     // v += (dt/2)(F/m + g); x += dt v; L += (dt/2) T, in glam's order.
-    let half = F2::splat(0.5 * dt);
-    let v = pair(b.v) + (f.div_scalar(m) + V2::splat(gravity)).scale(half);
-    let x = pair(b.x) + v.scale(F2::splat(dt));
-    let l = pair(b.l) + t.scale(half);
-    let q0 = Q2::new(b.q.get(k), b.q.get(j));
+    let half = L::splat(0.5 * dt);
+    let v = lanes(b.v) + (f.div_scalar(m) + V::splat(gravity)).scale(half);
+    let x = lanes(b.x) + v.scale(L::splat(dt));
+    let l = lanes(b.l) + t.scale(half);
+    let q0 = Q::<L>::from_fn(|i| b.q.get(k + i));
     let (q, w) = match scheme {
         RotationScheme::NoSquish => {
-            let q = no_squish2(q0, inertia, l, dt);
-            (q, spin2(q, inertia, l))
+            let q = no_squish_lanes(q0, inertia, l, dt);
+            (q, spin_lanes(q, inertia, l))
         }
-        RotationScheme::Liggghts => liggghts_richardson2(q0, inertia, l, dt),
+        RotationScheme::Liggghts => liggghts_richardson_lanes(q0, inertia, l, dt),
     };
-    for (i, lane) in [(k, 0), (j, 1)] {
-        let pick = |v: V2| if lane == 0 { v.a() } else { v.b() };
-        b.v.set(i, pick(v));
-        b.x.set(i, pick(x));
-        b.l.set(i, pick(l));
-        b.w.set(i, pick(w));
-        b.q.set(i, if lane == 0 { q.a() } else { q.b() });
+    for i in 0..L::N {
+        b.v.set(k + i, v.lane(i));
+        b.x.set(k + i, x.lane(i));
+        b.l.set(k + i, l.lane(i));
+        b.w.set(k + i, w.lane(i));
+        b.q.set(k + i, q.lane(i));
     }
 }
 
-/// [`body_second_half`] of bodies k and k + 1 in two lanes (each lane that function's result to
+/// [`body_second_half`] of bodies `k..k + L::N` in lanes (each lane that function's result to
 /// the last bit; the spin is a chain of two rotations and a division).
 /// # Safety
-/// As [`body_pair_first_half`].
+/// As [`bodies_first_half_lanes`].
 #[inline]
-unsafe fn body_pair_second_half(b: BodyCols, k: usize, dt: f64, gravity: DVec3) {
-    let j = k + 1;
-    let pair = |c: Col<DVec3>| V2::new(c.get(k), c.get(j));
-    let half = F2::splat(0.5 * dt);
-    let m = F2::new(b.mass.get(k), b.mass.get(j));
-    let v = pair(b.v) + (pair(b.f).div_scalar(m) + V2::splat(gravity)).scale(half);
-    let l = pair(b.l) + pair(b.t).scale(half);
-    let w = spin2(Q2::new(b.q.get(k), b.q.get(j)), pair(b.inertia), l);
-    for (i, lane) in [(k, 0), (j, 1)] {
-        let pick = |v: V2| if lane == 0 { v.a() } else { v.b() };
-        b.v.set(i, pick(v));
-        b.l.set(i, pick(l));
-        b.w.set(i, pick(w));
+unsafe fn bodies_second_half_lanes<L: Lanes>(b: BodyCols, k: usize, dt: f64, gravity: DVec3) {
+    let lanes = |c: Col<DVec3>| V::<L>::from_fn(|i| c.get(k + i));
+    let half = L::splat(0.5 * dt);
+    let m = L::from_fn(|i| b.mass.get(k + i));
+    let v = lanes(b.v) + (lanes(b.f).div_scalar(m) + V::splat(gravity)).scale(half);
+    let l = lanes(b.l) + lanes(b.t).scale(half);
+    let w = spin_lanes(Q::<L>::from_fn(|i| b.q.get(k + i)), lanes(b.inertia), l);
+    for i in 0..L::N {
+        b.v.set(k + i, v.lane(i));
+        b.l.set(k + i, l.lane(i));
+        b.w.set(k + i, w.lane(i));
     }
 }
 
 /// Force sums and second half kicks of bodies `r`, two at a time (see
-/// [`body_pair_second_half`]).
+/// [`bodies_second_half_lanes`]).
 /// # Safety
 /// `r` within `b`; these bodies are written by this caller alone; nobody writes their spheres'
 /// x, f, t.
 pub unsafe fn kick_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>, dt: f64, gravity: DVec3) {
     let mut k = r.start;
+    while k + 4 <= r.end {
+        for i in k..k + 4 {
+            sum_body_force(b, sp, i);
+        }
+        bodies_second_half_lanes::<F4>(b, k, dt, gravity);
+        k += 4;
+    }
     while k + 2 <= r.end {
         sum_body_force(b, sp, k);
         sum_body_force(b, sp, k + 1);
-        body_pair_second_half(b, k, dt, gravity);
+        bodies_second_half_lanes::<F2>(b, k, dt, gravity);
         k += 2;
     }
     if k < r.end {
@@ -460,7 +466,7 @@ pub unsafe fn kick_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>
 }
 
 /// First half kick, drift and rotation of bodies `r` (two at a time, see
-/// [`body_pair_first_half`]) and the placing of their spheres (see [`place_body`]); returns
+/// [`bodies_first_half_lanes`]) and the placing of their spheres (see [`place_body`]); returns
 /// whether a sphere moved more than sqrt(`lim2`) from its place in `x_ref`.
 /// # Safety
 /// `r` within `b`; these bodies and their spheres are written by this caller alone.
@@ -468,8 +474,15 @@ pub unsafe fn kick_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>
 pub unsafe fn drift_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>, dt: f64, gravity: DVec3, scheme: RotationScheme, x_ref: &[DVec3], lim2: f64) -> bool {
     let mut moved = false;
     let mut k = r.start;
+    while k + 4 <= r.end {
+        bodies_first_half_lanes::<F4>(b, k, dt, gravity, scheme);
+        for i in k..k + 4 {
+            moved |= place_body(b, sp, i, x_ref, lim2);
+        }
+        k += 4;
+    }
     while k + 2 <= r.end {
-        body_pair_first_half(b, k, dt, gravity, scheme);
+        bodies_first_half_lanes::<F2>(b, k, dt, gravity, scheme);
         moved |= place_body(b, sp, k, x_ref, lim2);
         moved |= place_body(b, sp, k + 1, x_ref, lim2);
         k += 2;
@@ -619,6 +632,7 @@ pub fn clump_sphere_velocity(b: &Bodies, k: usize, s: usize) -> (DVec3, DVec3) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lanes::Q2;
 
     fn uniform(st: &mut u64) -> f64 {
         *st = st.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -642,13 +656,23 @@ mod tests {
             let ((qa, ia, la), (qb, ib, lb)) = (draw(), draw());
             let h = 1e-3;
             let (q2, i2, l2) = (Q2::new(qa, qb), V2::new(ia, ib), V2::new(la, lb));
-            let n = no_squish2(q2, i2, l2, h);
+            let n = no_squish_lanes(q2, i2, l2, h);
             assert_eq!((bits(n.a()), bits(n.b())), (bits(no_squish(qa, ia, la, h)), bits(no_squish(qb, ib, lb, h))));
-            let (r, w) = liggghts_richardson2(q2, i2, l2, h);
+            let (r, w) = liggghts_richardson_lanes(q2, i2, l2, h);
             let ((ra, wa), (rb, wb)) = (liggghts_richardson(qa, ia, la, h), liggghts_richardson(qb, ib, lb, h));
             assert_eq!((bits(r.a()), bits(r.b()), w.a(), w.b()), (bits(ra), bits(rb), wa, wb));
-            let s = spin2(q2, i2, l2);
+            let s = spin_lanes(q2, i2, l2);
             assert_eq!((s.a(), s.b()), (spin_from_momentum(qa, ia, la), spin_from_momentum(qb, ib, lb)));
+            // Four lanes (two interleaved pairs): lanes 0 and 3 a, 1 and 2 b.
+            let pick = |i: usize| if i == 0 || i == 3 { 0 } else { 1 };
+            let (qs, is, ls) = ([qa, qb], [ia, ib], [la, lb]);
+            let (q4, i4, l4) = (Q::<F4>::from_fn(|i| qs[pick(i)]), V::<F4>::from_fn(|i| is[pick(i)]), V::<F4>::from_fn(|i| ls[pick(i)]));
+            let n4 = no_squish_lanes(q4, i4, l4, h);
+            let (r4, w4) = liggghts_richardson_lanes(q4, i4, l4, h);
+            for i in 0..4 {
+                let (nn, rr, ww) = if pick(i) == 0 { (n.a(), r.a(), w.a()) } else { (n.b(), r.b(), w.b()) };
+                assert_eq!((bits(n4.lane(i)), bits(r4.lane(i)), w4.lane(i)), (bits(nn), bits(rr), ww), "lane {i} of four");
+            }
             let small = |q: DQuat, i: DVec3, l: DVec3| ((q.inverse() * l) / i * h * 0.25).abs().max_element() < 1.0 / 4096.0;
             mixed += (small(qa, ia, la) != small(qb, ib, lb)) as u32;
         }
