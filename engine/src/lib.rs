@@ -4,7 +4,7 @@
 //!
 //! Module map (see ARCHITECTURE.md): `state` (structure-of-arrays), `domain` (box, minimum image),
 //! `contact` (law parts and the force kernel), `neighbor` (cell and Verlet lists), `integrate`
-//! (translation and rotation), `wall`, `timestep`, `simulation` (state and assembly), `step`
+//! (translation and rotation), `lanes` (f64 lanes for integrating several bodies at once), `wall`, `timestep`, `simulation` (state and assembly), `step`
 //! (one time step), `observe` (orientation tensor and other observables), `shape` (clump
 //! templates and union mass properties).
 pub mod contact;

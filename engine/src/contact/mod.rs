@@ -265,9 +265,18 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn pair(&self, kin: &SphereKin, i: usize, j: usize, sh: [i8; 3], xi: &mut DVec3, dt: f64) -> Option<Touch> {
+        self.pair_from(kin, i, kin.x[i], kin.r[i], j, sh, xi, dt)
+    }
+
+    /// [`Kernel::pair`] with sphere i's centre `x_i` and radius `r_i` already loaded (a row's
+    /// loop loads them once: the compiler cannot keep them across the loop's stores, which it
+    /// cannot tell apart from the kinematics).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn pair_from(&self, kin: &SphereKin, i: usize, x_i: DVec3, r_i: f64, j: usize, sh: [i8; 3], xi: &mut DVec3, dt: f64) -> Option<Touch> {
         let SphereKin { x, v, w, r, m } = *kin;
-        let d = if B::PERIODIC { self.b.shifted(x[i] - x[j], sh) } else { x[i] - x[j] };
-        let rsum = r[i] + r[j];
+        let d = if B::PERIODIC { self.b.shifted(x_i - x[j], sh) } else { x_i - x[j] };
+        let rsum = r_i + r[j];
         let d2 = d.length_squared();
         if d2 >= rsum * rsum {
             if T::HAS_HISTORY && !T::HISTORY_OUTLIVES_CONTACT {
@@ -276,15 +285,15 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
             return None;
         }
         // The stored image counts give the minimum image of every pair that can touch.
-        debug_assert!(d == self.b.image(x[i] - x[j]), "pair ({i}, {j}): stale image counts");
+        debug_assert!(d == self.b.image(x_i - x[j]), "pair ({i}, {j}): stale image counts");
         let dist = d2.sqrt();
         let en = d / dist;
         let delta = rsum - dist;
-        let rstar = r[i] * r[j] / rsum;
+        let rstar = r_i * r[j] / rsum;
         let mstar = if S::USES_MSTAR { m[i] * m[j] / (m[i] + m[j]) } else { 0.0 };
         let mstar = if S::USES_MSTAR && !mstar.is_finite() { m[i].min(m[j]) } else { mstar };
         // Lever arms to the contact point (also those of the torques).
-        let ci = r[i] - 0.5 * delta;
+        let ci = r_i - 0.5 * delta;
         let cj = r[j] - 0.5 * delta;
         let vr = v[i] - v[j];
         let vn = vr.dot(en);
@@ -316,11 +325,16 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
         }
         let base = idx.rows[lo] as usize;
         let xi = &mut xi[..idx.rows[hi] as usize - base];
+        // One length for every column, so that one bounds test per j stands for all of them.
+        let n = kin.x.len();
+        assert!(kin.v.len() == n && kin.w.len() == n && kin.r.len() == n && kin.m.len() == n, "sphere columns of unequal length");
+        assert!(idx.shift.len() == idx.j.len(), "image counts and pairs of unequal length");
         for i in lo..hi {
             let k = i - lo;
+            let (x_i, r_i) = (kin.x[i], kin.r[i]);
             for p in idx.rows[i] as usize..idx.rows[i + 1] as usize {
                 let j = idx.j[p] as usize;
-                if let Some(c) = self.pair(kin, i, j, idx.shift[p], &mut xi[p - base], dt) {
+                if let Some(c) = self.pair_from(kin, i, x_i, r_i, j, idx.shift[p], &mut xi[p - base], dt) {
                     f[k] += c.f;
                     t[k] += -c.ci * c.tor;
                     // A j past `hi` is summed by a later sweep (its incoming pair).
