@@ -15,7 +15,9 @@ fn cell_with(rotation: RotationScheme) -> Simulation {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let scene = Scene::from_file(&root.join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
     let mut spec = scene.shear.clone().unwrap();
-    spec.grains = 120;
+    // 123 bodies: every thread count's ranges leave a remainder past the four-body lanes, so the
+    // two-body and one-body paths of the drift and kick run too.
+    spec.grains = 123;
     let law = scene.law().unwrap();
     let tpl = ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, scene.material.density).unwrap();
     let (mut sim, _) = shear::prepare(&spec, law, rotation, scene.neighbor.skin, &tpl, 1e-5, |_| {}).unwrap();
