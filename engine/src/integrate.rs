@@ -507,8 +507,9 @@ pub fn bodies_first_half(b: &mut Bodies, dt: f64, gravity: DVec3, scheme: Rotati
 /// to skip the test).
 ///
 /// Two spheres at a time in two f64 lanes ([`crate::lanes`]), each lane the scalar
-/// [`rigid_motion`] to the last bit, an odd last sphere on its own: a third of the instructions of
-/// a rod step went to placing its spheres one at a time.
+/// [`rigid_motion`] to the last bit, an odd last sphere on its own: about half the instructions
+/// of placing them one at a time (which was ~600 of a rod's ~3700 per step). Alone it did not
+/// shorten the step measurably: the rotation chains bound the drift (see [`drift_bodies`]).
 /// # Safety
 /// `k < b.len()`; body k's spheres are written by this caller alone; `x_ref` is empty or
 /// covers them.
