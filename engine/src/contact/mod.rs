@@ -19,6 +19,7 @@ pub use stiffness::{Coefficients, LiggghtsHertz, LiggghtsHertzStiffness, PaperHe
 pub use tangential::{Frictionless, Project, ProjectLiggghts, ProjectReset, RotateStrict, Tangential};
 
 use crate::domain::{Boundary, BoundaryKind};
+use crate::lanes::F2;
 use crate::neighbor::NeighborList;
 use crate::state::Spheres;
 use glam::DVec3;
@@ -289,8 +290,13 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
         let dist = d2.sqrt();
         let en = d / dist;
         let delta = rsum - dist;
-        let rstar = r_i * r[j] / rsum;
-        let mstar = if S::USES_MSTAR { m[i] * m[j] / (m[i] + m[j]) } else { 0.0 };
+        // R* and m* in two lanes of one division where the law needs both (the same bits).
+        let (rstar, mstar) = if S::USES_MSTAR {
+            let q = F2::new(r_i * r[j], m[i] * m[j]) / F2::new(rsum, m[i] + m[j]);
+            (q.a(), q.b())
+        } else {
+            (r_i * r[j] / rsum, 0.0)
+        };
         let mstar = if S::USES_MSTAR && !mstar.is_finite() { m[i].min(m[j]) } else { mstar };
         // Lever arms to the contact point (also those of the torques).
         let ci = r_i - 0.5 * delta;

@@ -133,12 +133,9 @@ impl Stiffness for LiggghtsHertz {
         let sqrt_rd = (rstar * delta).sqrt();
         let sn = 2.0 * self.y_star * sqrt_rd;
         let st = 8.0 * self.g_star * sqrt_rd;
-        Coefficients {
-            kn: 4.0 / 3.0 * self.y_star * sqrt_rd,
-            gn: self.damp * (sn * mstar).sqrt(),
-            kt: st,
-            gt: self.damp * (st * mstar).sqrt(),
-        }
+        // Both damping square roots in two lanes of one instruction (the same bits).
+        let g = crate::lanes::F2::new(sn * mstar, st * mstar).sqrt();
+        Coefficients { kn: 4.0 / 3.0 * self.y_star * sqrt_rd, gn: self.damp * g.a(), kt: st, gt: self.damp * g.b() }
     }
     fn hertz_prefactor(&self, rstar: f64) -> f64 {
         4.0 / 3.0 * self.y_star * rstar.sqrt()
