@@ -384,6 +384,35 @@ fn liggghts_richardson_lanes<L: Lanes>(q: Q<L>, inertia: V<L>, l: V<L>, dt: f64)
     (q_new, w_h)
 }
 
+/// The half kick of bodies `k..k + L::N` in lanes, v + (dt/2)(F/m + g) and L + (dt/2) T in
+/// glam's order (the new values, not stored).
+/// # Safety
+/// `k + L::N <= b.len()`.
+#[inline(always)]
+unsafe fn half_kick_lanes<L: Lanes>(b: BodyCols, k: usize, dt: f64, gravity: DVec3) -> (V<L>, V<L>) {
+    let lanes = |c: Col<DVec3>| V::<L>::from_fn(|i| c.get(k + i));
+    let half = L::splat(0.5 * dt);
+    let m = L::from_fn(|i| b.mass.get(k + i));
+    let v = lanes(b.v) + (lanes(b.f).div_scalar(m) + V::splat(gravity)).scale(half);
+    (v, lanes(b.l) + lanes(b.t).scale(half))
+}
+
+/// Bodies `r` cut for the lanes: runs of four, then a run of two and a single where they are
+/// left, as (first body, width).
+fn lane_runs(r: std::ops::Range<usize>) -> impl Iterator<Item = (usize, usize)> {
+    let mut k = r.start;
+    std::iter::from_fn(move || {
+        let w = match r.end - k {
+            0 => return None,
+            1 => 1,
+            2 | 3 => 2,
+            _ => 4,
+        };
+        k += w;
+        Some((k - w, w))
+    })
+}
+
 /// [`body_first_half`] of bodies `k..k + L::N` side by side in lanes ([`crate::lanes`]), each
 /// lane that function's result to the last bit. A rotation step is a chain of dependent
 /// operations (NO_SQUISH: five sub-rotations in a row, then a normalisation and the spin;
@@ -395,14 +424,9 @@ fn liggghts_richardson_lanes<L: Lanes>(q: Q<L>, inertia: V<L>, l: V<L>, dt: f64)
 /// `k + L::N <= b.len()`; these bodies are written by this caller alone.
 #[inline]
 unsafe fn bodies_first_half_lanes<L: Lanes>(b: BodyCols, k: usize, dt: f64, gravity: DVec3, scheme: RotationScheme) {
-    let lanes = |c: Col<DVec3>| V::<L>::from_fn(|i| c.get(k + i));
-    let (m, inertia) = (L::from_fn(|i| b.mass.get(k + i)), lanes(b.inertia));
-    let (f, t) = (lanes(b.f), lanes(b.t));
-    // v += (dt/2)(F/m + g); x += dt v; L += (dt/2) T, in glam's order.
-    let half = L::splat(0.5 * dt);
-    let v = lanes(b.v) + (f.div_scalar(m) + V::splat(gravity)).scale(half);
-    let x = lanes(b.x) + v.scale(L::splat(dt));
-    let l = lanes(b.l) + t.scale(half);
+    let inertia = V::<L>::from_fn(|i| b.inertia.get(k + i));
+    let (v, l) = half_kick_lanes::<L>(b, k, dt, gravity);
+    let x = V::<L>::from_fn(|i| b.x.get(k + i)) + v.scale(L::splat(dt));
     let q0 = Q::<L>::from_fn(|i| b.q.get(k + i));
     let (q, w) = match scheme {
         RotationScheme::NoSquish => {
@@ -426,12 +450,8 @@ unsafe fn bodies_first_half_lanes<L: Lanes>(b: BodyCols, k: usize, dt: f64, grav
 /// As [`bodies_first_half_lanes`].
 #[inline]
 unsafe fn bodies_second_half_lanes<L: Lanes>(b: BodyCols, k: usize, dt: f64, gravity: DVec3) {
-    let lanes = |c: Col<DVec3>| V::<L>::from_fn(|i| c.get(k + i));
-    let half = L::splat(0.5 * dt);
-    let m = L::from_fn(|i| b.mass.get(k + i));
-    let v = lanes(b.v) + (lanes(b.f).div_scalar(m) + V::splat(gravity)).scale(half);
-    let l = lanes(b.l) + lanes(b.t).scale(half);
-    let w = spin_lanes(Q::<L>::from_fn(|i| b.q.get(k + i)), lanes(b.inertia), l);
+    let (v, l) = half_kick_lanes::<L>(b, k, dt, gravity);
+    let w = spin_lanes(Q::<L>::from_fn(|i| b.q.get(k + i)), V::<L>::from_fn(|i| b.inertia.get(k + i)), l);
     for i in 0..L::N {
         b.v.set(k + i, v.lane(i));
         b.l.set(k + i, l.lane(i));
@@ -439,33 +459,25 @@ unsafe fn bodies_second_half_lanes<L: Lanes>(b: BodyCols, k: usize, dt: f64, gra
     }
 }
 
-/// Force sums and second half kicks of bodies `r`, two at a time (see
+/// Force sums and second half kicks of bodies `r`, four or two at a time (see
 /// [`bodies_second_half_lanes`]).
 /// # Safety
 /// `r` within `b`; these bodies are written by this caller alone; nobody writes their spheres'
 /// x, f, t.
 pub unsafe fn kick_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>, dt: f64, gravity: DVec3) {
-    let mut k = r.start;
-    while k + 4 <= r.end {
-        for i in k..k + 4 {
+    for (k, w) in lane_runs(r) {
+        for i in k..k + w {
             sum_body_force(b, sp, i);
         }
-        bodies_second_half_lanes::<F4>(b, k, dt, gravity);
-        k += 4;
-    }
-    while k + 2 <= r.end {
-        sum_body_force(b, sp, k);
-        sum_body_force(b, sp, k + 1);
-        bodies_second_half_lanes::<F2>(b, k, dt, gravity);
-        k += 2;
-    }
-    if k < r.end {
-        sum_body_force(b, sp, k);
-        body_second_half(b, k, dt, gravity);
+        match w {
+            4 => bodies_second_half_lanes::<F4>(b, k, dt, gravity),
+            2 => bodies_second_half_lanes::<F2>(b, k, dt, gravity),
+            _ => body_second_half(b, k, dt, gravity),
+        }
     }
 }
 
-/// First half kick, drift and rotation of bodies `r` (two at a time, see
+/// First half kick, drift and rotation of bodies `r` (four or two at a time, see
 /// [`bodies_first_half_lanes`]) and the placing of their spheres (see [`place_body`]); returns
 /// whether a sphere moved more than sqrt(`lim2`) from its place in `x_ref`.
 /// # Safety
@@ -473,23 +485,15 @@ pub unsafe fn kick_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn drift_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>, dt: f64, gravity: DVec3, scheme: RotationScheme, x_ref: &[DVec3], lim2: f64) -> bool {
     let mut moved = false;
-    let mut k = r.start;
-    while k + 4 <= r.end {
-        bodies_first_half_lanes::<F4>(b, k, dt, gravity, scheme);
-        for i in k..k + 4 {
+    for (k, w) in lane_runs(r) {
+        match w {
+            4 => bodies_first_half_lanes::<F4>(b, k, dt, gravity, scheme),
+            2 => bodies_first_half_lanes::<F2>(b, k, dt, gravity, scheme),
+            _ => body_first_half(b, k, dt, gravity, scheme),
+        }
+        for i in k..k + w {
             moved |= place_body(b, sp, i, x_ref, lim2);
         }
-        k += 4;
-    }
-    while k + 2 <= r.end {
-        bodies_first_half_lanes::<F2>(b, k, dt, gravity, scheme);
-        moved |= place_body(b, sp, k, x_ref, lim2);
-        moved |= place_body(b, sp, k + 1, x_ref, lim2);
-        k += 2;
-    }
-    if k < r.end {
-        body_first_half(b, k, dt, gravity, scheme);
-        moved |= place_body(b, sp, k, x_ref, lim2);
     }
     moved
 }
@@ -638,6 +642,15 @@ mod tests {
     fn uniform(st: &mut u64) -> f64 {
         *st = st.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (*st >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn lane_runs_cover_a_range_in_fours_then_a_two_and_a_one() {
+        let runs = |a: usize, b: usize| lane_runs(a..b).collect::<Vec<_>>();
+        assert_eq!(runs(3, 3), vec![]);
+        assert_eq!(runs(5, 6), vec![(5, 1)]);
+        assert_eq!(runs(0, 7), vec![(0, 4), (4, 2), (6, 1)]);
+        assert_eq!(runs(2, 12), vec![(2, 4), (6, 4), (10, 2)]);
     }
 
     #[test]
