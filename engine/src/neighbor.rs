@@ -144,6 +144,9 @@ impl NeighborList {
     /// stored per axis, and keeping each sphere's cell coordinates and wrapped position from the
     /// binning (no integer divisions, one wrap less) took it to 2872, and 2882 with the
     /// finiteness test and the extent in one pass (which reads x once instead of three times).
+    /// A survivor's image counts and |d|^2 come from one rounding, kept with it for the row and
+    /// the stretch test (before: the minimum image rounded for the test, then again for the
+    /// counts, and the image recomputed for the stretch): 2872 -> 2809 (callgrind, peers scene).
     pub fn build(&mut self, sp: &Spheres, domain: &Domain) -> Result<(), NeighborError> {
         let n = sp.len();
         // One pass for the finiteness test and the extent of the spheres (min and max are exact
@@ -378,7 +381,8 @@ impl Scan<'_> {
     fn rows<B: Boundary>(&self, b: B, range: std::ops::Range<usize>) -> Rows {
         let (sp, g) = (self.sp, self.grid);
         let mut out = Rows { count: Vec::with_capacity(range.len()), ..Default::default() };
-        let mut found: Vec<u32> = Vec::with_capacity(64);
+        // Sphere j, image counts, |d|^2 of each pair found for the row.
+        let mut found: Vec<(u32, [i8; 3], f64)> = Vec::with_capacity(64);
         let l = self.domain.length();
         // The rounded test lets through everything within a relative 1e-9 of the cutoff (its
         // error is ~1e-15): every pair the exact test takes. Without exact shifts, it lets
@@ -411,28 +415,31 @@ impl Scan<'_> {
                             // `&`, not `&&`: one well-predicted branch (a few % are taken).
                             // The exact test, the minimum image as the force kernel takes it,
                             // decides for the few that pass the rounded one.
-                            if (q.sphere as usize > i) & (q.grain != gi) & !(pi & q.prescribed) & maybe && b.image(xi - sp.x[q.sphere as usize]).length_squared() < rc * rc {
-                                found.push(q.sphere);
+                            if (q.sphere as usize > i) & (q.grain != gi) & !(pi & q.prescribed) & maybe {
+                                // The image as the kernel will take it, from the counts stored
+                                // with the pair (bit for bit `b.image`'s, up to the sign of a zero).
+                                let dr = xi - sp.x[q.sphere as usize];
+                                let n = b.counts(dr);
+                                let d2 = b.shifted(dr, n).length_squared();
+                                if d2 < rc * rc {
+                                    found.push((q.sphere, n, d2));
+                                }
                             }
                         }
                     }
                 }
             }
-            found.sort_unstable();
+            found.sort_unstable_by_key(|f| f.0);
             out.count.push(found.len() as u32);
             let olds = self.old.map(|o| (&o.j[o.start[i] as usize..o.start[i + 1] as usize], &o.xi[o.start[i] as usize..]));
-            for &j in &found {
-                let ju = j as usize;
-                let d = xi - sp.x[ju];
-                let n = b.counts(d);
+            for &(j, n, d2) in &found {
                 out.j.push(j);
                 out.shift.push(n);
                 let mut h = DVec3::ZERO;
                 if let Some((old_j, old_xi)) = olds {
                     if let Ok(q) = old_j.binary_search(&j) {
-                        let rsum = ri + sp.radius[ju];
-                        // The counts just found give the minimum image (`Boundary::shifted`).
-                        if b.shifted(d, n).length_squared() < rsum * rsum {
+                        let rsum = ri + sp.radius[j as usize];
+                        if d2 < rsum * rsum {
                             h = old_xi[q];
                         }
                     }
