@@ -145,6 +145,35 @@ fn bench_refuses_scenes_it_cannot_run_with_the_field() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// `bench --json` (granalign only, the quick cell, 20 steps): the fields, each run's rate
+/// from its own wall time, the speed-up from the two medians, and the machine's own two-thread
+/// speed-up on the 2-thread run only, equal to the report's (one repeat) and no more than two
+/// threads can give (2, plus the timing's scatter).
+#[test]
+fn bench_json_reports_rates_speed_up_and_the_machines_own() {
+    let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["bench", "--quick", "--json", "--steps", "20"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2, "one granalign run per thread count without LIGGGHTS");
+    let rate = |t: u64| {
+        let r = runs.iter().find(|r| r["engine"] == "granalign" && r["threads"] == t).unwrap();
+        let (n, steps, wall) = (r["spheres"].as_f64().unwrap(), r["steps"].as_f64().unwrap(), r["wall_s"].as_f64().unwrap());
+        assert_eq!(steps, 20.0);
+        assert!(n > 1000.0 && wall > 0.0, "{r}");
+        let s = r["sphere_steps_per_s"].as_f64().unwrap();
+        assert!((s - n * steps / wall).abs() <= 1e-9 * s, "{r}");
+        (s, r.get("machine_speedup_2").and_then(|m| m.as_f64()))
+    };
+    let ((g1, m1), (g2, m2)) = (rate(1), rate(2));
+    assert!((v["speedup_2"].as_f64().unwrap() - g2 / g1).abs() < 1e-12);
+    assert!(m1.is_none(), "the machine's speed-up is measured before 2-thread runs only");
+    let m = m2.expect("the 2-thread run carries the machine's speed-up");
+    assert!(m > 0.0 && m <= 2.5, "machine speed-up {m}");
+    assert_eq!(v["machine_speedup_2"].as_f64(), Some(m));
+    assert!(v["ratio_1"].is_null() && v["ratio_2"].is_null());
+}
+
 #[test]
 fn vtk_frames_are_well_formed_legacy_polydata() {
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/cases/two_rods.toml")).unwrap();

@@ -67,6 +67,9 @@ pub struct BenchRun {
     /// granalign with `--phases`: the step's phase times (s) over the run.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub phases: Option<StepProfile>,
+    /// granalign at 2 threads: [`machine_speedup_2`] measured just before this run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub machine_speedup_2: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -80,6 +83,53 @@ pub struct BenchReport {
     pub speedup_2: f64,
     /// LIGGGHTS 2 ranks over 1 rank (medians).
     pub liggghts_speedup_2: Option<f64>,
+    /// What the machine itself gave a second thread just before each 2-thread run (median):
+    /// see [`machine_speedup_2`]. On a quiet host with two free cores it is about 2; on a
+    /// shared VM it moves from run to run, and granalign's `speedup_2` moves with it.
+    pub machine_speedup_2: f64,
+}
+
+/// The work of one [`machine_speedup_2`] loop: 8 independent chains of multiply-adds and one of
+/// square roots, in registers (no memory traffic), ~40 ms on this kind of machine.
+fn arithmetic(n: u64) -> f64 {
+    let mut x = [1.0f64, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7];
+    let mut y = 2.0f64;
+    let (a, b) = (std::hint::black_box(0.999_999_9), std::hint::black_box(1e-7));
+    for _ in 0..n {
+        for v in &mut x {
+            *v = *v * a + b;
+        }
+        y = (y + 1.0).sqrt();
+    }
+    x.iter().sum::<f64>() + y
+}
+
+/// Speed-up the machine gives two threads at this moment: the same fixed arithmetic
+/// ([`arithmetic`]) run alone and then on two threads at once, each best of three;
+/// 2 t_alone / t_both. It bounds what any two-thread program can gain at that moment, so a
+/// bench run reports it next to granalign's own speed-up (a slow window on a shared host slows
+/// both threads of a team alike, with little waiting: see BENCHMARKS.md).
+pub fn machine_speedup_2() -> f64 {
+    const N: u64 = 4_000_000;
+    let time = |threads: usize| {
+        let start = std::sync::Barrier::new(threads);
+        std::thread::scope(|s| {
+            let hs: Vec<_> = (0..threads)
+                .map(|_| {
+                    s.spawn(|| {
+                        start.wait();
+                        let t = Instant::now();
+                        std::hint::black_box(arithmetic(std::hint::black_box(N)));
+                        t.elapsed().as_secs_f64()
+                    })
+                })
+                .collect();
+            hs.into_iter().map(|h| h.join().expect("arithmetic thread")).fold(0.0, f64::max)
+        })
+    };
+    let best = |threads: usize| (0..3).map(|_| time(threads)).fold(f64::INFINITY, f64::min);
+    let alone = best(1);
+    2.0 * alone / best(2)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -166,7 +216,7 @@ fn run_granalign(state: &BoxState, threads: usize, steps: u64, phases: bool) -> 
         sim.run(steps).map_err(|e| SceneError(format!("granalign run: {e}")))?;
         let wall_s = t.elapsed().as_secs_f64();
         let spheres = sim.spheres.len();
-        Ok(BenchRun { engine: "granalign".into(), threads, spheres, steps, wall_s, sphere_steps_per_s: spheres as f64 * steps as f64 / wall_s, phases: sim.profile.take() })
+        Ok(BenchRun { engine: "granalign".into(), threads, spheres, steps, wall_s, sphere_steps_per_s: spheres as f64 * steps as f64 / wall_s, phases: sim.profile.take(), machine_speedup_2: None })
     })
 }
 
@@ -196,7 +246,7 @@ fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<Bench
     if n != steps {
         return Err(SceneError(format!("LIGGGHTS ran {n} steps, not {steps}")));
     }
-    Ok(BenchRun { engine: "liggghts".into(), threads: ranks, spheres: atoms, steps, wall_s, sphere_steps_per_s: atoms as f64 * steps as f64 / wall_s, phases: None })
+    Ok(BenchRun { engine: "liggghts".into(), threads: ranks, spheres: atoms, steps, wall_s, sphere_steps_per_s: atoms as f64 * steps as f64 / wall_s, phases: None, machine_speedup_2: None })
 }
 
 /// Prepare the start, write the decks, run everything alternating.
@@ -222,9 +272,13 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
         }
     }
     let mut runs = Vec::new();
+    let mut machine = Vec::new();
     for _ in 0..repeats {
         for threads in [1, 2] {
-            let r = run_granalign(&state, threads, steps, args.phases)?;
+            let m = (threads == 2).then(machine_speedup_2);
+            let mut r = run_granalign(&state, threads, steps, args.phases)?;
+            r.machine_speedup_2 = m;
+            machine.extend(m);
             if r.spheres != spheres_of(&state) {
                 return Err(SceneError(format!("granalign built {} spheres, the state has {}", r.spheres, spheres_of(&state))));
             }
@@ -241,7 +295,7 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
-    let mut rep = BenchReport { scene, runs, ratio_1: None, ratio_2: None, speedup_2: f64::NAN, liggghts_speedup_2: None };
+    let mut rep = BenchReport { scene, runs, ratio_1: None, ratio_2: None, speedup_2: f64::NAN, liggghts_speedup_2: None, machine_speedup_2: median(machine) };
     let g1 = rep.median("granalign", 1).unwrap_or(f64::NAN);
     let g2 = rep.median("granalign", 2).unwrap_or(f64::NAN);
     rep.speedup_2 = g2 / g1;
@@ -266,7 +320,8 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
     let json = args.json;
     let rep = measure(args, |r| {
         if !json {
-            eprintln!("granalign bench: {:<9} {} thread(s): {:.3} s, {:.3e} sphere-steps/s", r.engine, r.threads, r.wall_s, r.sphere_steps_per_s);
+            let machine = r.machine_speedup_2.map_or(String::new(), |m| format!(" (machine's 2-thread speed-up just before: {m:.2})"));
+            eprintln!("granalign bench: {:<9} {} thread(s): {:.3} s, {:.3e} sphere-steps/s{machine}", r.engine, r.threads, r.wall_s, r.sphere_steps_per_s);
             if let Some(p) = &r.phases {
                 eprintln!("  {}", phase_line(p, r.wall_s));
             }
@@ -289,7 +344,7 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
             None => println!("median at {t}: granalign {g:.3e} sphere-steps/s"),
         }
     }
-    println!("granalign speed-up 1 -> 2 threads: {:.2}", rep.speedup_2);
+    println!("granalign speed-up 1 -> 2 threads: {:.2} (the machine's own just before each 2-thread run: {:.2}, two independent arithmetic loops)", rep.speedup_2, rep.machine_speedup_2);
     let min = granalign_engine::step::PARALLEL_MIN_SPHERES;
     if let Some(r) = rep.runs.iter().find(|r| r.engine == "granalign" && r.spheres < min) {
         println!("note: {} spheres is below parallel_min_spheres ({min}): granalign steps on one thread at '2 threads' too (only its list build uses the second)", r.spheres);
