@@ -1,4 +1,6 @@
-// STREAM-like triad and a peak-flop loop. gcc -O3 -march=native -fopenmp stream.c
+// STREAM-like triad, a peak-flop loop, and (one thread) read bandwidth and the latency of
+// dependent loads from random cache lines against the working-set size: where the caches end
+// and what a miss costs on this machine. gcc -O3 -march=native -fopenmp stream.c
 #include <stdio.h>
 #include <stdlib.h>
 #include <omp.h>
@@ -35,5 +37,20 @@ int main(void){
     t=now()-t; if(t<best)best=t;
   }
   printf("peak FMA (AVX-512, 8 chains) %.1f GFLOP/s\n", 2.0*8*8*(iters/8)*omp_get_max_threads()/best/1e9);
+  /* working-set sweep, one thread: streaming read, and a pointer chase over the set's cache
+     lines in one random cycle (each load waits for the last: the full latency of a miss) */
+  for(long mib=1; mib<=1024; mib*=4){
+    long n=mib<<17; /* doubles */
+    double *w=aligned_alloc(64,n*8); for(long i=0;i<n;i++) w[i]=i;
+    int reps=(int)(4096/mib); if(reps<2) reps=2;
+    double bt=1e9; long sum=0; const long *wl=(const long*)w; /* integer sum: vectorised, so the loads bind, not an add chain */
+    for(int r=0;r<3;r++){ double t=now(); for(int k=0;k<reps;k++){ __asm__ volatile("" ::: "memory"); for(long i=0;i<n;i++) sum+=wl[i]; } t=now()-t; if(t<bt)bt=t; }
+    long lines=n/8; long *perm=malloc(lines*sizeof(long)); for(long i=0;i<lines;i++) perm[i]=i;
+    srand(1); for(long i=lines-1;i>0;i--){ long j=((long)rand()*RAND_MAX+rand())%(i+1); long x=perm[i]; perm[i]=perm[j]; perm[j]=x; }
+    long *p=(long*)w; for(long i=0;i<lines;i++) p[perm[i]*8]=perm[(i+1)%lines]*8;
+    long q=0, hops=20000000; double t=now(); for(long i=0;i<hops;i++) q=p[q]; t=now()-t;
+    printf("working set %5ld MiB: read %5.1f GB/s, dependent random line load %6.1f ns%s\n", mib, (double)reps*n*8/bt/1e9, t/hops*1e9, (sum==-1||q==-1)?"!":"");
+    free(perm); free(w);
+  }
   return 0;
 }
