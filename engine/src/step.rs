@@ -547,7 +547,7 @@ impl TeamParts {
         let (w_pair, w_sphere) = (per(0.94, np), per(0.06, ns));
         let j = &sim.list.j;
         // The kernel cuts, twice: a range also evaluates its incoming pairs again (an earlier
-        // range's pairs that reach its spheres; on the paper scene ~440 of 25,800, all the bottom
+        // range's pairs that reach its spheres; on the paper scene ~440 of 25,800, nearly all the bottom
         // wall's contacts, whose spheres are stored last), so the second cut gives each range
         // its first cut's incoming pairs as extra work.
         let kernel_cost = |s: usize| w_sphere + w_pair * (rows[s + 1] - rows[s]) as f64;
