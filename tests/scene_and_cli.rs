@@ -143,6 +143,13 @@ fn bench_refuses_scenes_it_cannot_run_with_the_field() {
     let e = bench(&d.join("no_dt.toml"));
     assert!(e.contains("time.dt"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
+    // Impossible counts: named, with the limit, before any work (no NaN rate, no silent repeat).
+    for (flag, field) in [("--steps", "--steps: a run needs at least 1 step"), ("--repeats", "--repeats: at least 1 repeat")] {
+        let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["bench", "--quick", flag, "0"]).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{flag} 0: {}", String::from_utf8_lossy(&o.stdout));
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(field), "{flag} 0: {e}");
+    }
 }
 
 /// `bench --json` (granalign only, the quick cell, 20 steps): the fields, each run's rate

@@ -252,7 +252,13 @@ fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<Bench
 /// Prepare the start, write the decks, run everything alternating.
 pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<BenchReport, SceneError> {
     let steps = args.steps.unwrap_or(if args.quick { 500 } else { 4000 });
-    let repeats = args.repeats.unwrap_or(if args.quick { 1 } else { 3 }).max(1);
+    let repeats = args.repeats.unwrap_or(if args.quick { 1 } else { 3 });
+    if steps == 0 {
+        return Err(SceneError("--steps: a run needs at least 1 step (0 given: no rate to measure)".into()));
+    }
+    if repeats == 0 {
+        return Err(SceneError("--repeats: at least 1 repeat (0 given: no run to take a median of)".into()));
+    }
     let path = match &args.scene {
         Some(p) => p.clone(),
         None => default_scene()?,
