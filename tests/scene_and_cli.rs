@@ -60,6 +60,14 @@ fn bad_scenes_are_refused_with_the_field_and_the_limit() {
         let e = granalign::scenarios::shear_run::run_shear(&scene, &std::env::temp_dir().join("granalign-never"), true).err().unwrap().to_string();
         assert!(e.contains(&format!("shear.{key}")) && e.contains(limit), "{key} = {bad}: {e}");
     }
+    // The shear path checks the skin and the density itself (a negative skin listed no contact
+    // and the grains passed through each other; a zero density was blamed on shear.shape_ratio).
+    for (line, bad, field) in [("skin = 2e-4", "skin = -1e-4", "neighbor.skin = -0.0001"), ("skin = 2e-4", "skin = 0", "neighbor.skin = 0"), ("density = 2500.0", "density = 0", "material.density = 0")] {
+        assert!(shear.contains(line), "the preset has no line {line}");
+        let scene = Scene::from_toml(&shear.replace(line, bad)).unwrap();
+        let e = granalign::scenarios::shear_run::run_shear(&scene, &std::env::temp_dir().join("granalign-never"), true).err().unwrap().to_string();
+        assert!(e.contains(field) && e.contains("positive"), "{bad}: {e}");
+    }
     let e = Scene::from_toml(&shear.replace("seed = 1", "seed = 1\ngrain_order = \"random\"")).err().map(|e| e.to_string()).unwrap_or_default();
     assert!(e.contains("grain_order") || e.contains("lattice"), "an unknown grain_order must be refused: {e}");
 }

@@ -166,10 +166,10 @@ pub fn start_state(path: &Path) -> Result<(BoxState, String), SceneError> {
     let file = path.display();
     let spec = scene.shear.clone().ok_or_else(|| SceneError(format!("{file}: shear: the bench needs a [shear] scene")))?;
     let law = scene.law()?;
-    let rho = scene.material.density;
+    let (rho, skin) = (scene.density()?, scene.skin()?);
     let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(e.to_string()))?;
     let dt = scene.time.dt.ok_or_else(|| SceneError(format!("{file}: time.dt: the bench needs an explicit step (both engines run it)")))?;
-    let (mut sim, _) = crate::shear::prepare(&spec, law, scene.rotation(), scene.neighbor.skin, &tpl, dt, |_| {}).map_err(SceneError)?;
+    let (mut sim, _) = crate::shear::prepare(&spec, law, scene.rotation(), skin, &tpl, dt, |_| {}).map_err(SceneError)?;
     let (bottom, top) = crate::shear::add_walls(&mut sim, &spec, rho);
     sim.set_law(law);
     sim.run(SETTLE_STEPS).map_err(|e| SceneError(format!("settling: {e}")))?;

@@ -433,6 +433,16 @@ impl Scene {
         Ok(out)
     }
 
+    /// The Verlet skin, checked (m).
+    pub fn skin(&self) -> Result<f64, SceneError> {
+        positive("neighbor.skin", self.neighbor.skin)
+    }
+
+    /// The grain density, checked (kg/m^3).
+    pub fn density(&self) -> Result<f64, SceneError> {
+        positive("material.density", self.material.density)
+    }
+
     pub fn rotation(&self) -> RotationScheme {
         match self.time.rotation {
             RotationName::NoSquish => RotationScheme::NoSquish,
@@ -444,7 +454,7 @@ impl Scene {
     pub fn build(&self) -> Result<(Simulation, StepChoice), SceneError> {
         let domain = self.domain()?;
         let law = self.law()?;
-        let skin = positive("neighbor.skin", self.neighbor.skin)?;
+        let skin = self.skin()?;
         let mut sim = Simulation::new(domain, law, self.rotation(), skin);
         sim.gravity = finite3("domain.gravity", self.domain.gravity)?;
         let templates = self.templates()?;

@@ -54,7 +54,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     let obs = scene.observe.clone().unwrap_or_default();
     validate_observe(&obs)?;
     let law = scene.law()?;
-    let rho = scene.material.density;
+    let (rho, skin) = (scene.density()?, scene.skin()?);
     let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(format!("shear.shape_ratio: {e}")))?;
     let v_ref = match scene.time.v_ref {
         Some(v) if v > 0.0 && v.is_finite() => v,
@@ -70,7 +70,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     let io = io_err(out_dir);
     let t_start = Instant::now();
     let progress = crate::progress::Progress::new(quiet, spec.strain_forward + spec.strain_reverse);
-    let (mut sim, prep) = prepare(spec, law, scene.rotation(), scene.neighbor.skin, &tpl, choice.dt, |s| progress.prep(s.time, spec.prep_max_time)).map_err(SceneError)?;
+    let (mut sim, prep) = prepare(spec, law, scene.rotation(), skin, &tpl, choice.dt, |s| progress.prep(s.time, spec.prep_max_time)).map_err(SceneError)?;
     if !quiet {
         eprintln!(
             "granalign: prepared in {} steps ({:.1} s): p = {:.1} Pa, solid fraction {:.3}, max |A - I/3| = {:.4} (isotropic s.e. {:.4}){}",
