@@ -433,6 +433,17 @@ impl Scene {
         Ok(out)
     }
 
+    /// The `[shear]` table, checked: its own fields, and no gravity (the shear-cell builder makes
+    /// the box and the cell has none: a gravity given in `[domain]` would be silently ignored).
+    pub fn shear_checked(&self) -> Result<&crate::shear::ShearSpec, SceneError> {
+        let spec = self.shear.as_ref().ok_or_else(|| SceneError("shear: the scene has no [shear] table".into()))?;
+        spec.validate().map_err(SceneError)?;
+        if self.domain.gravity != [0.0; 3] {
+            return err(format!("domain.gravity = {:?}: a [shear] scene runs without gravity (its box and walls come from [shear]); remove it", self.domain.gravity));
+        }
+        Ok(spec)
+    }
+
     /// The Verlet skin, checked (m).
     pub fn skin(&self) -> Result<f64, SceneError> {
         positive("neighbor.skin", self.neighbor.skin)

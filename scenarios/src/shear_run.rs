@@ -49,8 +49,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         // instead of waking the pool from outside each time (20-100 us per wake-up here).
         return rayon::scope(|_| run_shear(scene, out_dir, quiet));
     }
-    let spec = scene.shear.as_ref().ok_or_else(|| SceneError("the scene has no [shear] table".into()))?;
-    spec.validate().map_err(SceneError)?;
+    let spec = scene.shear_checked()?;
     let obs = scene.observe.clone().unwrap_or_default();
     validate_observe(&obs)?;
     let law = scene.law()?;
