@@ -164,9 +164,6 @@ pub fn default_scene() -> Result<PathBuf, SceneError> {
 pub fn start_state(path: &Path) -> Result<(BoxState, String), SceneError> {
     let scene = Scene::from_file(path)?;
     let file = path.display();
-    if scene.shear.is_none() {
-        return Err(SceneError(format!("{file}: shear: the bench needs a [shear] scene")));
-    }
     let spec = scene.shear_checked().map_err(|e| SceneError(format!("{file}: {e}")))?.clone();
     let law = scene.law()?;
     let (rho, skin) = (scene.density()?, scene.skin()?);

@@ -364,7 +364,7 @@ impl Scene {
 
     /// Build every template.
     pub fn templates(&self) -> Result<Vec<ClumpTemplate>, SceneError> {
-        let rho = positive("material.density", self.material.density)?;
+        let rho = self.density()?;
         let mut out: Vec<ClumpTemplate> = Vec::new();
         for (k, t) in self.templates.iter().enumerate() {
             let f = format!("template[{k}] (\"{}\")", t.name);
