@@ -9,7 +9,8 @@
 //! size, where one more 1-thread repeat spends its time (`StepProfile`, ns per sphere-step).
 //! `SCALING_ORDER=tiles|lattice|morton|random` stores the bodies copy after copy (default), by
 //! cells of one rod length (z slowest), in Morton order of those cells, or shuffled: how much
-//! the storage order costs once the state leaves the caches.
+//! the storage order costs once the state leaves the caches. `SCALING_SORT=1000` lets the engine
+//! sort the state in space at set-up and every 1000 steps (engine/src/order.rs).
 mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -49,11 +50,18 @@ fn main() {
     if order != common::Order::Tiles {
         println!("bodies stored in {order:?} order");
     }
+    // `SCALING_SORT=N`: the engine sorts the state in space at set-up and every N steps after
+    // (`Simulation::sort_every`, engine/src/order.rs; 0, the default here, never).
+    let sort_every: u64 = std::env::var("SCALING_SORT").ok().map(|s| s.trim().parse().expect("SCALING_SORT: a step count")).unwrap_or(0);
+    if sort_every > 0 {
+        println!("sorted in space at set-up and every {sort_every} steps");
+    }
     println!("| spheres | contacts/sphere | steps | 1 thread (sphere-steps/s) | 2 threads | speed-up | live bytes/sphere | peak bytes/sphere |");
     println!("|---|---|---|---|---|---|---|---|");
     for k in sizes {
         let before = LIVE.load(Ordering::Relaxed);
         let mut sim = common::tiled_in_order(&base, &tpl, k, order);
+        sim.sort_every = sort_every;
         let n = sim.spheres.len();
         PEAK.store(LIVE.load(Ordering::Relaxed), Ordering::Relaxed);
         sim.setup().unwrap();

@@ -193,6 +193,42 @@ fn bench_json_reports_rates_speed_up_and_the_machines_own() {
     assert!(v["ratio_1"].is_null() && v["ratio_2"].is_null());
 }
 
+/// The engine stores grains in spatial order (engine/src/order.rs); VTK frames list them in scene
+/// order whatever the storage order, as the trajectory does: the two rods of `two_rods` given
+/// top one first are stored bottom one first after the first sort, and frame and trajectory
+/// still agree grain by grain, and `body_id` is the clump's place in the scene.
+#[test]
+fn vtk_frames_list_grains_in_scene_order_after_a_sort() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/cases/two_rods.toml")).unwrap();
+    let mut scene = Scene::from_toml(&text).unwrap();
+    scene.particles.reverse();
+    scene.particles[0].x[2] = 4e-3;
+    scene.time.steps = 20;
+    scene.output.every = 10;
+    scene.output.vtk_every = 10;
+    scene.neighbor.sort_every = Some(1);
+    let (mut sim, _) = scene.build().unwrap();
+    sim.setup().unwrap();
+    assert_eq!(sim.particles[0], granalign::engine::Particle::Body(1), "the sort should store the lower rod (scene particle 1) first");
+    let dir = std::env::temp_dir().join(format!("granalign-vtk-order-{}", std::process::id()));
+    granalign::scenarios::run::run_plain(&scene, &dir, true).unwrap();
+    let traj = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let spheres = std::fs::read_to_string(dir.join("vtk/spheres_0000000020.vtk")).unwrap();
+    let grains = std::fs::read_to_string(dir.join("vtk/grains_0000000020.vtk")).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let rows: Vec<Vec<f64>> = traj.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).filter(|r: &Vec<f64>| r[0] == 20.0).collect();
+    assert_eq!(rows.len(), 2);
+    let points: Vec<Vec<f64>> = grains.lines().skip(5).take(2).map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
+    for (id, p) in points.iter().enumerate() {
+        let row = rows.iter().find(|r| r[2] == id as f64).unwrap();
+        assert_eq!(p[..], row[3..6], "grain {id}: VTK point against the trajectory");
+    }
+    let lines: Vec<&str> = spheres.lines().collect();
+    let at = lines.iter().position(|l| l.starts_with("SCALARS body_id")).unwrap();
+    let ids: Vec<i64> = lines[at + 2..at + 16].iter().map(|l| l.parse().unwrap()).collect();
+    assert_eq!(ids, [[0i64; 7], [1; 7]].concat(), "body_id in scene order");
+}
+
 #[test]
 fn vtk_frames_are_well_formed_legacy_polydata() {
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/cases/two_rods.toml")).unwrap();

@@ -4,31 +4,16 @@
 //! an observed run on 3 threads ends in the same state, and the observer sees every step. The
 //! cell is below the default `parallel_min_spheres`, which the tests lower to 0.
 use granalign::engine::integrate::RotationScheme;
-use granalign::engine::shape::ClumpTemplate;
 use granalign::engine::Simulation;
-use granalign::scenarios::scene::Scene;
-use granalign::scenarios::shear;
+use granalign::scenarios::shear::GrainOrder;
+mod common;
 
 const STEPS: u64 = 400;
 
 fn cell_with(rotation: RotationScheme) -> Simulation {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let scene = Scene::from_file(&root.join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
-    let mut spec = scene.shear.clone().unwrap();
     // 123 bodies: every thread count's ranges leave a remainder past the four-body lanes, so the
     // two-body and one-body paths of the drift and kick run too.
-    spec.grains = 123;
-    let law = scene.law().unwrap();
-    let tpl = ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, scene.material.density).unwrap();
-    let (mut sim, _) = shear::prepare(&spec, law, rotation, scene.neighbor.skin, &tpl, 1e-5, |_| {}).unwrap();
-    let (bottom, top) = shear::add_walls(&mut sim, &spec, scene.material.density);
-    sim.set_law(law);
-    // Shear fast so that the list is rebuilt several times within the run.
-    sim.walls[top].vx = 1.0;
-    sim.walls[bottom].vx = -1.0;
-    sim.setup().unwrap();
-    sim.parallel_min_spheres = 0;
-    sim
+    common::sheared_quick_cell(123, rotation, GrainOrder::Lattice)
 }
 
 fn cell() -> Simulation {

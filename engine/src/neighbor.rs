@@ -103,6 +103,47 @@ impl NeighborList {
         &self.x_ref
     }
 
+    /// Renumber the spheres: sphere s becomes `new_of_old[s]` ([`crate::order::sort`]). Pair
+    /// (i, j) becomes (min, max) of the new numbers, rows sorted by j again; a pair whose ends
+    /// swap sees its stretch and image counts from the other sphere (-xi, -n: the separation
+    /// x_i - x_j - n L changes sign exactly), and the reference positions follow their spheres.
+    /// The result is the list of the renumbered state, pair for pair, so a build after it
+    /// carries the same stretch. A list not built for this many spheres is left for the next
+    /// build, which rebuilds it anyway.
+    pub(crate) fn permute(&mut self, new_of_old: &[u32]) {
+        let n = new_of_old.len();
+        if self.start.len() != n + 1 || self.x_ref.len() != n {
+            return;
+        }
+        let mut pairs: Vec<(u32, u32, [i8; 3], DVec3)> = Vec::with_capacity(self.j.len());
+        for i in 0..n {
+            for p in self.start[i] as usize..self.start[i + 1] as usize {
+                let (a, b) = (new_of_old[i], new_of_old[self.j[p] as usize]);
+                let sh = self.shift.get(p).copied().unwrap_or([0; 3]);
+                pairs.push(if a < b { (a, b, sh, self.xi[p]) } else { (b, a, sh.map(|c| -c), -self.xi[p]) });
+            }
+        }
+        // Pairs are distinct, so the order is total.
+        pairs.sort_unstable_by_key(|q| (q.0, q.1));
+        let mut start = vec![0u32; n + 1];
+        for q in &pairs {
+            start[q.0 as usize + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let has_shift = self.shift.len() == self.j.len();
+        self.j = pairs.iter().map(|q| q.1).collect();
+        self.xi = pairs.iter().map(|q| q.3).collect();
+        self.shift = if has_shift { pairs.iter().map(|q| q.2).collect() } else { Vec::new() };
+        self.start = start;
+        let mut x_ref = vec![DVec3::ZERO; n];
+        for (old, &new) in new_of_old.iter().enumerate() {
+            x_ref[new as usize] = self.x_ref[old];
+        }
+        self.x_ref = x_ref;
+    }
+
     /// The square of the largest displacement that keeps the list valid, (skin/2)^2 (m^2).
     pub fn displacement_limit2(&self) -> f64 {
         0.25 * self.skin * self.skin

@@ -62,6 +62,15 @@ pub struct Simulation {
     pub dt: f64,
     pub step: u64,
     pub time: f64,
+    /// Store the state in spatial order ([`crate::order::sort`]) at the first list build and
+    /// then at the first rebuild at least this many steps after the last sort (0: never, the
+    /// default here: the engine's indices then stay those of `add_*`; scenes sort every
+    /// [`crate::order::DEFAULT_SORT_EVERY`] steps). Scene particle p stays `particles[p]`.
+    #[serde(default)]
+    pub sort_every: u64,
+    /// The step of the last sort (`None`: none yet).
+    #[serde(default)]
+    pub sorted_at: Option<u64>,
     next_grain: u32,
     /// Keep the damped paper kernel when gamma_n = gamma_t = 0 instead of the undamped
     /// specialisation (see [`LawSpec::kernel_with`]; for tests and benchmarks). Not saved.
@@ -104,6 +113,8 @@ impl Simulation {
             dt: 0.0,
             step: 0,
             time: 0.0,
+            sort_every: 0,
+            sorted_at: None,
             next_grain: 0,
             keep_damping_terms: false,
             parallel_min_spheres: crate::step::PARALLEL_MIN_SPHERES,

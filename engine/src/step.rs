@@ -105,10 +105,16 @@ impl Simulation {
         Ok(())
     }
 
-    /// Wrap into the box and rebuild the list (timed into the profile when there is one).
+    /// Wrap into the box, store the state in spatial order when a sort is due (see
+    /// [`Simulation::sort_every`]), and rebuild the list (timed into the profile when there is
+    /// one, the sort included).
     fn rebuild(&mut self) -> Result<(), StepError> {
         let mut clock = PhaseClock::start(self.profile.is_some());
         wrap_into_box(self);
+        if self.sort_every > 0 && self.sorted_at.is_none_or(|at| self.step >= at + self.sort_every) {
+            crate::order::sort(self);
+            self.sorted_at = Some(self.step);
+        }
         self.list.build(&self.spheres, &self.domain)?;
         clock.lap(&mut self.profile, |p| {
             p.rebuilds += 1;

@@ -160,8 +160,9 @@ pub fn default_scene() -> Result<PathBuf, SceneError> {
     Ok(crate::validate::validation_dir().map_err(SceneError)?.join("cases/quick_rods_liggghts.toml"))
 }
 
-/// The prepared, settled start of the shear scene at `path` with the walls moving at +-V/2.
-pub fn start_state(path: &Path) -> Result<(BoxState, String), SceneError> {
+/// The prepared, settled start of the shear scene at `path` with the walls moving at +-V/2,
+/// its description, and the scene's `neighbor.sort_every` (granalign's runs sort as `run` does).
+pub fn start_state(path: &Path) -> Result<(BoxState, String, u64), SceneError> {
     let scene = Scene::from_file(path)?;
     let file = path.display();
     let spec = scene.shear_checked().map_err(|e| SceneError(format!("{file}: {e}")))?.clone();
@@ -198,17 +199,18 @@ pub fn start_state(path: &Path) -> Result<(BoxState, String), SceneError> {
         state.skin,
         sim.step - SETTLE_STEPS
     );
-    Ok((state, name))
+    Ok((state, name, scene.sort_every()))
 }
 
 fn spheres_of(state: &BoxState) -> usize {
     state.n_wall() + state.bodies.len() * state.template.spheres.len()
 }
 
-fn run_granalign(state: &BoxState, threads: usize, steps: u64, phases: bool) -> Result<BenchRun, SceneError> {
+fn run_granalign(state: &BoxState, sort_every: u64, threads: usize, steps: u64, phases: bool) -> Result<BenchRun, SceneError> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SceneError(format!("thread pool: {e}")))?;
     pool.install(|| {
         let mut sim = state.build()?;
+        sim.sort_every = sort_every;
         if phases {
             sim.profile = Some(StepProfile::default());
         }
@@ -263,7 +265,7 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
         Some(p) => p.clone(),
         None => default_scene()?,
     };
-    let (state, scene) = start_state(&path)?;
+    let (state, scene, sort_every) = start_state(&path)?;
     let dir: PathBuf = std::env::temp_dir().join(format!("granalign-bench-{}", std::process::id()));
     if args.vs_liggghts {
         let legs = [Leg { steps, vx: [state.walls[0].v[0], state.walls[1].v[0]] }];
@@ -282,7 +284,7 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
     for _ in 0..repeats {
         for threads in [1, 2] {
             let m = (threads == 2).then(machine_speedup_2);
-            let mut r = run_granalign(&state, threads, steps, args.phases)?;
+            let mut r = run_granalign(&state, sort_every, threads, steps, args.phases)?;
             r.machine_speedup_2 = m;
             machine.extend(m);
             if r.spheres != spheres_of(&state) {

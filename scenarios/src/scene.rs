@@ -179,13 +179,20 @@ pub struct NeighborSpec {
     /// Verlet skin (m).
     #[serde(default = "default_skin")]
     pub skin: f64,
+    /// Store the grains in spatial order at set-up and then every this many steps, at a list
+    /// rebuild (0: never; see `granalign_engine::order`). Default: every
+    /// `granalign_engine::order::DEFAULT_SORT_EVERY` steps in a plain scene; never in a
+    /// `[shear]` cell, which its builder stores in lattice order and whose grains stay in
+    /// their layers (see [`Scene::sort_every`]). Outputs name grains by scene order either way.
+    #[serde(default)]
+    pub sort_every: Option<u64>,
 }
 fn default_skin() -> f64 {
     2e-4
 }
 impl Default for NeighborSpec {
     fn default() -> Self {
-        Self { skin: default_skin() }
+        Self { skin: default_skin(), sort_every: None }
     }
 }
 
@@ -449,6 +456,14 @@ impl Scene {
         positive("neighbor.skin", self.neighbor.skin)
     }
 
+    /// How often the engine sorts the state in space (steps; 0 never): `neighbor.sort_every`,
+    /// by default every `DEFAULT_SORT_EVERY` steps in a plain scene and never in a shear cell
+    /// (built in lattice order, which its grains keep: a sort there would only change the
+    /// round-off, and so the realisation, of the presets' runs).
+    pub fn sort_every(&self) -> u64 {
+        self.neighbor.sort_every.unwrap_or(if self.shear.is_some() { 0 } else { granalign_engine::order::DEFAULT_SORT_EVERY })
+    }
+
     /// The grain density, checked (kg/m^3).
     pub fn density(&self) -> Result<f64, SceneError> {
         positive("material.density", self.material.density)
@@ -468,6 +483,7 @@ impl Scene {
         let skin = self.skin()?;
         let mut sim = Simulation::new(domain, law, self.rotation(), skin);
         sim.gravity = finite3("domain.gravity", self.domain.gravity)?;
+        sim.sort_every = self.sort_every();
         let templates = self.templates()?;
         let rho = self.material.density;
         let mut vmax: f64 = 0.0;

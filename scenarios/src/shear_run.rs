@@ -84,6 +84,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     }
     let (bottom, top) = add_walls(&mut sim, spec, rho);
     sim.set_law(law);
+    sim.sort_every = scene.sort_every();
     let (l_axis, _) = tpl.extents();
     let exclusion = spec.core_exclusion.unwrap_or(l_axis);
     let mut observer = Observer::new(&sim, bottom, top, exclusion, spec, &tpl, rho, &obs)?;

@@ -259,6 +259,9 @@ pub fn compare_scene(case: &Case, scene: &Scene, ref_dir: &Path, quick: bool) ->
     let mut b_q = Worst::new("body quaternion", 1.0);
 
     let (mut sim, _) = scene.build().map_err(|e| format!("{}: {e}", case.name))?;
+    // LIGGGHTS's dumps are matched sphere by sphere through the atom ids of the exported deck
+    // (sphere index + 1): keep the scene's storage order.
+    sim.sort_every = 0;
     sim.setup().map_err(|e| format!("{}: setup: {e}", case.name))?;
     let last = *atoms.keys().next_back().unwrap();
     let last = last.max(bodies.keys().next_back().copied().unwrap_or(0));

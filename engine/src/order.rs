@@ -1,0 +1,223 @@
+//! Spatial storage order of the state (what LAMMPS's `atom_modify sort` does).
+//!
+//! The force kernel reads each pair's second sphere j wherever it is stored, and a team of
+//! threads splits the spheres into contiguous index ranges. Both want spheres that are close in
+//! space to be close in memory: a shuffled state of 1e6 spheres costs the kernel 2.2x the tiled
+//! one, and at 27,216 spheres it takes the second thread's gain away (most pairs then cross
+//! between the threads' ranges and are evaluated twice; BENCHMARKS.md, seventh session). A scene
+//! whose grains mix, or that lists them in no particular order, drifts towards the shuffled
+//! state; [`sort`] puts it back, at a list rebuild every `Simulation::sort_every` steps.
+//!
+//! The order: the bodies and free spheres (the units that move by forces; a body's spheres stay
+//! contiguous, in their order) by the cell of their centre on a grid of edge h = 2 r_max + skin
+//! (the neighbour list's cutoff, so the list build then bins them almost in storage order), z
+//! slowest, then y, then x. A team's contiguous ranges are then slabs across z, whose pairs
+//! cross between threads only at the slab faces; a sphere's partners lie in its own cell layer
+//! or the next, so the kernel reads them as a second stream one layer ahead. (Measured against
+//! cubic blocks of ~1000 spheres, the order of the tiled bench scenes: at 27,216 spheres 8.5% of
+//! the pairs cross the 2-thread cut against 10.7% in blocks and 2337 pairs reach more than 4096
+//! spheres ahead against 7429; at 1e6 the 1-thread rates were within this host's noise.) Ties
+//! keep the stored order, so the sort is deterministic and does not depend on the thread count.
+//! Prescribed spheres (walls, frozen spheres) are not reordered: those stored before the first
+//! moving sphere stay at the front, the others follow the moving units, each in its order.
+//!
+//! Renumbering is exact: positions, velocities, forces and the tangential stretch move with
+//! their spheres (a pair whose ends swap sees its stretch from the other side, -xi; see
+//! [`crate::neighbor::NeighborList::permute`]), so the next force evaluation gives each pair the
+//! same force to the last bit; only the order of the per-sphere sums changes, and with it
+//! their round-off.
+use crate::simulation::{Particle, Simulation};
+use crate::state::{Motion, NO_BODY};
+use glam::DVec3;
+
+/// Default interval of the sort in scenes (steps; 0 never), as LAMMPS's default `atom_modify
+/// sort 1000`. A sort of the paper scene (14,288 spheres) costs about one list build.
+pub const DEFAULT_SORT_EVERY: u64 = 1000;
+
+/// A unit that moves by forces: a body (all its spheres) or a free sphere.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Unit {
+    Body(u32),
+    Free(u32),
+}
+
+/// The sort key of each unit (cell z, y, x) from the units' centres `y` and the cell edge `h` (m).
+fn keys(y: &[DVec3], h: f64) -> Vec<[u32; 3]> {
+    let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+    for p in y {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    // Cells per axis over the units' extent (at least one; far below u32::MAX for any box the
+    // list can bin).
+    let cells = (((hi - lo) / h).floor() + 1.0).clamp(DVec3::ONE, DVec3::splat(f64::from(u32::MAX / 2)));
+    y.iter()
+        .map(|p| {
+            let c = ((*p - lo) / h).floor().clamp(DVec3::ZERO, cells - 1.0);
+            [c.z as u32, c.y as u32, c.x as u32]
+        })
+        .collect()
+}
+
+/// Store the state in spatial order (see the module doc). Returns whether anything moved (a
+/// state already in this order is left untouched, bit for bit).
+pub fn sort(sim: &mut Simulation) -> bool {
+    let n = sim.spheres.len();
+    let sp = &sim.spheres;
+    // The units in stored order, and the prescribed spheres before and after the first one.
+    let (mut head, mut tail, mut units) = (Vec::new(), Vec::new(), Vec::new());
+    let mut s = 0;
+    while s < n {
+        match sp.motion[s] {
+            Motion::Clump => {
+                let b = sp.body[s];
+                debug_assert_eq!(sim.bodies.first[b as usize] as usize, s, "body {b} does not start at its first sphere");
+                units.push(Unit::Body(b));
+                s += sim.bodies.count[b as usize] as usize;
+            }
+            Motion::Free => {
+                units.push(Unit::Free(s as u32));
+                s += 1;
+            }
+            Motion::Prescribed => {
+                if units.is_empty() { &mut head } else { &mut tail }.push(s as u32);
+                s += 1;
+            }
+        }
+    }
+    if units.len() < 2 {
+        return false;
+    }
+    let centre = |u: &Unit| match *u {
+        Unit::Body(b) => sim.bodies.x[b as usize],
+        Unit::Free(s) => sp.x[s as usize],
+    };
+    let y: Vec<DVec3> = units.iter().map(centre).collect();
+    let rmax = sp.radius.iter().cloned().fold(0.0, f64::max);
+    let h = (2.0 * rmax + sim.list.skin).max(f64::MIN_POSITIVE);
+    let key = keys(&y, h);
+    let mut order: Vec<u32> = (0..units.len() as u32).collect();
+    // Stable: ties keep the stored order.
+    order.sort_by_key(|&u| key[u as usize]);
+    if order.iter().enumerate().all(|(k, &u)| k == u as usize) {
+        return false;
+    }
+    // The new sphere order, and the new number of each old sphere and body.
+    let mut old_of_new: Vec<u32> = Vec::with_capacity(n);
+    old_of_new.extend_from_slice(&head);
+    let mut old_of_new_body: Vec<u32> = Vec::with_capacity(sim.bodies.len());
+    for &u in &order {
+        match units[u as usize] {
+            Unit::Body(b) => {
+                let first = sim.bodies.first[b as usize];
+                old_of_new.extend(first..first + sim.bodies.count[b as usize]);
+                old_of_new_body.push(b);
+            }
+            Unit::Free(s) => old_of_new.push(s),
+        }
+    }
+    old_of_new.extend_from_slice(&tail);
+    debug_assert_eq!(old_of_new.len(), n);
+    debug_assert_eq!(old_of_new_body.len(), sim.bodies.len());
+    let new_of_old = inverse(&old_of_new);
+    let new_of_old_body = inverse(&old_of_new_body);
+    renumber_spheres(sim, &old_of_new, &new_of_old_body);
+    renumber_bodies(sim, &old_of_new_body, &new_of_old);
+    for p in &mut sim.particles {
+        *p = match *p {
+            Particle::Sphere(s) => Particle::Sphere(new_of_old[s as usize]),
+            Particle::Body(b) => Particle::Body(new_of_old_body[b as usize]),
+        };
+    }
+    for list in [&mut sim.free, &mut sim.prescribed] {
+        for s in list.iter_mut() {
+            *s = new_of_old[*s as usize];
+        }
+        list.sort_unstable();
+    }
+    for w in &mut sim.walls {
+        // A wall's spheres are prescribed and contiguous, so they stay contiguous.
+        w.first = new_of_old[w.first as usize];
+    }
+    sim.list.permute(&new_of_old);
+    true
+}
+
+/// The inverse of a permutation.
+fn inverse(p: &[u32]) -> Vec<u32> {
+    let mut inv = vec![0u32; p.len()];
+    for (new, &old) in p.iter().enumerate() {
+        inv[old as usize] = new as u32;
+    }
+    inv
+}
+
+/// `v[new] = v[old_of_new[new]]`.
+fn gather<T: Copy>(v: &mut Vec<T>, old_of_new: &[u32]) {
+    *v = old_of_new.iter().map(|&o| v[o as usize]).collect();
+}
+
+fn renumber_spheres(sim: &mut Simulation, old_of_new: &[u32], new_of_old_body: &[u32]) {
+    let sp = &mut sim.spheres;
+    gather(&mut sp.x, old_of_new);
+    gather(&mut sp.v, old_of_new);
+    gather(&mut sp.w, old_of_new);
+    gather(&mut sp.f, old_of_new);
+    gather(&mut sp.t, old_of_new);
+    gather(&mut sp.radius, old_of_new);
+    gather(&mut sp.contact_mass, old_of_new);
+    gather(&mut sp.grain, old_of_new);
+    gather(&mut sp.motion, old_of_new);
+    gather(&mut sp.body, old_of_new);
+    for b in &mut sp.body {
+        if *b != NO_BODY {
+            *b = new_of_old_body[*b as usize];
+        }
+    }
+}
+
+fn renumber_bodies(sim: &mut Simulation, old_of_new_body: &[u32], new_of_old: &[u32]) {
+    let bd = &mut sim.bodies;
+    gather(&mut bd.x, old_of_new_body);
+    gather(&mut bd.v, old_of_new_body);
+    gather(&mut bd.q, old_of_new_body);
+    gather(&mut bd.l, old_of_new_body);
+    gather(&mut bd.w, old_of_new_body);
+    gather(&mut bd.f, old_of_new_body);
+    gather(&mut bd.t, old_of_new_body);
+    gather(&mut bd.mass, old_of_new_body);
+    gather(&mut bd.inertia, old_of_new_body);
+    gather(&mut bd.axis, old_of_new_body);
+    gather(&mut bd.count, old_of_new_body);
+    gather(&mut bd.shape_start, old_of_new_body);
+    gather(&mut bd.first, old_of_new_body);
+    for f in &mut bd.first {
+        *f = new_of_old[*f as usize];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{inverse, keys};
+    use glam::DVec3;
+
+    #[test]
+    fn keys_are_cells_z_slowest_over_the_extent() {
+        // Centres on a unit lattice from 0.5 to 7.5: cells of edge 1 from the lowest centre.
+        let y: Vec<DVec3> = (0..512).map(|k| DVec3::new((k % 8) as f64, ((k / 8) % 8) as f64, (k / 64) as f64) + 0.5).collect();
+        assert_eq!(keys(&y, 1.0)[1 + 8 * 2 + 64 * 3], [3, 2, 1]);
+        // Cells of edge 2.5: (1.5, 2.5, 3.5) is 1, 2, 3 above the lowest centre.
+        assert_eq!(keys(&y, 2.5)[1 + 8 * 2 + 64 * 3], [1, 0, 0]);
+        // One cell for everything when the cell is larger than the extent.
+        assert!(keys(&y, 100.0).iter().all(|k| *k == [0, 0, 0]));
+    }
+
+    #[test]
+    fn inverse_inverts() {
+        let p = [3u32, 0, 2, 1];
+        let q = inverse(&p);
+        for (new, &old) in p.iter().enumerate() {
+            assert_eq!(q[old as usize] as usize, new);
+        }
+    }
+}

@@ -1,0 +1,27 @@
+//! Scenes shared by integration tests.
+use granalign::engine::integrate::RotationScheme;
+use granalign::engine::shape::ClumpTemplate;
+use granalign::engine::Simulation;
+use granalign::scenarios::scene::Scene;
+use granalign::scenarios::shear::{self, GrainOrder};
+
+/// The quick rod preset's cell with `grains` rods stored in `order`, prepared, with its walls
+/// sliding at +-1 m/s (fast, so that the list is rebuilt several times within a short run), set
+/// up, and lowered `parallel_min_spheres` so that a team of threads steps it.
+pub fn sheared_quick_cell(grains: usize, rotation: RotationScheme, order: GrainOrder) -> Simulation {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene = Scene::from_file(&root.join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
+    let mut spec = scene.shear.clone().unwrap();
+    spec.grains = grains;
+    spec.grain_order = order;
+    let law = scene.law().unwrap();
+    let tpl = ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, scene.material.density).unwrap();
+    let (mut sim, _) = shear::prepare(&spec, law, rotation, scene.neighbor.skin, &tpl, 1e-5, |_| {}).unwrap();
+    let (bottom, top) = shear::add_walls(&mut sim, &spec, scene.material.density);
+    sim.set_law(law);
+    sim.walls[top].vx = 1.0;
+    sim.walls[bottom].vx = -1.0;
+    sim.setup().unwrap();
+    sim.parallel_min_spheres = 0;
+    sim
+}
