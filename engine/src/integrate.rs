@@ -540,7 +540,7 @@ pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3],
         sp.w.set(s + 1, wb);
         if test {
             let e = x - V2::new(x_ref[s], x_ref[s + 1]);
-            moved |= e.dot(e).any_gt(lim);
+            moved |= e.dot(e).any_not_le(lim);
         }
         s += 2;
     }
@@ -551,7 +551,7 @@ pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3],
         sp.v.set(s, v);
         sp.w.set(s, wb);
         if test {
-            moved |= (x - x_ref[s]).length_squared() > lim2;
+            moved |= !((x - x_ref[s]).length_squared() <= lim2);
         }
     }
     moved

@@ -43,10 +43,11 @@ mod imp {
         pub fn b(self) -> f64 {
             unsafe { _mm_cvtsd_f64(_mm_unpackhi_pd(self.0, self.0)) }
         }
-        /// Whether `self > o` in either lane (false for NaN, as the scalar `>`).
+        /// Whether `!(self <= o)` in either lane: `self > o`, or a NaN (as the scalar
+        /// `!(a <= b)`: a displacement test that must not let a blown-up state pass).
         #[inline(always)]
-        pub fn any_gt(self, o: F2) -> bool {
-            unsafe { _mm_movemask_pd(_mm_cmpgt_pd(self.0, o.0)) != 0 }
+        pub fn any_not_le(self, o: F2) -> bool {
+            unsafe { _mm_movemask_pd(_mm_cmpnle_pd(self.0, o.0)) != 0 }
         }
         /// The correctly rounded square root of each lane (as `f64::sqrt`).
         #[inline(always)]
@@ -126,8 +127,8 @@ mod imp {
             self.0[1]
         }
         #[inline(always)]
-        pub fn any_gt(self, o: F2) -> bool {
-            self.0[0] > o.0[0] || self.0[1] > o.0[1]
+        pub fn any_not_le(self, o: F2) -> bool {
+            !(self.0[0] <= o.0[0]) || !(self.0[1] <= o.0[1])
         }
         #[inline(always)]
         pub fn sqrt(self) -> F2 {
@@ -189,8 +190,8 @@ pub trait Lanes: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = S
     /// Lane i (a constant `i` folds the choice away).
     fn lane(self, i: usize) -> f64;
     fn sqrt(self) -> Self;
-    /// Whether `self > o` in any lane (false for NaN, as the scalar `>`).
-    fn any_gt(self, o: Self) -> bool;
+    /// Whether `!(self <= o)` in any lane (`self > o`, or a NaN).
+    fn any_not_le(self, o: Self) -> bool;
     /// Whether |lane| < `limit` in every lane (false for NaN).
     fn all_abs_lt(self, limit: f64) -> bool;
 }
@@ -219,8 +220,8 @@ impl Lanes for F2 {
         F2::sqrt(self)
     }
     #[inline(always)]
-    fn any_gt(self, o: Self) -> bool {
-        F2::any_gt(self, o)
+    fn any_not_le(self, o: Self) -> bool {
+        F2::any_not_le(self, o)
     }
     #[inline(always)]
     fn all_abs_lt(self, limit: f64) -> bool {
@@ -282,8 +283,8 @@ impl Lanes for F4 {
         F4 { lo: self.lo.sqrt(), hi: self.hi.sqrt() }
     }
     #[inline(always)]
-    fn any_gt(self, o: Self) -> bool {
-        self.lo.any_gt(o.lo) || self.hi.any_gt(o.hi)
+    fn any_not_le(self, o: Self) -> bool {
+        self.lo.any_not_le(o.lo) || self.hi.any_not_le(o.hi)
     }
     #[inline(always)]
     fn all_abs_lt(self, limit: f64) -> bool {
@@ -582,11 +583,11 @@ mod tests {
     }
 
     #[test]
-    fn any_gt_is_the_scalar_comparison_in_either_lane() {
-        let x = F2::new(1.0, f64::NAN);
-        assert!(!x.any_gt(F2::splat(1.0)), "1 > 1 and NaN > 1 are false");
-        assert!(x.any_gt(F2::splat(0.5)));
-        assert!(F2::new(f64::NAN, 2.0).any_gt(F2::splat(1.5)));
-        assert!(!F2::new(f64::NAN, f64::NAN).any_gt(F2::splat(-1.0)));
+    fn any_not_le_is_the_scalar_test_in_either_lane() {
+        assert!(!F2::new(1.0, 0.5).any_not_le(F2::splat(1.0)), "1 <= 1 and 0.5 <= 1");
+        assert!(F2::new(1.0, 2.0).any_not_le(F2::splat(1.5)));
+        assert!(F2::new(2.0, 1.0).any_not_le(F2::splat(1.5)));
+        assert!(F2::new(1.0, f64::NAN).any_not_le(F2::splat(1.0)), "a NaN is never within the limit");
+        assert!(F2::new(f64::NAN, 0.0).any_not_le(F2::splat(1.0)));
     }
 }

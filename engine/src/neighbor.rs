@@ -55,7 +55,7 @@ impl std::fmt::Display for NeighborError {
                 "domain: the periodic length along {} is {length:e} m but must be at least {needed:e} m (twice the largest pair cutoff 2 r_max + skin)",
                 ["x", "y", "z"][*axis]
             ),
-            NeighborError::NonFinite { sphere } => write!(f, "sphere {sphere} has a non-finite position (the run became unstable)"),
+            NeighborError::NonFinite { sphere } => write!(f, "sphere {sphere} has a non-finite position: the run became unstable (reduce time.dt, or look for particles that overlap deeply at the start)"),
         }
     }
 }
@@ -149,7 +149,8 @@ impl NeighborList {
         0.25 * self.skin * self.skin
     }
 
-    /// True when the list must be rebuilt: a size change, or a displacement above skin/2.
+    /// True when the list must be rebuilt: a size change, or a displacement above skin/2 or
+    /// not a number (a blown-up state then reaches the build, which reports it).
     pub fn needs_rebuild(&self, x: &[DVec3]) -> bool {
         if self.x_ref.len() != x.len() {
             return true;
@@ -159,7 +160,7 @@ impl NeighborList {
         // Chunks of 16384 spheres (~10 us, worth a thread wake-up), each a plain loop: rayon's
         // per-item `any` checks a shared flag at every sphere (27 instructions a sphere, callgrind).
         const CHUNK: usize = 16384;
-        let moved = |a: &[DVec3], b: &[DVec3]| a.iter().zip(b).fold(false, |m, (a, b)| m | ((*a - *b).length_squared() > lim2));
+        let moved = |a: &[DVec3], b: &[DVec3]| a.iter().zip(b).fold(false, |m, (a, b)| m | !((*a - *b).length_squared() <= lim2));
         if x.len() <= CHUNK {
             return moved(x, &self.x_ref);
         }

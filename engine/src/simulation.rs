@@ -286,6 +286,39 @@ impl Simulation {
         (n, m)
     }
 
+    /// The first listed pair (i, j) whose spheres sit at the same point (minimum image): their
+    /// contact has no normal (e_n = d/|d| is 0/0), so the first force evaluation is NaN.
+    pub fn coincident_spheres(&self) -> Option<(usize, usize)> {
+        let l = self.domain.length();
+        let mut found = None;
+        self.list.for_each_pair(|_, i, j| {
+            if found.is_none() {
+                let d = self.spheres.x[i] - self.spheres.x[j];
+                let n = crate::domain::image_counts(&self.domain, d);
+                let d = d - DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64) * l;
+                if d == DVec3::ZERO {
+                    found = Some((i, j));
+                }
+            }
+        });
+        found
+    }
+
+    /// The scene particle each sphere belongs to (`None` for wall spheres, which are none).
+    pub fn particle_of_spheres(&self) -> Vec<Option<usize>> {
+        let mut of = vec![None; self.spheres.len()];
+        for (p, part) in self.particles.iter().enumerate() {
+            match *part {
+                Particle::Sphere(s) => of[s as usize] = Some(p),
+                Particle::Body(b) => {
+                    let (first, count) = (self.bodies.first[b as usize] as usize, self.bodies.count[b as usize] as usize);
+                    of[first..first + count].iter_mut().for_each(|o| *o = Some(p));
+                }
+            }
+        }
+        of
+    }
+
     /// Whether the forces of step `step` are recorded (see `record_every`).
     pub(crate) fn records(&self, step: u64) -> bool {
         crate::contact::records_at(self.record_every, step)

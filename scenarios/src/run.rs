@@ -41,17 +41,49 @@ pub struct RunSummary {
     pub sphere_steps_per_s: f64,
 }
 
+/// The files a run writes into its output directory: `clear_outputs` removes them before a run,
+/// so that the directory never mixes two runs' results (a failed run leaves only its own
+/// partial files, never an older run's summary).
+pub const OUTPUT_FILES: [&str; 4] = ["summary.json", "trajectory.csv", "timeseries.csv", "profile.csv"];
+
+/// Create `out_dir` and remove what an earlier run wrote there ([`OUTPUT_FILES`] and the VTK
+/// frames `vtk/spheres_*.vtk`, `vtk/grains_*.vtk`); nothing else is touched.
+pub fn clear_outputs(out_dir: &Path) -> Result<(), SceneError> {
+    std::fs::create_dir_all(out_dir).map_err(|e| SceneError(format!("cannot create output directory {}: {e}", out_dir.display())))?;
+    let remove = |p: &Path| match std::fs::remove_file(p) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(SceneError(format!("cannot remove the earlier run's {}: {e}", p.display()))),
+        _ => Ok(()),
+    };
+    for f in OUTPUT_FILES {
+        remove(&out_dir.join(f))?;
+    }
+    if let Ok(frames) = std::fs::read_dir(out_dir.join("vtk")) {
+        for e in frames.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.ends_with(".vtk") && (name.starts_with("spheres_") || name.starts_with("grains_")) {
+                remove(&e.path())?;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Run a plain scene into `out_dir` (trajectory.csv, summary.json).
 pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummary, SceneError> {
     let (mut sim, choice) = scene.build()?;
     if !quiet {
         eprintln!("granalign: {choice}");
     }
-    std::fs::create_dir_all(out_dir).map_err(|e| SceneError(format!("cannot create output directory {}: {e}", out_dir.display())))?;
+    clear_outputs(out_dir)?;
     let io = |e: std::io::Error| SceneError(format!("writing to {}: {e}", out_dir.display()));
     let mut traj = BufWriter::new(File::create(out_dir.join("trajectory.csv")).map_err(io)?);
     writeln!(traj, "{TRAJECTORY_HEADER}").map_err(io)?;
     sim.setup().map_err(|e| SceneError(e.to_string()))?;
+    if let Some((i, j)) = sim.coincident_spheres() {
+        let of = sim.particle_of_spheres();
+        let name = |s: usize| of[s].map(|p| format!("particle[{p}]")).unwrap_or(format!("sphere {s}"));
+        return Err(SceneError(format!("{} and {} have spheres at the same point: their contact has no normal direction; move them apart", name(i), name(j))));
+    }
     let e0 = sim.kinetic_energy();
     let every = scene.output.every;
     let t0 = Instant::now();

@@ -51,7 +51,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     }
     let spec = scene.shear_checked()?;
     let obs = scene.observe.clone().unwrap_or_default();
-    validate_observe(&obs)?;
+    validate_observe(&obs, spec)?;
     let law = scene.law()?;
     let (rho, skin) = (scene.density()?, scene.skin()?);
     let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(format!("shear.shape_ratio: {e}")))?;
@@ -65,7 +65,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         eprintln!("granalign: {choice}");
         eprintln!("granalign: grains of r_g = {} (realised {:.4}): {} spheres each, bumpiness {:.3}", spec.shape_ratio, tpl.rg_actual, tpl.spheres.len(), tpl.bumpiness);
     }
-    std::fs::create_dir_all(out_dir).map_err(|e| SceneError(format!("cannot create output directory {}: {e}", out_dir.display())))?;
+    crate::run::clear_outputs(out_dir)?;
     let io = io_err(out_dir);
     let t_start = Instant::now();
     let progress = crate::progress::Progress::new(quiet, spec.strain_forward + spec.strain_reverse);
@@ -97,13 +97,14 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     if !quiet {
         eprintln!("granalign: walls settled in {} steps: normal stress {:.1} Pa{}", settle.steps, settle.normal_stress, if settle.converged { "" } else { " -- NOT within 2% of P" });
     }
+    check_rows_per_leg(&obs, spec, spec.velocity / (2.0 * observer.gap(&sim)) * sim.dt)?;
     let params = model::Params::from_rg(spec.shape_ratio.clamp(-0.99, 0.99)).map_err(|e| SceneError(format!("model parameters: {e}")))?;
     let mut ts = BufWriter::new(File::create(out_dir.join("timeseries.csv")).map_err(&io)?);
     writeln!(ts, "{TIMESERIES_HEADER}").map_err(&io)?;
     let mut prof = BufWriter::new(File::create(out_dir.join("profile.csv")).map_err(&io)?);
     writeln!(prof, "{}", crate::observe_shear::PROFILE_HEADER).map_err(&io)?;
     let vtk_every = scene.output.vtk_every;
-    let legs_plan: Vec<(f64, f64)> = if spec.strain_reverse > 0.0 { vec![(1.0, spec.strain_forward), (-1.0, spec.strain_reverse)] } else { vec![(1.0, spec.strain_forward)] };
+    let legs_plan = legs_of(spec);
     let mut rows: Vec<Row> = Vec::new();
     let mut strain = 0.0;
     let steps_before_shear = sim.step;
@@ -133,6 +134,15 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
             let mut row = observer.row(&sim, strain, dir, leg);
             if !row.kinetic_energy.is_finite() {
                 return Err(SceneError(format!("the run became unstable at step {} (kinetic energy {}); reduce time.dt (now {:e} s)", sim.step, row.kinetic_energy, sim.dt)));
+            }
+            if row.core_grains < 2 {
+                return Err(SceneError(format!(
+                    "step {}: the core (the gap {:.3e} m less shear.core_exclusion = {:.3e} m at each wall) holds {} grains, too few for its statistics (at least 2): more shear.grains, a smaller shear.cell or a smaller shear.core_exclusion",
+                    sim.step,
+                    row.gap,
+                    observer.exclusion(),
+                    row.core_grains
+                )));
             }
             // The model along the same flow: the paper's homogeneous gamma_dot = V/(2H), signed.
             let a = match (model_a, last_sample) {
@@ -217,7 +227,57 @@ pub fn settle_walls(sim: &mut granalign_engine::Simulation, observer: &mut Obser
     Ok(Settle { steps: sim.step - start, normal_stress: sigma, converged })
 }
 
-fn validate_observe(o: &ObserveSpec) -> Result<(), SceneError> {
+/// Legs shorter than this many observation rows are refused ([`check_rows_per_leg`]).
+pub const MIN_ROWS_PER_LEG: f64 = 10.0;
+
+/// The legs of a shear scene: (direction, strain).
+fn legs_of(spec: &crate::shear::ShearSpec) -> Vec<(f64, f64)> {
+    if spec.strain_reverse > 0.0 {
+        vec![(1.0, spec.strain_forward), (-1.0, spec.strain_reverse)]
+    } else {
+        vec![(1.0, spec.strain_forward)]
+    }
+}
+
+/// The name and strain of the shortest leg.
+fn shortest_leg(spec: &crate::shear::ShearSpec) -> (&'static str, f64) {
+    if spec.strain_reverse > 0.0 && spec.strain_reverse < spec.strain_forward {
+        ("shear.strain_reverse", spec.strain_reverse)
+    } else {
+        ("shear.strain_forward", spec.strain_forward)
+    }
+}
+
+/// Once the cell is built (its gap known): the strain between two rows, `observe.every` steps
+/// of V/(2 gap) dt, must give every leg at least [`MIN_ROWS_PER_LEG`] rows (a leg ends at the
+/// first row past its strain: a row longer than the leg overshoots it, or never ends it for
+/// practical purposes); a block (`observe.block_strain`) must hold at least one row, and a
+/// profile window (`observe.profile_every` rows) must fit in the shortest leg.
+fn check_rows_per_leg(o: &ObserveSpec, spec: &crate::shear::ShearSpec, strain_per_step: f64) -> Result<(), SceneError> {
+    let row = o.every as f64 * strain_per_step;
+    let (leg, leg_strain) = shortest_leg(spec);
+    let max_every = (leg_strain / (MIN_ROWS_PER_LEG * strain_per_step)).floor();
+    if row * MIN_ROWS_PER_LEG > leg_strain {
+        return Err(SceneError(format!(
+            "observe.every = {} steps is {row:.3e} strain units in this cell (V/(2 gap) dt = {strain_per_step:.3e} per step): {leg} = {leg_strain} would get fewer than {MIN_ROWS_PER_LEG} rows; at most {max_every} steps",
+            o.every
+        )));
+    }
+    if o.block_strain < row {
+        return Err(SceneError(format!("observe.block_strain = {} is shorter than one row ({row:.3e} strain units of observe.every = {} steps): a block must hold at least one row", o.block_strain, o.every)));
+    }
+    if o.profile_every as f64 * row > leg_strain {
+        return Err(SceneError(format!(
+            "observe.profile_every = {} rows is {:.3e} strain units, longer than {leg} = {leg_strain}: no profile window would complete; at most {} rows",
+            o.profile_every,
+            o.profile_every as f64 * row,
+            (leg_strain / row).floor()
+        )));
+    }
+    Ok(())
+}
+
+fn validate_observe(o: &ObserveSpec, spec: &crate::shear::ShearSpec) -> Result<(), SceneError> {
     if o.every == 0 {
         return Err(SceneError("observe.every must be at least 1".into()));
     }
@@ -226,6 +286,10 @@ fn validate_observe(o: &ObserveSpec) -> Result<(), SceneError> {
     }
     if !(o.block_strain > 0.0 && o.block_strain.is_finite()) {
         return Err(SceneError(format!("observe.block_strain = {} must be positive and finite", o.block_strain)));
+    }
+    let (leg, leg_strain) = shortest_leg(spec);
+    if o.block_strain > 0.5 * leg_strain {
+        return Err(SceneError(format!("observe.block_strain = {} must be at most half the shortest leg ({leg} = {leg_strain}): a standard error needs at least two blocks", o.block_strain)));
     }
     Ok(())
 }

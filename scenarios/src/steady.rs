@@ -272,9 +272,15 @@ pub fn compare_with_model(legs: &[LegSummary], rg: f64, _pressure: f64) -> Model
             model::Measurement { direction: l.direction, mean: names.map(|n| l.get(n).mean), se: names.map(|n| l.get(n).se.max(1e-6)) }
         })
         .collect();
-    let (fit, fit_error) = match model::fit(&ms, &model::FitOptions::default()) {
-        Ok(f) => (Some(f), None),
-        Err(e) => (None, Some(e.to_string())),
+    // A leg of fewer than two blocks has no standard error: a fit would weigh it with the
+    // 1e-6 floor and report an interval it does not have.
+    let no_se = legs.iter().find(|l| ["A11", "A22", "A33", "A12", "A13", "A23"].iter().any(|n| !l.get(n).se.is_finite()));
+    let (fit, fit_error) = match no_se {
+        Some(l) => (None, Some(format!("leg {:+}: no standard error of A (fewer than two blocks of observe.block_strain after the steady start), so no fit", l.direction))),
+        None => match model::fit(&ms, &model::FitOptions::default()) {
+            Ok(f) => (Some(f), None),
+            Err(e) => (None, Some(e.to_string())),
+        },
     };
     let out_legs = legs
         .iter()

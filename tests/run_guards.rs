@@ -1,0 +1,161 @@
+//! What a run refuses or stops on instead of writing numbers that mean nothing: observation
+//! settings that cannot fit the legs, a core without grains, spheres at the same point, a state
+//! that blows up (the run stops at that step, never writing a NaN row), and an earlier run's
+//! files left beside a new run's.
+use granalign::engine::glam::DVec3;
+use granalign::scenarios::scene::Scene;
+use granalign::scenarios::shear_run::run_shear;
+use std::path::{Path, PathBuf};
+
+/// The quick rod preset cut to about a second: 60 rods in a 6d x 6d cell, 0.6 + 0.3 strain.
+fn tiny_shear_text() -> String {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
+    let mut out = String::new();
+    for l in text.lines() {
+        let l = match l.split('#').next().unwrap().trim() {
+            "grains = 375" => "grains = 60",
+            "cell = [12.0, 8.0]" => "cell = [6.0, 6.0]",
+            "strain_forward = 16.0" => "strain_forward = 0.6\nprep_max_time = 0.05",
+            "strain_reverse = 10.0" => "strain_reverse = 0.3",
+            "every = 100" => "every = 20",
+            "profile_every = 10" => "profile_every = 3",
+            "block_strain = 0.5" => "block_strain = 0.05",
+            _ => l,
+        };
+        out += l;
+        out += "\n";
+    }
+    for cut in ["grains = 60", "cell = [6.0, 6.0]", "strain_reverse = 0.3", "every = 20", "block_strain = 0.05"] {
+        assert!(out.contains(cut), "the preset changed: no line for {cut}");
+    }
+    out
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("granalign-guard-{name}-{}", std::process::id()))
+}
+
+fn shear_err(text: &str, name: &str) -> String {
+    let dir = out_dir(name);
+    let e = run_shear(&Scene::from_toml(text).unwrap(), &dir, true).err().map(|e| e.to_string()).unwrap_or_default();
+    std::fs::remove_dir_all(&dir).ok();
+    e
+}
+
+#[test]
+fn the_tiny_cell_runs() {
+    let dir = out_dir("ok");
+    let s = run_shear(&Scene::from_toml(&tiny_shear_text()).unwrap(), &dir, true).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(s.legs.len(), 2);
+}
+
+#[test]
+fn observation_settings_must_fit_the_legs() {
+    let tiny = tiny_shear_text();
+    // A row longer than a tenth of the shortest leg (3000 steps here are ~0.6 strain; the leg
+    // ran 0.64 strain against 0.3 before, and 1e8 steps never ended it).
+    let e = shear_err(&tiny.replace("every = 20", "every = 3000"), "every");
+    assert!(e.contains("observe.every = 3000") && e.contains("shear.strain_reverse") && e.contains("at most"), "{e}");
+    // A block longer than half the shortest leg has no standard error (one block per leg).
+    let e = shear_err(&tiny.replace("block_strain = 0.05", "block_strain = 100.0"), "block-long");
+    assert!(e.contains("observe.block_strain = 100") && e.contains("two blocks"), "{e}");
+    // A block shorter than one row (1e-9 strain hung the blocking analysis).
+    let e = shear_err(&tiny.replace("block_strain = 0.05", "block_strain = 1e-9"), "block-short");
+    assert!(e.contains("observe.block_strain") && e.contains("one row"), "{e}");
+    // A profile window longer than a leg never completes (profile.csv had only its header).
+    let e = shear_err(&tiny.replace("profile_every = 3", "profile_every = 100000"), "profile");
+    assert!(e.contains("observe.profile_every = 100000") && e.contains("at most"), "{e}");
+}
+
+#[test]
+fn an_empty_core_stops_the_run() {
+    // The gap here is about 19 mm: an exclusion of 9.4 mm at each wall leaves no core (the run
+    // wrote a NaN row and failed with the model's "invalid a0 trace = 0").
+    let tiny = tiny_shear_text();
+    let dir = out_dir("core");
+    std::fs::create_dir_all(&dir).unwrap();
+    // An earlier run's summary must not survive beside this run's partial files.
+    std::fs::write(dir.join("summary.json"), "{}").unwrap();
+    std::fs::create_dir_all(dir.join("vtk")).unwrap();
+    std::fs::write(dir.join("vtk/grains_0000000100.vtk"), "old").unwrap();
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    let scene = Scene::from_toml(&tiny.replace("seed = 1", "seed = 1\ncore_exclusion = 0.0094")).unwrap();
+    let e = run_shear(&scene, &dir, true).err().map(|e| e.to_string()).unwrap_or_default();
+    let stale_summary = dir.join("summary.json").exists();
+    let stale_frame = dir.join("vtk/grains_0000000100.vtk").exists();
+    let kept = std::fs::read_to_string(dir.join("notes.txt")).ok();
+    let rows = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap_or_default();
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(e.contains("core") && e.contains("shear.core_exclusion") && e.contains("shear.grains"), "{e}");
+    assert!(!stale_summary && !stale_frame, "an earlier run's outputs survived");
+    assert_eq!(kept.as_deref(), Some("mine"), "a file granalign did not write was touched");
+    assert!(!rows.to_lowercase().contains("nan"), "a NaN row was written:\n{rows}");
+}
+
+/// Two spheres 1.6 mm apart in a 2 cm periodic box.
+const TWO_SPHERES: &str = r#"
+[domain]
+lo = [-0.01, -0.01, -0.01]
+hi = [0.01, 0.01, 0.01]
+periodic = [true, true, true]
+[material]
+density = 2500.0
+[contact]
+law = "paper"
+[time]
+steps = 200
+[output]
+every = 10
+[[particle]]
+radius = 7.5e-4
+x = [-8.0e-4, 0.0, 0.0]
+v = [0.1, 0.0, 0.0]
+[[particle]]
+radius = 7.5e-4
+x = [8.0e-4, 0.0, 0.0]
+v = [-0.1, 0.0, 0.0]
+"#;
+
+#[test]
+fn coincident_spheres_are_refused_before_the_first_step() {
+    // Both at the same point: e_n = 0/0, every row of the trajectory was NaN from step 10 and the
+    // run blamed the time step after its last step.
+    let scene = Scene::from_toml(&TWO_SPHERES.replace("x = [8.0e-4, 0.0, 0.0]", "x = [-8.0e-4, 0.0, 0.0]")).unwrap();
+    let dir = out_dir("coincident");
+    let e = granalign::scenarios::run::run_plain(&scene, &dir, true).err().map(|e| e.to_string()).unwrap_or_default();
+    let traj = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap_or_default();
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(e.contains("particle[0]") && e.contains("particle[1]") && e.contains("same point"), "{e}");
+    assert!(!traj.to_lowercase().contains("nan"), "{traj}");
+    // One period apart is the same point too (minimum image).
+    let scene = Scene::from_toml(&TWO_SPHERES.replace("x = [8.0e-4, 0.0, 0.0]", "x = [-8.0e-4, 0.02, 0.0]")).unwrap();
+    let e = granalign::scenarios::run::run_plain(&scene, &dir, true).err().map(|e| e.to_string()).unwrap_or_default();
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(e.contains("same point"), "{e}");
+}
+
+#[test]
+fn a_state_that_blows_up_stops_the_run_at_that_step() {
+    // A NaN velocity stands for a blow-up: the next drift makes the position NaN, and the
+    // rebuild test (NaN is never within the skin) sends it to the list build, which refuses it.
+    // Before, NaN failed every `>` test, no rebuild came, and the run went to its end.
+    let scene = Scene::from_toml(TWO_SPHERES).unwrap();
+    let (mut sim, _) = scene.build().unwrap();
+    sim.setup().unwrap();
+    sim.run(5).unwrap();
+    sim.spheres.v[1] = DVec3::new(f64::NAN, 0.0, 0.0);
+    let e = sim.run(100).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(e.contains("non-finite position"), "{e}");
+    assert_eq!(sim.step, 5, "the run should stop in the first step after the blow-up");
+    // The same on a team of threads (bodies drift in lanes there).
+    let mut cell = common::sheared_quick_cell(123, granalign::engine::integrate::RotationScheme::NoSquish, granalign::scenarios::shear::GrainOrder::Lattice);
+    cell.run(20).unwrap();
+    let at = cell.step;
+    cell.bodies.v[40] = DVec3::new(0.0, f64::NAN, 0.0);
+    let e = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| cell.run(200)).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(e.contains("non-finite position"), "{e}");
+    assert!(cell.step <= at + 1, "the team ran on from step {at} to {}", cell.step);
+}
+
+mod common;
