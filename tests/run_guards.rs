@@ -57,15 +57,25 @@ fn observation_settings_must_fit_the_legs() {
     // ran 0.64 strain against 0.3 before, and 1e8 steps never ended it).
     let e = shear_err(&tiny.replace("every = 20", "every = 3000"), "every");
     assert!(e.contains("observe.every = 3000") && e.contains("shear.strain_reverse") && e.contains("at most"), "{e}");
-    // A block longer than half the shortest leg has no standard error (one block per leg).
-    let e = shear_err(&tiny.replace("block_strain = 0.05", "block_strain = 100.0"), "block-long");
-    assert!(e.contains("observe.block_strain = 100") && e.contains("two blocks"), "{e}");
     // A block shorter than one row (1e-9 strain hung the blocking analysis).
     let e = shear_err(&tiny.replace("block_strain = 0.05", "block_strain = 1e-9"), "block-short");
     assert!(e.contains("observe.block_strain") && e.contains("one row"), "{e}");
     // A profile window longer than a leg never completes (profile.csv had only its header).
     let e = shear_err(&tiny.replace("profile_every = 3", "profile_every = 100000"), "profile");
     assert!(e.contains("observe.profile_every = 100000") && e.contains("at most"), "{e}");
+}
+
+/// A block longer than the legs leaves them without standard errors: the run still writes its
+/// rows and summary, but reports no fit (before, every se was null and the fit weighed the legs
+/// with a 1e-6 floor: "lambda = -0.0723 [-0.0723, -0.0723]").
+#[test]
+fn legs_without_standard_errors_get_no_fit() {
+    let dir = out_dir("block-long");
+    let s = run_shear(&Scene::from_toml(&tiny_shear_text().replace("block_strain = 0.05", "block_strain = 100.0")).unwrap(), &dir, true).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(s.model.fit.is_none(), "a fit without standard errors");
+    let why = s.model.fit_error.clone().unwrap_or_default();
+    assert!(why.contains("standard error") && why.contains("observe.block_strain"), "{why}");
 }
 
 #[test]

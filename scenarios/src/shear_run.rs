@@ -51,7 +51,11 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     }
     let spec = scene.shear_checked()?;
     let obs = scene.observe.clone().unwrap_or_default();
-    validate_observe(&obs, spec)?;
+    validate_observe(&obs)?;
+    let (leg, leg_strain) = shortest_leg(spec);
+    if !quiet && obs.block_strain > 0.5 * leg_strain {
+        eprintln!("granalign: warning: observe.block_strain = {} is more than half the shortest leg ({leg} = {leg_strain}): that leg gets fewer than two blocks, so no standard errors and no fit", obs.block_strain);
+    }
     let law = scene.law()?;
     let (rho, skin) = (scene.density()?, scene.skin()?);
     let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(format!("shear.shape_ratio: {e}")))?;
@@ -277,7 +281,7 @@ fn check_rows_per_leg(o: &ObserveSpec, spec: &crate::shear::ShearSpec, strain_pe
     Ok(())
 }
 
-fn validate_observe(o: &ObserveSpec, spec: &crate::shear::ShearSpec) -> Result<(), SceneError> {
+fn validate_observe(o: &ObserveSpec) -> Result<(), SceneError> {
     if o.every == 0 {
         return Err(SceneError("observe.every must be at least 1".into()));
     }
@@ -286,10 +290,6 @@ fn validate_observe(o: &ObserveSpec, spec: &crate::shear::ShearSpec) -> Result<(
     }
     if !(o.block_strain > 0.0 && o.block_strain.is_finite()) {
         return Err(SceneError(format!("observe.block_strain = {} must be positive and finite", o.block_strain)));
-    }
-    let (leg, leg_strain) = shortest_leg(spec);
-    if o.block_strain > 0.5 * leg_strain {
-        return Err(SceneError(format!("observe.block_strain = {} must be at most half the shortest leg ({leg} = {leg_strain}): a standard error needs at least two blocks", o.block_strain)));
     }
     Ok(())
 }
