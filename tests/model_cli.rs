@@ -130,7 +130,7 @@ fn bad_input_messages() {
     let e = out(&["steady", "--rg", "1.5"]).unwrap_err();
     assert!(e.contains("rg") && e.contains("-1 < rg < 1"), "{e}");
     let e = out(&["steady", "--rg", "0.5", "--psi", "-0.1"]).unwrap_err();
-    assert!(e.contains("psi") && e.contains("psi >= 0"), "{e}");
+    assert!(e.contains("--psi") && e.contains("psi >= 0"), "{e}");
     let e = out(&["steady", "--rg", "0.5", "--lambda", "1.2"]).unwrap_err();
     assert!(e.contains("lambda") && e.contains("-1 <= lambda <= 1"), "{e}");
     let e = out(&["run", "--grad", "0,0,x,0,0,0,0,0,0", "--rg", "0.5", "--until", "1"]).unwrap_err();
@@ -150,4 +150,33 @@ fn bad_input_messages() {
         Ok(s) => assert!(!s.contains("NaN") && !s.contains("null")),
         Err(e) => assert!(e.contains("steady state"), "{e}"),
     }
+}
+
+/// A large psi is refused up front, naming `--psi` and the limit, in every subcommand that takes
+/// it (it took 50 s and then failed at 1e5, ran > 60 s at 1e6, and gave "non-finite state at
+/// t = 0" at 1e10); the limit itself is admissible and fast.
+#[test]
+fn large_psi_is_refused_up_front() {
+    for psi in ["1000.001", "1e5", "1e10"] {
+        for args in [
+            vec!["steady", "--rg", "0.6", "--psi", psi],
+            vec!["reversal", "--rg", "0.6", "--until", "1", "--every", "0.5", "--psi", psi],
+            vec!["run", "--grad", "0,0,1,0,0,0,0,0,0", "--rg", "0.6", "--until", "1", "--psi", psi],
+        ] {
+            let t = std::time::Instant::now();
+            let e = out(&args).unwrap_err();
+            assert!(e.contains("--psi") && e.contains("psi <= 1000"), "{args:?}: {e}");
+            assert!(t.elapsed().as_secs_f64() < 0.1, "{args:?} took {:?}", t.elapsed());
+        }
+    }
+    let t = std::time::Instant::now();
+    let v = json(&["steady", "--rg", "0.6", "--psi", "1000", "--json"]);
+    // zeta = |lambda| / sqrt(3 (1 + psi^2)) to O(1/psi^3) for large psi
+    let z = granalign_model::paper_lambda(0.6) / (3.0f64 * (1.0 + 1e6)).sqrt();
+    assert!((num(&v["zeta"]) - z).abs() < 1e-3 * z, "{} vs {z}", v["zeta"]);
+    let s = out(&["reversal", "--rg", "0.6", "--until", "1", "--every", "0.5", "--psi", "1000"]).unwrap();
+    assert_eq!(s.lines().count(), 1 + 3);
+    assert!(t.elapsed().as_secs_f64() < 0.5, "psi = 1000 took {:?}", t.elapsed());
+    let e = out(&["steady", "--rg", "0.5", "--lambda", "1.2"]).unwrap_err();
+    assert!(e.contains("--lambda"), "{e}");
 }

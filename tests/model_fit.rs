@@ -141,3 +141,21 @@ fn summary_parsing_names_the_field() {
     assert!(parse_summary(&serde_json::json!({"legs": []})).is_err());
     assert!(parse_summary(&serde_json::json!([1, 2])).is_err());
 }
+
+/// Near-isotropic data whose inverse-variance weights reward A11 = A33 (tiny se there) while
+/// A13 != 0: the cost falls monotonically with psi (b ~ lambda/psi^2, c ~ lambda/psi), so the
+/// search walked to psi ~ 1e5 and beyond, where each steady state takes minutes (the weighted fit
+/// of such a summary ran > 90 s). The search box now ends at PSI_MAX: the fit stops there, flags
+/// the bound, and takes well under a second.
+#[test]
+fn weighted_fit_cannot_wander_to_huge_psi() {
+    let t = 1.0 / 3.0;
+    let m = Measurement { direction: 1.0, mean: [t, t, t, 0.0, 0.05, 0.0], se: [1e-6, 1e-6, 1e-6, 1e-6, 0.1, 1e-6] };
+    let start = std::time::Instant::now();
+    let r = fit(&[m], &FitOptions { weighting: Weighting::InverseVariance, ..FitOptions::default() }).unwrap();
+    let took = start.elapsed().as_secs_f64();
+    assert!(r.params.psi <= granalign_model::params::PSI_MAX && r.psi.ci[1] <= granalign_model::params::PSI_MAX, "{:?}", r.psi);
+    assert!(r.at_bound && r.params.psi == granalign_model::params::PSI_MAX, "{:?}", r.params);
+    assert!(r.model.iter().all(|a| a.is_finite()));
+    assert!(took < 5.0, "fit took {took} s");
+}

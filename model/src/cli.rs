@@ -37,7 +37,7 @@ pub enum ModelCommand {
         /// Override lambda (|lambda| <= 1).
         #[arg(long, allow_negative_numbers = true)]
         lambda: Option<f64>,
-        /// Override psi (>= 0).
+        /// Override psi (0 <= psi <= 1000).
         #[arg(long, allow_negative_numbers = true)]
         psi: Option<f64>,
         /// Print JSON {"rg","lambda","psi","A","zeta","zeta1","alpha_deg"}.
@@ -54,8 +54,10 @@ pub enum ModelCommand {
         /// Output interval in t_hat.
         #[arg(long, allow_negative_numbers = true)]
         every: f64,
+        /// Override lambda (|lambda| <= 1).
         #[arg(long, allow_negative_numbers = true)]
         lambda: Option<f64>,
+        /// Override psi (0 <= psi <= 1000).
         #[arg(long, allow_negative_numbers = true)]
         psi: Option<f64>,
     },
@@ -69,8 +71,10 @@ pub enum ModelCommand {
         /// End time (in the time unit of 1/L).
         #[arg(long, allow_negative_numbers = true)]
         until: f64,
+        /// Override lambda (|lambda| <= 1).
         #[arg(long, allow_negative_numbers = true)]
         lambda: Option<f64>,
+        /// Override psi (0 <= psi <= 1000).
         #[arg(long, allow_negative_numbers = true)]
         psi: Option<f64>,
         #[arg(long)]
@@ -117,9 +121,20 @@ fn mat(a: &Tensor) -> Value {
     json!(a.0)
 }
 
+/// [`Params::from_rg_with`] with the errors naming the command-line options (`--rg`, `--lambda`,
+/// `--psi`) rather than the library's field names.
+fn cli_params(rg: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Params, ModelError> {
+    Params::from_rg_with(rg, lambda, psi).map_err(|e| match e {
+        ModelError::Invalid { field, value, limit } if ["rg", "lambda", "psi"].contains(&field.as_str()) => {
+            ModelError::Invalid { field: format!("--{field}"), value, limit }
+        }
+        e => e,
+    })
+}
+
 /// The JSON object of `steady`: {"rg","lambda","psi","A","zeta","zeta1","alpha_deg"}.
 pub fn steady_json(rg: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Value, ModelError> {
-    let p = Params::from_rg_with(rg, lambda, psi)?;
+    let p = cli_params(rg, lambda, psi)?;
     let s = steady_shear(1.0, &p)?;
     let inv = invariants(&s.a);
     Ok(json!({
@@ -133,7 +148,7 @@ fn steady_cmd(rg: f64, lambda: Option<f64>, psi: Option<f64>, as_json: bool) -> 
     if as_json {
         return Ok(format!("{v}\n"));
     }
-    let p = Params::from_rg_with(rg, lambda, psi)?;
+    let p = cli_params(rg, lambda, psi)?;
     let a = steady_shear(1.0, &p)?.a;
     let inv = invariants(&a);
     let mut s = String::new();
@@ -151,7 +166,7 @@ fn steady_cmd(rg: f64, lambda: Option<f64>, psi: Option<f64>, as_json: bool) -> 
 
 /// The rows of `reversal`: (t_hat, A) and their invariants.
 fn reversal_cmd(rg: f64, until: f64, every: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<String, ModelError> {
-    let p = Params::from_rg_with(rg, lambda, psi)?;
+    let p = cli_params(rg, lambda, psi)?;
     let rows = shear_reversal(&p, until, every)?;
     let mut s = String::from("t_hat,A11,A22,A33,A12,A13,A23,zeta,zeta1,alpha_deg\n");
     for (t, a) in rows {
@@ -188,7 +203,7 @@ pub fn parse_grad(s: &str) -> Result<Tensor, ModelError> {
 /// The JSON object of `run`: {"t","A","zeta","zeta1","alpha_deg"}.
 pub fn run_json(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Value, ModelError> {
     let l = parse_grad(grad)?;
-    let p = Params::from_rg_with(rg, lambda, psi)?;
+    let p = cli_params(rg, lambda, psi)?;
     if !(until.is_finite() && until >= 0.0) {
         return Err(ModelError::invalid("--until", until, "finite and >= 0"));
     }

@@ -3,8 +3,8 @@
 //! state ([`crate::steady`]) and A_D the DEM's.
 //!
 //! # Method
-//! Levenberg–Marquardt on the two parameters with the bounds psi >= 0, |lambda| <= 1
-//! (projected steps). The residual of a measurement with shear direction s is
+//! Levenberg–Marquardt on the two parameters with the bounds 0 <= psi <= [`PSI_MAX`],
+//! |lambda| <= 1 (projected steps). The residual of a measurement with shear direction s is
 //! r = w ⊙ (A_M(s) - A_D) over the 6 components (A11, A22, A33, A12, A13, A23); with the
 //! default [`Weighting::Frobenius`], w = (1, 1, 1, √2, √2, √2) so |r| = |A_M - A_D|_F, the
 //! paper's norm; [`Weighting::InverseVariance`] uses w_k = 1/se_k (chi-square).
@@ -24,7 +24,7 @@
 use crate::eq3::simple_shear;
 use crate::error::ModelError;
 use crate::linalg::inv2;
-use crate::params::Params;
+use crate::params::{Params, PSI_MAX};
 use crate::rng::{two_sided_z, SplitMix64};
 use crate::steady::{steady_sensitivities, steady_state, steady_state_from, SteadyOptions};
 use crate::tensor::{Tensor, SYM6_NAMES};
@@ -101,7 +101,7 @@ pub struct FitResult {
     /// The model's steady states at the fitted parameters, one per measurement.
     pub model: Vec<Tensor>,
     pub iterations: usize,
-    /// True if an estimate sits on a bound (psi = 0 or |lambda| = 1): the interval is then one-sided.
+    /// True if an estimate sits on a bound (psi = 0, psi = [`PSI_MAX`] or |lambda| = 1): the interval is then one-sided.
     pub at_bound: bool,
 }
 
@@ -113,8 +113,10 @@ fn weights(m: &Measurement, w: Weighting) -> [f64; 6] {
     }
 }
 
+/// The search box: |lambda| <= 1, 0 <= psi <= [`PSI_MAX`] (a fit of near-isotropic data
+/// walked to psi ~ 1e5, where each steady state costs minutes: see [`PSI_MAX`]).
 fn clamp_params(l: f64, p: f64) -> Params {
-    Params { lambda: l.clamp(-1.0, 1.0), psi: p.max(0.0) }
+    Params { lambda: l.clamp(-1.0, 1.0), psi: p.clamp(0.0, PSI_MAX) }
 }
 
 /// Model steady states for every measurement, warm-started from `prev` when given.
@@ -214,13 +216,35 @@ fn lm(ms: &[Measurement], start: Params, w: Weighting) -> Option<(Params, Eval, 
         }
         let mut improved = false;
         let mut small_step = false;
+        // Active bounds: a parameter on its bound whose descent direction -J^T r points outward
+        // is held there and the step is taken in the other one alone (a projected full step
+        // would creep along the bound for all 200 iterations).
+        let active = [
+            (p.lambda >= 1.0 && jtr[0] < 0.0) || (p.lambda <= -1.0 && jtr[0] > 0.0),
+            (p.psi >= PSI_MAX && jtr[1] < 0.0) || (p.psi <= 0.0 && jtr[1] > 0.0),
+        ];
         for _ in 0..40 {
-            let m = [[jtj[0][0] * (1.0 + mu), jtj[0][1]], [jtj[1][0], jtj[1][1] * (1.0 + mu)]];
-            let Some(inv) = inv2(m) else {
-                mu *= 10.0;
-                continue;
+            let d = match active {
+                [false, false] => {
+                    let m = [[jtj[0][0] * (1.0 + mu), jtj[0][1]], [jtj[1][0], jtj[1][1] * (1.0 + mu)]];
+                    let Some(inv) = inv2(m) else {
+                        mu *= 10.0;
+                        continue;
+                    };
+                    [-(inv[0][0] * jtr[0] + inv[0][1] * jtr[1]), -(inv[1][0] * jtr[0] + inv[1][1] * jtr[1])]
+                }
+                [true, true] => [0.0, 0.0],
+                [la, _] => {
+                    let f = if la { 1 } else { 0 };
+                    let den = jtj[f][f] * (1.0 + mu);
+                    if !(den > 0.0 && den.is_finite()) {
+                        break;
+                    }
+                    let mut d = [0.0; 2];
+                    d[f] = -jtr[f] / den;
+                    d
+                }
             };
-            let d = [-(inv[0][0] * jtr[0] + inv[0][1] * jtr[1]), -(inv[1][0] * jtr[0] + inv[1][1] * jtr[1])];
             let pn = clamp_params(p.lambda + d[0], p.psi + d[1]);
             let step = ((pn.lambda - p.lambda).powi(2) + (pn.psi - p.psi).powi(2)).sqrt();
             if step < 1e-14 {
@@ -321,7 +345,8 @@ pub fn fit(ms: &[Measurement], opts: &FitOptions) -> Result<FitResult, ModelErro
         ci: [(p.lambda - z * sl).max(-1.0), (p.lambda + z * sl).min(1.0)],
         ci_bootstrap: None,
     };
-    let mut psi = Estimate { value: p.psi, sd: sp, ci: [(p.psi - z * sp).max(0.0), p.psi + z * sp], ci_bootstrap: None };
+    let mut psi =
+        Estimate { value: p.psi, sd: sp, ci: [(p.psi - z * sp).max(0.0), (p.psi + z * sp).min(PSI_MAX)], ci_bootstrap: None };
     if let Some((n, seed)) = opts.bootstrap {
         let (bl, bp) = bootstrap(ms, &p, &ev.states, w, n, seed, opts.confidence)?;
         lambda.ci_bootstrap = Some(bl);
@@ -343,7 +368,7 @@ pub fn fit(ms: &[Measurement], opts: &FitOptions) -> Result<FitResult, ModelErro
         relative_residual: if den > 0.0 { (num / den).sqrt() } else { 0.0 },
         model: ev.states,
         iterations,
-        at_bound: p.psi == 0.0 || p.lambda.abs() == 1.0,
+        at_bound: p.psi == 0.0 || p.psi == PSI_MAX || p.lambda.abs() == 1.0,
     })
 }
 

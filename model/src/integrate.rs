@@ -168,6 +168,7 @@ pub fn integrate(
     p: &Params,
     opts: &Options,
 ) -> Result<(Tensor, Stats), ModelError> {
+    p.validate()?;
     let mut st = Stats::default();
     if !(t0.is_finite() && t1.is_finite()) || t1 < t0 {
         return Err(ModelError::invalid("time interval", format!("[{t0}, {t1}]"), "finite with t1 >= t0"));
@@ -266,6 +267,7 @@ pub fn integrate_fixed(
     n: usize,
     p: &Params,
 ) -> Result<(Tensor, Stats), ModelError> {
+    p.validate()?;
     let mut st = Stats::default();
     if n == 0 {
         return Err(ModelError::invalid("number of steps", n, ">= 1"));
@@ -294,9 +296,12 @@ pub enum Interp {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AlongOptions {
     pub interp: Interp,
-    /// Largest |L| dt of one RK4 sub-step (dimensionless strain; |L| the Frobenius norm).
-    /// Each sample interval is cut into ceil(max|L| dt / max_strain_step) equal sub-steps.
-    /// The default 1e-2 gives a global error ~1e-9 per unit strain.
+    /// Largest max(1, psi) |L| dt of one RK4 sub-step (dimensionless strain; |L| the Frobenius
+    /// norm). Each sample interval is cut into ceil(max(1, psi) max|L| dt / max_strain_step)
+    /// equal sub-steps. The default 1e-2 gives a global error ~1e-9 per unit strain. The factor
+    /// max(1, psi) keeps the relaxation term's rate psi |D'| <= sqrt(2) psi |L| inside RK4's
+    /// stability region (|h rate| < 2.78) for any admissible psi; it is 1 for psi <= 1, the
+    /// paper's range.
     pub max_strain_step: f64,
 }
 
@@ -329,6 +334,7 @@ pub fn integrate_along_stats(
     p: &Params,
     opts: &AlongOptions,
 ) -> Result<(Vec<Tensor>, Stats), ModelError> {
+    p.validate()?;
     check_orientation(&a0, "a0")?;
     if !(opts.max_strain_step > 0.0 && opts.max_strain_step.is_finite()) {
         return Err(ModelError::invalid("max_strain_step", opts.max_strain_step, "> 0"));
@@ -357,7 +363,7 @@ pub fn integrate_along_stats(
                 Interp::PiecewiseConstant => la.norm(),
                 Interp::Linear => la.norm().max(lb.norm()),
             };
-            let n = ((lmax * dt / opts.max_strain_step).ceil() as usize).max(1);
+            let n = ((p.psi.max(1.0) * lmax * dt / opts.max_strain_step).ceil() as usize).max(1);
             let (a1, s) = match opts.interp {
                 Interp::PiecewiseConstant => integrate_fixed(a, &|_| la, ta, tb, n, p)?,
                 Interp::Linear => integrate_fixed(a, &|t| la + (lb - la) * ((t - ta) / dt), ta, tb, n, p)?,
@@ -395,6 +401,24 @@ mod tests {
         let (b, _) = integrate_fixed(Tensor::isotropic(), &|_| l, 0.0, 7.0, 2000, &p).unwrap();
         assert!((a - b).max_abs() < 1e-9, "{:e}", (a - b).max_abs());
         assert!(st.max_trace_drift < 1e-13);
+    }
+
+    /// A large psi (stiff relaxation) along a DEM-like series: the sub-steps shrink with psi, so
+    /// RK4 stays stable and agrees with the adaptive integrator. (With sub-steps of |L| dt = 1e-2
+    /// alone, h psi |D'| = 7 at psi = 500: RK4 diverges.)
+    #[test]
+    fn along_is_stable_for_large_psi() {
+        let p = Params { lambda: 0.8, psi: 500.0 };
+        let l = simple_shear(0.5);
+        let samples: Vec<(f64, Tensor)> = (0..=4).map(|i| (0.5 * i as f64, l)).collect();
+        let out = integrate_along(&samples, Tensor::isotropic(), &p, &AlongOptions::default()).unwrap();
+        let (a, _) = integrate_const(Tensor::isotropic(), l, 2.0, &p, &Options::default()).unwrap();
+        assert!((out[4] - a).max_abs() < 1e-9, "{:e}", (out[4] - a).max_abs());
+        // an out-of-range psi in a struct literal is refused, naming psi
+        let bad = Params { lambda: 0.8, psi: 1e10 };
+        let e = integrate_along(&samples, Tensor::isotropic(), &bad, &AlongOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("psi <= 1000"), "{e}");
+        assert!(integrate_const(Tensor::isotropic(), l, 2.0, &bad, &Options::default()).is_err());
     }
 
     #[test]

@@ -7,12 +7,26 @@ use serde::{Deserialize, Serialize};
 ///
 /// * `lambda`: attachment of the orientation to the rate of deformation D, |lambda| <= 1
 ///   (lambda > 0 prolate, < 0 oblate, 0 spheres; |lambda| = 1: k convects as a material line).
-/// * `psi`: relaxation toward isotropy per unit shear rate |D'|, psi >= 0.
+/// * `psi`: relaxation toward isotropy per unit shear rate |D'|, 0 <= psi <= [`PSI_MAX`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Params {
     pub lambda: f64,
     pub psi: f64,
 }
+
+/// The largest admissible psi (dimensionless).
+///
+/// Why a bound: the relaxation term -psi |D'| (A - I/3) has the rate psi |D'|, so every explicit
+/// integrator here (Dormand–Prince, RK4) needs a step below ~3/(psi |D'|): the cost of a unit of
+/// strain grows like psi/3 steps (psi = 1e5 took 50 s for one steady state and then failed,
+/// psi = 1e10 overflowed in the first step). Nothing measurable is lost: in simple shear the
+/// steady state is A = I/3 + O(lambda/psi) with zeta <= |lambda|/(sqrt(3) psi) (< 6e-4 at psi =
+/// 1000, ten times below the standard error of a DEM's block-averaged zeta), while the paper's
+/// psi(r_g) <= 0.85. At psi = 1000 a steady state costs a few milliseconds.
+pub const PSI_MAX: f64 = 1000.0;
+
+/// The limit text of psi's upper bound (for error messages).
+pub const PSI_MAX_LIMIT: &str = "psi <= 1000 (beyond, A = I/3 to zeta < 6e-4 and the explicit integration needs ~psi/3 steps per unit strain)";
 
 /// Shape ratio r_g = (l - d)/(l + d), -1 < r_g < 1 (l: length along the symmetry axis, d: diameter).
 pub fn check_rg(rg: f64) -> Result<f64, ModelError> {
@@ -34,7 +48,7 @@ pub fn paper_psi(rg: f64) -> f64 {
 }
 
 impl Params {
-    /// Parameters after validation: |lambda| <= 1, psi >= 0, both finite.
+    /// Parameters after validation: |lambda| <= 1, 0 <= psi <= [`PSI_MAX`], both finite.
     pub fn new(lambda: f64, psi: f64) -> Result<Params, ModelError> {
         let lambda = finite("lambda", lambda)?;
         let psi = finite("psi", psi)?;
@@ -44,7 +58,15 @@ impl Params {
         if psi < 0.0 {
             return Err(ModelError::invalid("psi", psi, "psi >= 0"));
         }
+        if psi > PSI_MAX {
+            return Err(ModelError::invalid("psi", psi, PSI_MAX_LIMIT));
+        }
         Ok(Params { lambda, psi })
+    }
+
+    /// Checks parameters built as a struct literal (the fields are public) as [`Params::new`] does.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        Params::new(self.lambda, self.psi).map(|_| ())
     }
 
     /// The paper's defaults lambda(r_g), psi(r_g); error if |r_g| >= 1.
@@ -73,6 +95,11 @@ mod tests {
         assert!(Params::from_rg(f64::NAN).is_err());
         assert!(Params::new(0.5, -0.1).is_err());
         assert!(Params::new(1.1, 0.1).is_err());
+        // the cost of the explicit integration grows like psi: bounded, named, up front
+        assert!(Params::new(0.5, PSI_MAX).is_ok());
+        let e = Params::new(0.5, 1.0001 * PSI_MAX).unwrap_err().to_string();
+        assert!(e.contains("psi") && e.contains("psi <= 1000"), "{e}");
+        assert!(Params { lambda: 0.5, psi: 1e10 }.validate().is_err());
         // the paper takes lambda odd and psi even in r_g
         let m = Params::from_rg(-0.6).unwrap();
         assert_eq!(m.lambda, -p.lambda);

@@ -158,6 +158,7 @@ fn normalised(l: &Tensor) -> Result<Tensor, ModelError> {
 /// attracting root (all eigenvalues of the 5x5 Jacobian with negative real part, checked as
 /// |exp(J T)| < 1/2 for a strain T <= 1e4).
 pub fn steady_state(l: Tensor, p: &Params, opts: &SteadyOptions) -> Result<Steady, ModelError> {
+    p.validate()?;
     let ln = normalised(&l)?;
     let f = Flow::new(ln);
     let mut a = Tensor::isotropic();
@@ -197,6 +198,7 @@ pub fn steady_state(l: Tensor, p: &Params, opts: &SteadyOptions) -> Result<Stead
 
 /// Newton from a given start (e.g. a nearby steady state), without warm-up.
 pub fn steady_state_from(l: Tensor, p: &Params, start: Tensor, opts: &SteadyOptions) -> Result<Steady, ModelError> {
+    p.validate()?;
     let ln = normalised(&l)?;
     let f = Flow::new(ln);
     let s = newton(start, &f, p, opts)?;
