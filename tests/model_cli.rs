@@ -1,7 +1,7 @@
 //! The `granalign model ...` subcommands, through the same clap definitions the main binary
 //! mounts (`cli::parse_args`) and the function behind `run` (`cli::execute`).
 
-use granalign_model::cli::{execute, leg_json, parse_args};
+use granalign_model::cli::{execute, execute_with_warnings, leg_json, parse_args};
 use granalign_model::{invariants, steady_shear, Measurement, Params};
 use serde_json::Value;
 
@@ -179,4 +179,43 @@ fn large_psi_is_refused_up_front() {
     assert!(t.elapsed().as_secs_f64() < 0.5, "psi = 1000 took {:?}", t.elapsed());
     let e = out(&["steady", "--rg", "0.5", "--lambda", "1.2"]).unwrap_err();
     assert!(e.contains("--lambda"), "{e}");
+}
+
+/// `fit FILE` on the LIGGGHTS reference summary, edited: an impossible A is refused naming the
+/// field with the summary's index (the per-leg fits see one leg each), a repeated direction is
+/// refused naming the leg, and a leg marked `"steady": false` is fitted with a warning naming it
+/// (stderr, JSON `warnings`, the leg's `steady`, and the text line).
+#[test]
+fn fit_checks_the_summary_legs() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/liggghts/quick_rods/liggghts_summary.json");
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(summary["legs"][0]["steady"], Value::Bool(false));
+    let dir = std::env::temp_dir().join(format!("granalign-model-cli-legs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let write = |name: &str, v: &Value| {
+        let p = dir.join(name);
+        std::fs::write(&p, v.to_string()).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let mut bad = summary.clone();
+    bad["legs"][1]["A11"]["mean"] = 5.0.into();
+    let e = out(&["fit", &write("a11.json", &bad)]).unwrap_err();
+    assert!(e.contains("legs[1].A11.mean") && e.contains("<= 1"), "{e}");
+    let mut dup = summary.clone();
+    dup["legs"][1]["direction"] = 1.0.into();
+    let e = out(&["fit", &write("dup.json", &dup)]).unwrap_err();
+    assert!(e.contains("legs[1].direction"), "{e}");
+    let p = write("ok.json", &summary);
+    let cmd = parse_args(["fit", p.as_str()]).unwrap();
+    let (text, warnings) = execute_with_warnings(&cmd).unwrap();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(warnings[0].contains("legs[0]") && warnings[0].contains("steady"), "{}", warnings[0]);
+    let leg0 = text.lines().find(|l| l.starts_with("leg 0")).unwrap();
+    assert!(leg0.contains("not steady"), "{leg0}");
+    assert!(!text.lines().find(|l| l.starts_with("leg 1")).unwrap().contains("not steady"));
+    let v = json(&["fit", p.as_str(), "--json"]);
+    assert_eq!(v["legs"][0]["steady"], Value::Bool(false));
+    assert_eq!(v["legs"][1]["steady"], Value::Bool(true));
+    assert_eq!(v["warnings"].as_array().unwrap().len(), 1);
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -159,3 +159,61 @@ fn weighted_fit_cannot_wander_to_huge_psi() {
     assert!(r.model.iter().all(|a| a.is_finite()));
     assert!(took < 5.0, "fit took {took} s");
 }
+
+/// A measured A must be a possible <k⊗k>: each bound is refused naming the field and the limit
+/// (A11.mean = 5 was fitted without complaint), while noise within a few standard errors and
+/// the bound values themselves are accepted.
+#[test]
+fn impossible_orientation_tensors_are_refused() {
+    let p = Params::new(0.6, 0.5).unwrap();
+    let good = model_measurement(&p, 1.0, [0.0; 6]);
+    let err = |mean: [f64; 6], se: [f64; 6]| {
+        let m = Measurement { mean, se, ..good };
+        fit(&[good, m], &FitOptions::default()).unwrap_err().to_string()
+    };
+    let with = |k: usize, v: f64| {
+        let mut a = good.mean;
+        a[k] = v;
+        a
+    };
+    let e = err(with(0, 5.0), [0.0; 6]);
+    assert!(e.contains("legs[1].A11.mean") && e.contains("0 <= A11 <= 1"), "{e}");
+    let e = err(with(2, -0.01), [0.0; 6]);
+    assert!(e.contains("legs[1].A33.mean") && e.contains("0 <= A33 <= 1"), "{e}");
+    let e = err(with(4, 0.6), [0.0; 6]);
+    assert!(e.contains("legs[1].A13.mean") && e.contains("|A13| <= 1/2"), "{e}");
+    // a valid diagonal with trace 1.001 (se = 0: only the rounding allowance 1e-6)
+    let e = err(with(1, good.mean[1] + 1e-3), [0.0; 6]);
+    assert!(e.contains("legs[1].A11.mean + A22.mean + A33.mean") && e.contains("= 1 within"), "{e}");
+    // components within their bounds, trace 1, but not positive semi-definite
+    let e = err([0.5, 0.25, 0.25, 0.0, 0.45, 0.0], [0.0; 6]);
+    assert!(e.contains("legs[1]") && e.contains("smallest eigenvalue") && e.contains(">= 0"), "{e}");
+    // noise: a trace off by 0.01 with se = 0.004 per component (2.5 se of the trace) is accepted
+    let m = Measurement { mean: with(0, good.mean[0] + 0.01), se: [0.004; 6], ..good };
+    assert!(fit(&[m], &FitOptions::default()).is_ok());
+    // the bounds themselves: a perfectly aligned leg is a possible tensor (fitted near |lambda| = 1)
+    let m = Measurement { mean: [1.0, 0.0, 0.0, 0.0, 0.0, 0.0], se: [0.0; 6], ..good };
+    if let Err(e) = fit(&[m], &FitOptions::default()) {
+        assert!(!e.to_string().contains("legs[0]"), "{e}");
+    }
+}
+
+/// Summaries: a repeated leg direction is refused naming the leg; the `steady` flag is read
+/// (and must be a boolean).
+#[test]
+fn summary_directions_and_steady_flag() {
+    let leg = |d: f64, steady: serde_json::Value| {
+        serde_json::json!({"direction": d, "steady": steady,
+            "A11": {"mean": 0.6, "se": 0.01}, "A22": {"mean": 0.2, "se": 0.01}, "A33": {"mean": 0.2, "se": 0.01},
+            "A12": {"mean": 0.0, "se": 0.01}, "A13": {"mean": 0.1, "se": 0.01}, "A23": {"mean": 0.0, "se": 0.01}})
+    };
+    let s = parse_summary(&serde_json::json!({"legs": [leg(1.0, true.into()), leg(-1.0, false.into())]})).unwrap();
+    assert_eq!(s.steady, vec![Some(true), Some(false)]);
+    let s = parse_summary(&serde_json::json!({"legs": [leg(-1.0, serde_json::Value::Null)]})).unwrap();
+    assert_eq!(s.steady, vec![None]);
+    let e = parse_summary(&serde_json::json!({"legs": [leg(1.0, true.into()), leg(-1.0, true.into()), leg(1.0, true.into())]})).unwrap_err();
+    let e = e.to_string();
+    assert!(e.contains("legs[2].direction") && e.contains("legs[0].direction"), "{e}");
+    let e = parse_summary(&serde_json::json!({"legs": [leg(1.0, "yes".into())]})).unwrap_err();
+    assert!(e.to_string().contains("legs[0].steady"), "{e}");
+}

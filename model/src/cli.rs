@@ -98,19 +98,28 @@ pub enum ModelCommand {
     },
 }
 
-/// Runs a subcommand and prints its output to stdout.
+/// Runs a subcommand, prints its output to stdout and its warnings to stderr.
 pub fn run(cmd: &ModelCommand) -> Result<(), ModelError> {
-    let out = execute(cmd)?;
+    let (out, warnings) = execute_with_warnings(cmd)?;
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
     print!("{out}");
     Ok(())
 }
 
-/// Runs a subcommand and returns what [`run`] prints.
+/// Runs a subcommand and returns what [`run`] prints to stdout.
 pub fn execute(cmd: &ModelCommand) -> Result<String, ModelError> {
+    execute_with_warnings(cmd).map(|(s, _)| s)
+}
+
+/// Runs a subcommand and returns what [`run`] prints to stdout and, separately, the warnings it
+/// prints to stderr (e.g. `fit` of a leg the shear run did not find steady).
+pub fn execute_with_warnings(cmd: &ModelCommand) -> Result<(String, Vec<String>), ModelError> {
     match cmd {
-        ModelCommand::Steady { rg, lambda, psi, json } => steady_cmd(*rg, *lambda, *psi, *json),
-        ModelCommand::Reversal { rg, until, every, lambda, psi } => reversal_cmd(*rg, *until, *every, *lambda, *psi),
-        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json),
+        ModelCommand::Steady { rg, lambda, psi, json } => steady_cmd(*rg, *lambda, *psi, *json).map(|s| (s, vec![])),
+        ModelCommand::Reversal { rg, until, every, lambda, psi } => reversal_cmd(*rg, *until, *every, *lambda, *psi).map(|s| (s, vec![])),
+        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json).map(|s| (s, vec![])),
         ModelCommand::Fit { summary, json, weighted, bootstrap, seed } => {
             fit_cmd(summary, *json, *weighted, bootstrap.map(|n| (n, *seed)))
         }
@@ -241,8 +250,14 @@ fn fit_value(r: &FitResult) -> Value {
 }
 
 /// The JSON object of `fit`: {"rg", "paper": {"lambda","psi"} | null, "legs": [fit per leg],
-/// "joint": fit of all legs}; each fit has lambda/psi {value, sd, ci, ci_bootstrap},
-/// correlation, residual_norm, relative_residual, at_bound, model_A.
+/// "joint": fit of all legs, "warnings": [text]}; each fit has lambda/psi {value, sd, ci,
+/// ci_bootstrap}, correlation, residual_norm, relative_residual, at_bound, model_A; each leg also
+/// its direction and `steady` (the summary's flag, null if absent).
+///
+/// A leg marked `"steady": false` is fitted but warned about: the plateau detector of the shear
+/// run is a threshold on a noisy series, and short runs (the quick preset, the LIGGGHTS
+/// reference) flag legs that are close to their plateau; refusing would leave no way to fit them
+/// short of editing the file, while the warning and the flag keep the caveat in the output.
 pub fn fit_json(summary: &Value, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<Value, ModelError> {
     let s = parse_summary(summary)?;
     let opts = FitOptions {
@@ -250,11 +265,23 @@ pub fn fit_json(summary: &Value, weighted: bool, bootstrap: Option<(usize, u64)>
         bootstrap,
         ..FitOptions::default()
     };
+    // checked once with the summary's indices (the per-leg fits see one leg each)
+    crate::fit::validate(&s.legs, opts.weighting)?;
+    let mut warnings = Vec::new();
+    for (i, st) in s.steady.iter().enumerate() {
+        if *st == Some(false) {
+            warnings.push(format!(
+                "legs[{i}] (direction {:+}) is marked \"steady\": false (no plateau found in the shear run); its fit, and the joint fit, treat a transient as a steady state",
+                s.legs[i].direction
+            ));
+        }
+    }
     let mut legs = Vec::new();
     for (i, m) in s.legs.iter().enumerate() {
         let r = fit(std::slice::from_ref(m), &opts).map_err(|e| ModelError::Fit(format!("leg {i}: {e}")))?;
         let mut v = fit_value(&r);
         v["direction"] = json!(m.direction);
+        v["steady"] = json!(s.steady[i]);
         legs.push(v);
     }
     let joint = fit(&s.legs, &opts).map_err(|e| ModelError::Fit(format!("joint: {e}")))?;
@@ -269,7 +296,7 @@ pub fn fit_json(summary: &Value, weighted: bool, bootstrap: Option<(usize, u64)>
     Ok(json!({
         "rg": s.rg, "pressure": s.pressure,
         "weighting": if weighted { "inverse_variance" } else { "frobenius" },
-        "paper": paper, "legs": legs, "joint": fit_value(&joint),
+        "paper": paper, "legs": legs, "joint": fit_value(&joint), "warnings": warnings,
     }))
 }
 
@@ -279,11 +306,12 @@ pub fn read_summary(path: &std::path::Path) -> Result<Value, ModelError> {
     serde_json::from_str(&text).map_err(|e| ModelError::Input(format!("malformed JSON in {}: {e}", path.display())))
 }
 
-fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<String, ModelError> {
+fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<(String, Vec<String>), ModelError> {
     let summary = read_summary(path)?;
     let v = fit_json(&summary, weighted, bootstrap)?;
+    let warnings: Vec<String> = v["warnings"].as_array().into_iter().flatten().filter_map(|w| w.as_str().map(String::from)).collect();
     if as_json {
-        return Ok(format!("{v}\n"));
+        return Ok((format!("{v}\n"), warnings));
     }
     let mut s = String::new();
     let line = |s: &mut String, name: &str, f: &Value| {
@@ -302,11 +330,12 @@ fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Opt
         };
         let _ = writeln!(
             s,
-            "{name:<12} {}  {}  |A_M-A_D|/|A_D| = {:.3e}{}",
+            "{name:<12} {}  {}  |A_M-A_D|/|A_D| = {:.3e}{}{}",
             est("lambda"),
             est("psi"),
             f["relative_residual"].as_f64().unwrap_or(0.0),
-            if f["at_bound"].as_bool() == Some(true) { "  (at a bound)" } else { "" }
+            if f["at_bound"].as_bool() == Some(true) { "  (at a bound)" } else { "" },
+            if f["steady"].as_bool() == Some(false) { "  (leg not steady)" } else { "" }
         );
     };
     let _ = writeln!(s, "fit of (lambda, psi) to {} ({}% intervals, linearised):", path.display(), 95);
@@ -326,7 +355,7 @@ fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Opt
     } else {
         let _ = writeln!(s, "(no rg in the summary: no comparison with the paper's lambda(r_g), psi(r_g))");
     }
-    Ok(s)
+    Ok((s, warnings))
 }
 
 /// A measurement as a summary leg (for tests and the shear cell): the JSON shape [`parse_summary`] reads.

@@ -168,7 +168,8 @@ fn jacobian(ms: &[Measurement], p: &Params, w: Weighting, states: &[Tensor]) -> 
     Ok(j)
 }
 
-fn validate(ms: &[Measurement], w: Weighting) -> Result<(), ModelError> {
+/// Checks measurements as [`fit`] does (errors name `legs[i]...` by the index in `ms`).
+pub(crate) fn validate(ms: &[Measurement], w: Weighting) -> Result<(), ModelError> {
     if ms.is_empty() {
         return Err(ModelError::invalid("measurements", 0, "at least one measured steady state"));
     }
@@ -181,6 +182,9 @@ fn validate(ms: &[Measurement], w: Weighting) -> Result<(), ModelError> {
             if !m.mean[k].is_finite() {
                 return Err(ModelError::invalid(&format!("legs[{i}].{name}.mean"), m.mean[k], "finite"));
             }
+        }
+        for k in 0..6 {
+            let name = SYM6_NAMES[k];
             let se = m.se[k];
             let ok = match w {
                 Weighting::Frobenius => se.is_finite() && se >= 0.0,
@@ -191,6 +195,52 @@ fn validate(ms: &[Measurement], w: Weighting) -> Result<(), ModelError> {
                 return Err(ModelError::invalid(&format!("legs[{i}].{name}.se"), se, lim));
             }
         }
+        check_orientation_tensor(i, m)?;
+    }
+    Ok(())
+}
+
+/// How many standard errors a measured component may stray outside the bounds an orientation
+/// tensor obeys exactly (4: a chance of 6e-5 per check for Gaussian noise, as in the bootstrap's
+/// synthetic data; a DEM's mean of k ⊗ k obeys them exactly, and with se = 0 only `TOL_ROUND` remains).
+const TOL_SE: f64 = 4.0;
+/// Rounding allowance (printed values with ~7 significant digits).
+const TOL_ROUND: f64 = 1e-6;
+
+/// A measured A must be a possible orientation tensor <k ⊗ k> (|k| = 1): diagonal in [0, 1],
+/// |off-diagonal| <= 1/2 (A_ij^2 <= A_ii A_jj <= 1/4), trace 1, positive semi-definite, each
+/// within TOL_ROUND + TOL_SE standard errors. The error names the field and the limit.
+fn check_orientation_tensor(i: usize, m: &Measurement) -> Result<(), ModelError> {
+    let tol = |k: usize| TOL_ROUND + TOL_SE * m.se[k];
+    for k in 0..6 {
+        let (v, name) = (m.mean[k], SYM6_NAMES[k]);
+        let field = format!("legs[{i}].{name}.mean");
+        if k < 3 {
+            if v < -tol(k) || v > 1.0 + tol(k) {
+                return Err(ModelError::invalid(&field, v, &format!("0 <= {name} <= 1 (a diagonal component of <k⊗k>, |k| = 1; allowance {:.1e})", tol(k))));
+            }
+        } else if v.abs() > 0.5 + tol(k) {
+            return Err(ModelError::invalid(&field, v, &format!("|{name}| <= 1/2 (an off-diagonal component of <k⊗k>; allowance {:.1e})", tol(k))));
+        }
+    }
+    let tr = m.mean[0] + m.mean[1] + m.mean[2];
+    let tol_tr = TOL_ROUND + TOL_SE * (m.se[0].powi(2) + m.se[1].powi(2) + m.se[2].powi(2)).sqrt();
+    if (tr - 1.0).abs() > tol_tr {
+        return Err(ModelError::invalid(
+            &format!("legs[{i}].A11.mean + A22.mean + A33.mean"),
+            tr,
+            &format!("= 1 within {tol_tr:.1e} (tr <k⊗k> = |k|^2 = 1; {TOL_ROUND:.0e} + {TOL_SE} standard errors)"),
+        ));
+    }
+    let se_f = (0..6).map(|k| if k < 3 { 1.0 } else { 2.0 } * m.se[k].powi(2)).sum::<f64>().sqrt();
+    let tol_psd = TOL_ROUND + TOL_SE * se_f;
+    let lmin = m.tensor().eigen_sym().values[2];
+    if lmin < -tol_psd {
+        return Err(ModelError::invalid(
+            &format!("legs[{i}] (A11..A23 means) smallest eigenvalue"),
+            lmin,
+            &format!(">= 0 within {tol_psd:.1e} (<k⊗k> is positive semi-definite)"),
+        ));
     }
     Ok(())
 }
@@ -418,10 +468,13 @@ pub struct Summary {
     pub pressure: Option<f64>,
     pub rg: Option<f64>,
     pub legs: Vec<Measurement>,
+    /// Each leg's `steady` flag (the shear run's plateau detector), None if absent.
+    pub steady: Vec<Option<bool>>,
 }
 
 /// Parses a shear-cell summary (`{"pressure", "rg"?, "legs": [{"direction", "A11": {"mean",
-/// "se"}, ..., "A23": {...}, ...}], ...}`; other keys are ignored). Errors name the field.
+/// "se"}, ..., "A23": {...}, "steady"?: bool, ...}], ...}`; other keys are ignored). Errors name
+/// the field; two legs with the same direction are refused. The tensors are checked by [`fit`].
 pub fn parse_summary(v: &serde_json::Value) -> Result<Summary, ModelError> {
     let obj = v.as_object().ok_or_else(|| ModelError::Input("summary: the top level must be a JSON object".into()))?;
     let num = |x: &serde_json::Value, field: &str| -> Result<f64, ModelError> {
@@ -441,12 +494,27 @@ pub fn parse_summary(v: &serde_json::Value) -> Result<Summary, ModelError> {
         return Err(ModelError::Input("summary: \"legs\" is empty".into()));
     }
     let mut out = Vec::new();
+    let mut steady = Vec::new();
     for (i, leg) in legs.iter().enumerate() {
         let d = leg.get("direction").ok_or_else(|| ModelError::Input(format!("summary: legs[{i}].direction missing")))?;
         let direction = num(d, &format!("legs[{i}].direction"))?;
         if !(direction == 1.0 || direction == -1.0) {
             return Err(ModelError::invalid(&format!("legs[{i}].direction"), direction, "+1 or -1"));
         }
+        // A shear run has one forward and at most one reversed leg; a repeated direction is a
+        // copied or mislabelled leg, and its per-leg fit would be reported under the wrong sign.
+        if let Some(j) = out.iter().position(|m: &Measurement| m.direction == direction) {
+            return Err(ModelError::invalid(
+                &format!("legs[{i}].direction"),
+                direction,
+                &format!("a direction not used by another leg (legs[{j}].direction is also {direction:+})"),
+            ));
+        }
+        let st = match leg.get("steady") {
+            None | Some(serde_json::Value::Null) => None,
+            Some(x) => Some(x.as_bool().ok_or_else(|| ModelError::Input(format!("summary: legs[{i}].steady must be true or false")))?),
+        };
+        steady.push(st);
         let mut mean = [0.0; 6];
         let mut se = [0.0; 6];
         for (k, name) in SYM6_NAMES.iter().enumerate() {
@@ -463,5 +531,5 @@ pub fn parse_summary(v: &serde_json::Value) -> Result<Summary, ModelError> {
         }
         out.push(Measurement { direction, mean, se });
     }
-    Ok(Summary { pressure, rg, legs: out })
+    Ok(Summary { pressure, rg, legs: out, steady })
 }
