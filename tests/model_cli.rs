@@ -71,6 +71,12 @@ fn reversal_csv() {
     assert!(rows.iter().all(|r| r.len() == 10 && r.iter().all(|x| x.is_finite())));
     // the ordering dips after the reversal (see model_reversal)
     assert!(rows.iter().any(|r| r[7] < 0.9 * inv.zeta));
+    // --until is the last row also when --every does not divide it (it ended at 0.9, or at 0)
+    for (every, n) in [("0.3", 5), ("3", 2)] {
+        let s = out(&["reversal", "--rg", "0.6", "--until", "1", "--every", every]).unwrap();
+        assert_eq!(s.lines().count(), 1 + n, "{s}");
+        assert!(s.lines().last().unwrap().starts_with("1,"), "{s}");
+    }
 }
 
 /// `run` under simple shear L13 = 1 (v1 = x3, gamma_dot = 1/2) for 200 time units reaches the

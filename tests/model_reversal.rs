@@ -98,3 +98,28 @@ fn reversal_oblate_rg_minus_04() {
     let t = transient(-0.4);
     check(-0.4, &t);
 }
+
+/// The last row is at exactly `until` (the help's "Last t_hat"), also when `every` does not
+/// divide it: `--until 1 --every 0.3` ended at 0.9 and `--every 3` printed only t_hat = 0. The
+/// extra row continues the same solution: it equals a run whose grid contains that time.
+#[test]
+fn the_last_row_is_at_until() {
+    let p = Params::from_rg(0.6).unwrap();
+    let t = |rows: &[(f64, granalign_model::Tensor)]| rows.iter().map(|r| r.0).collect::<Vec<_>>();
+    let rows = shear_reversal(&p, 1.0, 0.3).unwrap();
+    let ts = t(&rows);
+    assert_eq!(ts.len(), 5, "{ts:?}");
+    assert!((ts[3] - 0.9).abs() < 1e-12 && ts[4] == 1.0, "{ts:?}");
+    let fine = shear_reversal(&p, 1.0, 0.1).unwrap();
+    assert_eq!(*fine.last().map(|r| &r.0).unwrap(), 1.0);
+    assert!((rows[4].1 - fine[10].1).max_abs() < 1e-9, "{:e}", (rows[4].1 - fine[10].1).max_abs());
+    assert!((rows[3].1 - fine[9].1).max_abs() < 1e-9);
+    let rows = shear_reversal(&p, 1.0, 3.0).unwrap();
+    assert_eq!(t(&rows), vec![0.0, 1.0]);
+    assert!((rows[1].1 - fine[10].1).max_abs() < 1e-9);
+    // a dividing every: no duplicate row, the end point exactly until (3 x 0.1 = 0.30000000000000004)
+    let rows = shear_reversal(&p, 0.3, 0.1).unwrap();
+    assert_eq!(rows.len(), 4);
+    assert_eq!(rows[3].0, 0.3);
+    assert_eq!(t(&shear_reversal(&p, 0.0, 0.5).unwrap()), vec![0.0]);
+}

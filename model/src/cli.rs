@@ -48,10 +48,10 @@ pub enum ModelCommand {
     Reversal {
         #[arg(long, allow_negative_numbers = true)]
         rg: f64,
-        /// Last t_hat.
+        /// Last t_hat (always the last row, also when --every does not divide it).
         #[arg(long, allow_negative_numbers = true)]
         until: f64,
-        /// Output interval in t_hat.
+        /// Output interval in t_hat (rows at 0, every, 2 every, ... below --until, then --until).
         #[arg(long, allow_negative_numbers = true)]
         every: f64,
         /// Override lambda (|lambda| <= 1).
