@@ -22,6 +22,11 @@ pub const HERTZ_TC: f64 = 3.218_065_459_719_043;
 /// Fewest steps per contact accepted.
 pub const MIN_STEPS_PER_CONTACT: f64 = 10.0;
 
+/// Slowest reference impact speed accepted (m/s). t_c grows as v_ref^(-1/5) without bound as
+/// v_ref -> 0, so a tiny v_ref (e.g. 1e-9 m/s: t_c 63 times longer) would let any step pass
+/// the t_c/10 check; 0.1 m/s is the floor the scenes' default v_ref already has.
+pub const MIN_V_REF: f64 = 0.1;
+
 /// Duration (s) of a Hertz contact F = K delta^(3/2), undamped.
 pub fn hertz_contact_time(mstar: f64, k: f64, v0: f64) -> f64 {
     HERTZ_TC * (mstar / k).powf(0.4) * v0.powf(-0.2)
@@ -63,6 +68,11 @@ impl std::fmt::Display for StepChoice {
 pub fn choose(mstar: f64, k: f64, v_ref: f64, explicit_dt: Option<f64>, steps_per_contact: f64) -> Result<StepChoice, String> {
     if !(mstar > 0.0 && mstar.is_finite()) || !(k > 0.0 && k.is_finite()) || !(v_ref > 0.0 && v_ref.is_finite()) {
         return Err(format!("time: cannot estimate the contact time from m* = {mstar:e} kg, K = {k:e} N m^-3/2, v_ref = {v_ref:e} m/s (all must be positive and finite)"));
+    }
+    if v_ref < MIN_V_REF {
+        return Err(format!(
+            "time.v_ref = {v_ref} m/s is below the floor of {MIN_V_REF} m/s: a slower reference impact lengthens the contact time t_c and so weakens the time.dt stability check (t_c/{MIN_STEPS_PER_CONTACT})"
+        ));
     }
     let t_c = hertz_contact_time(mstar, k, v_ref);
     let dt = match explicit_dt {

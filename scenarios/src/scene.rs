@@ -445,10 +445,31 @@ impl Scene {
     pub fn shear_checked(&self) -> Result<&crate::shear::ShearSpec, SceneError> {
         let spec = self.shear.as_ref().ok_or_else(|| SceneError("shear: the scene has no [shear] table".into()))?;
         spec.validate().map_err(SceneError)?;
+        // (shear_run's default v_ref is the wall speed, at least MIN_V_REF)
+        self.v_ref_or(spec.velocity, "the wall speed shear.velocity", spec.velocity)?;
         if self.domain.gravity != [0.0; 3] {
             return err(format!("domain.gravity = {:?}: a [shear] scene runs without gravity (its box and walls come from [shear]); remove it", self.domain.gravity));
         }
         Ok(spec)
+    }
+
+    /// The reference impact speed of the step choice (m/s): `time.v_ref`, or `default` when it
+    /// is absent. A given v_ref must be at least the scene's own speed `speed` (the wall speed
+    /// of a shear cell, the fastest particle of a plain scene; `what` names it) and
+    /// `timestep::MIN_V_REF`: t_c grows as v_ref^(-1/5), so a smaller v_ref would weaken the
+    /// stability check of `time.dt` (v_ref = 1e-9 m/s let dt = 1e-3 s pass in the quick rod
+    /// cell, which then blew up).
+    fn v_ref_or(&self, speed: f64, what: &str, default: f64) -> Result<f64, SceneError> {
+        let Some(v) = self.time.v_ref else { return Ok(default) };
+        positive("time.v_ref", v)?;
+        let floor = speed.max(granalign_engine::timestep::MIN_V_REF);
+        if v < floor {
+            let why = if speed >= granalign_engine::timestep::MIN_V_REF { format!("{what}, {speed} m/s") } else { format!("the floor {} m/s", granalign_engine::timestep::MIN_V_REF) };
+            return err(format!(
+                "time.v_ref = {v} m/s must be at least {floor} m/s ({why}): a slower reference impact lengthens the contact time t_c and so weakens the stability check of time.dt; omit time.v_ref or raise it"
+            ));
+        }
+        Ok(v)
     }
 
     /// The Verlet skin, checked (m).
@@ -523,10 +544,7 @@ impl Scene {
                 _ => return err(format!("{f}: give exactly one of template or radius")),
             }
         }
-        let v_ref = match self.time.v_ref {
-            Some(v) => positive("time.v_ref", v)?,
-            None => (2.0 * vmax).max(self.shear.as_ref().map(|s| s.velocity).unwrap_or(0.0)).max(0.1),
-        };
+        let v_ref = self.v_ref_or(vmax, "the fastest particle's speed", (2.0 * vmax).max(self.shear.as_ref().map(|s| s.velocity).unwrap_or(0.0)).max(granalign_engine::timestep::MIN_V_REF))?;
         if let Some(dt) = self.time.dt {
             positive("time.dt", dt)?;
         }

@@ -1,0 +1,69 @@
+//! Scene input validation: every impossible or ignored value is refused before anything runs,
+//! with a message that names the field and the limit (never a panic, NaN rows, a hang or a
+//! silently ignored field). Each test only parses and checks scenes: no simulation runs.
+use granalign::scenarios::scene::{Scene, SceneError};
+use std::path::Path;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn file(rel: &str) -> String {
+    std::fs::read_to_string(root().join(rel)).unwrap()
+}
+
+/// `text` with `line` (which must occur) replaced by `by`.
+fn edit(text: &str, line: &str, by: &str) -> String {
+    assert!(text.contains(line), "the scene has no line {line:?}");
+    text.replacen(line, by, 1)
+}
+
+/// The error of building a plain scene (parsing included).
+fn plain_err(text: &str) -> String {
+    match Scene::from_toml(text).and_then(|s| s.build().map(|_| ())) {
+        Ok(()) => panic!("the plain scene should have been refused"),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// The error of starting a shear scene (parsing included): `run_shear` into a directory it never
+/// creates, since every check comes before the preparation.
+fn shear_err(text: &str) -> String {
+    let out = std::env::temp_dir().join(format!("granalign-scene-input-never-{}", std::process::id()));
+    let r: Result<(), SceneError> = Scene::from_toml(text).and_then(|s| granalign::scenarios::shear_run::run_shear(&s, &out, true).map(|_| ()));
+    assert!(!out.exists(), "a refused scene must not start a run");
+    match r {
+        Ok(()) => panic!("the shear scene should have been refused"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn quick_rods() -> String {
+    file("scenarios/presets/quick-rods-0.6.toml")
+}
+
+/// Defect: a user-set `time.v_ref` switched the stability check off (t_c ~ v_ref^(-1/5): 1e-9
+/// m/s made t_c 63 times longer, so dt = 1e-3 s passed in the quick rod cell and the run blew
+/// up into NaN rows).
+#[test]
+fn a_tiny_v_ref_cannot_defeat_the_stability_check() {
+    let e = shear_err(&edit(&quick_rods(), "dt = 1.5e-5", "dt = 1e-3\nv_ref = 1e-9"));
+    assert!(e.contains("time.v_ref = 0.000000001") && e.contains("at least 0.38 m/s") && e.contains("shear.velocity"), "{e}");
+    // At the floor the stability check bites.
+    let e = shear_err(&edit(&quick_rods(), "dt = 1.5e-5", "dt = 1e-3\nv_ref = 0.38"));
+    assert!(e.contains("time.dt") && e.contains("stability limit"), "{e}");
+    // A plain scene: floor at the fastest particle (0.25 m/s here).
+    let two = file("validation/cases/head_on.toml");
+    let e = plain_err(&edit(&two, "dt = 1e-6", "dt = 1e-6\nv_ref = 0.2"));
+    assert!(e.contains("time.v_ref = 0.2") && e.contains("at least 0.25 m/s"), "{e}");
+    // Slow particles: the documented floor of 0.1 m/s.
+    let slow = two.replace("0.25", "0.01");
+    let e = plain_err(&edit(&slow, "dt = 1e-6", "dt = 1e-6\nv_ref = 0.05"));
+    assert!(e.contains("time.v_ref = 0.05") && e.contains("at least 0.1 m/s"), "{e}");
+    // Other routes to the step choice (e.g. the LIGGGHTS comparison's) hit the engine's floor.
+    let law = granalign::engine::contact::LawSpec::default();
+    let e = granalign::scenarios::scene::step_for_grains(&law, 1.5e-3, 2500.0, 1e-9, Some(1e-3), 50.0).unwrap_err().to_string();
+    assert!(e.contains("time.v_ref") && e.contains("0.1 m/s"), "{e}");
+    // Allowed values still work.
+    Scene::from_toml(&edit(&two, "dt = 1e-6", "dt = 1e-6\nv_ref = 0.5")).unwrap().build().unwrap();
+}
