@@ -67,3 +67,34 @@ fn a_tiny_v_ref_cannot_defeat_the_stability_check() {
     // Allowed values still work.
     Scene::from_toml(&edit(&two, "dt = 1e-6", "dt = 1e-6\nv_ref = 0.5")).unwrap().build().unwrap();
 }
+
+/// Defect: absurd step counts ran without a word (dt = 1e-30 s, or steps_per_contact = 1e9
+/// without dt, and the shear run hung), and `time.steps_per_contact` was ignored when `time.dt`
+/// was given, even as nan or 0.
+#[test]
+fn step_counts_past_the_finest_step_and_unused_steps_per_contact_are_refused() {
+    let e = shear_err(&edit(&quick_rods(), "dt = 1.5e-5", "dt = 1e-30"));
+    assert!(e.contains("time.dt = 1e-30") && e.contains("t_c/1e4"), "{e}");
+    let e = shear_err(&edit(&quick_rods(), "dt = 1.5e-5", "steps_per_contact = 1e9"));
+    assert!(e.contains("time.steps_per_contact = 1000000000") && e.contains("[10, 1e4]"), "{e}");
+    let head_on = file("validation/cases/head_on.toml");
+    let e = plain_err(&edit(&head_on, "dt = 1e-6", "dt = 1e-30"));
+    assert!(e.contains("time.dt = 1e-30") && e.contains("t_c/1e4"), "{e}");
+    // Given beside dt, steps_per_contact would be ignored: refused, whatever its value.
+    for spc in ["nan", "0", "50"] {
+        let e = shear_err(&edit(&quick_rods(), "dt = 1.5e-5", &format!("dt = 1.5e-5\nsteps_per_contact = {spc}")));
+        assert!(e.contains("time.steps_per_contact") && e.contains("not used when time.dt"), "{spc}: {e}");
+        let e = plain_err(&edit(&head_on, "dt = 1e-6", &format!("dt = 1e-6\nsteps_per_contact = {spc}")));
+        assert!(e.contains("time.steps_per_contact") && e.contains("not used when time.dt"), "{spc}: {e}");
+    }
+    // A scene made in code is range-checked even with dt set.
+    let mut scene = Scene::from_toml(&head_on).unwrap();
+    for spc in [f64::NAN, 0.0, 1e9] {
+        scene.time.steps_per_contact = spc;
+        let e = scene.build().err().unwrap().to_string();
+        assert!(e.contains("time.steps_per_contact") && e.contains("[10, 1e4]"), "{spc}: {e}");
+    }
+    // The shipped steps (a few hundred per contact in the validation cases) stay accepted.
+    Scene::from_toml(&head_on).unwrap().build().unwrap();
+    Scene::from_toml(&edit(&head_on, "dt = 1e-6", "steps_per_contact = 1e4")).unwrap().build().unwrap();
+}

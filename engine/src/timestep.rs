@@ -13,7 +13,9 @@
 //! smallest mass: a sphere of a clump is never lighter than that locally, and a rod tip meeting a
 //! wall sphere (the binding case in LIGGGHTS runs) has a larger effective mass. A step longer than
 //! t_c/10 is refused: velocity Verlet on the stiffest part of a Hertz contact is unstable near
-//! t_c/pi, and below ten steps per contact the rebound is already wrong by percents.
+//! t_c/pi, and below ten steps per contact the rebound is already wrong by percents. A step
+//! shorter than t_c/1e4 is refused too (see [`MAX_STEPS_PER_CONTACT`]), and so is a reference
+//! speed below [`MIN_V_REF`].
 use serde::{Deserialize, Serialize};
 
 /// C in t_c = C (m*/K)^(2/5) v0^(-1/5).
@@ -21,6 +23,15 @@ pub const HERTZ_TC: f64 = 3.218_065_459_719_043;
 
 /// Fewest steps per contact accepted.
 pub const MIN_STEPS_PER_CONTACT: f64 = 10.0;
+
+/// Most steps per contact accepted (for `steps_per_contact` and for t_c/dt of a given dt).
+/// Velocity Verlet's error of a rebound falls as (dt/t_c)^2: percents at 10 steps per contact,
+/// about 1e-8 at 1e4, where nothing but round-off is left to gain. LIGGGHTS users run 10-100;
+/// granalign's presets t_c/15 to t_c/44, its Pareto sweep t_c/11 to t_c/46, its validation cases
+/// a few hundred. A finer step only multiplies the cost (the quick rod preset at t_c/1e4 would
+/// take 10 hours instead of a minute; dt = 1e-30 s would never end): it is a mistake of units
+/// or of a digit.
+pub const MAX_STEPS_PER_CONTACT: f64 = 1e4;
 
 /// Slowest reference impact speed accepted (m/s). t_c grows as v_ref^(-1/5) without bound as
 /// v_ref -> 0, so a tiny v_ref (e.g. 1e-9 m/s: t_c 63 times longer) would let any step pass
@@ -75,15 +86,11 @@ pub fn choose(mstar: f64, k: f64, v_ref: f64, explicit_dt: Option<f64>, steps_pe
         ));
     }
     let t_c = hertz_contact_time(mstar, k, v_ref);
-    let dt = match explicit_dt {
-        Some(dt) => dt,
-        None => {
-            if !(steps_per_contact >= MIN_STEPS_PER_CONTACT) {
-                return Err(format!("time.steps_per_contact = {steps_per_contact} must be at least {MIN_STEPS_PER_CONTACT}"));
-            }
-            t_c / steps_per_contact
-        }
-    };
+    // Checked whether or not an explicit dt makes it unused (a NaN or a 0 is never accepted).
+    if !(steps_per_contact >= MIN_STEPS_PER_CONTACT && steps_per_contact <= MAX_STEPS_PER_CONTACT) {
+        return Err(format!("time.steps_per_contact = {steps_per_contact} must lie in [{MIN_STEPS_PER_CONTACT}, {MAX_STEPS_PER_CONTACT:e}]"));
+    }
+    let dt = explicit_dt.unwrap_or(t_c / steps_per_contact);
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(format!("time.dt = {dt:e} s must be positive and finite"));
     }
@@ -91,6 +98,14 @@ pub fn choose(mstar: f64, k: f64, v_ref: f64, explicit_dt: Option<f64>, steps_pe
     if dt > limit {
         return Err(format!(
             "time.dt = {dt:e} s is past the stability limit t_c/{MIN_STEPS_PER_CONTACT} = {limit:e} s (Hertz contact time t_c = {t_c:e} s for m* = {mstar:e} kg, K = {k:e} N m^-3/2, v_ref = {v_ref} m/s); use a smaller dt"
+        ));
+    }
+    let floor = t_c / MAX_STEPS_PER_CONTACT;
+    if dt < floor {
+        return Err(format!(
+            "time.dt = {dt:e} s is t_c/{:.3e}, finer than the finest step accepted, t_c/{MAX_STEPS_PER_CONTACT:e} = {floor:e} s (Hertz contact time t_c = {t_c:e} s at v_ref = {v_ref} m/s): the run would take {:.1e} times as many steps as at t_c/50 for no accuracy gained; use a larger dt",
+            t_c / dt,
+            t_c / dt / 50.0
         ));
     }
     Ok(StepChoice { t_c, mstar, k, v_ref, dt, steps_per_contact: t_c / dt, explicit: explicit_dt.is_some() })

@@ -36,6 +36,11 @@ pub struct Scene {
     /// What a shear scene records.
     #[serde(default)]
     pub observe: Option<crate::shear::ObserveSpec>,
+    /// The keys the scene file gave, as `table` and `table.key` (filled by [`Scene::from_toml`];
+    /// empty for a scene made in code). Some fields do not apply in some scenes; those with a
+    /// default are refused only when given (see [`Scene::given`]).
+    #[serde(skip)]
+    pub(crate) given: Vec<String>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -291,7 +296,36 @@ fn finite3(field: &str, a: [f64; 3]) -> Result<DVec3, SceneError> {
 
 impl Scene {
     pub fn from_toml(text: &str) -> Result<Self, SceneError> {
-        toml::from_str(text).map_err(|e| SceneError(format!("scene file: {e}")))
+        let mut scene: Scene = toml::from_str(text).map_err(|e| SceneError(format!("scene file: {e}")))?;
+        let table: toml::Table = toml::from_str(text).map_err(|e| SceneError(format!("scene file: {e}")))?;
+        for (name, value) in &table {
+            scene.given.push(name.clone());
+            if let Some(t) = value.as_table() {
+                scene.given.extend(t.keys().map(|k| format!("{name}.{k}")));
+            }
+        }
+        Ok(scene)
+    }
+
+    /// Whether the scene file gave `key` (`"table"` or `"table.key"`).
+    pub fn given(&self, key: &str) -> bool {
+        self.given.iter().any(|k| k == key)
+    }
+
+    /// Fields of `[time]` that exclude each other: `steps_per_contact` sets the step only when
+    /// `dt` is absent (it is range-checked either way by `timestep::choose`).
+    fn check_time(&self) -> Result<(), SceneError> {
+        if let Some(dt) = self.time.dt {
+            if self.given("time.steps_per_contact") {
+                return err(format!(
+                    "time.steps_per_contact = {} is not used when time.dt = {dt:e} s is given (dt is only checked against t_c/{} and t_c/{:e}); give one of the two",
+                    self.time.steps_per_contact,
+                    granalign_engine::timestep::MIN_STEPS_PER_CONTACT,
+                    granalign_engine::timestep::MAX_STEPS_PER_CONTACT
+                ));
+            }
+        }
+        Ok(())
     }
     pub fn from_file(path: &Path) -> Result<Self, SceneError> {
         let text = std::fs::read_to_string(path).map_err(|e| SceneError(format!("cannot read scene file {}: {e}", path.display())))?;
@@ -445,6 +479,7 @@ impl Scene {
     pub fn shear_checked(&self) -> Result<&crate::shear::ShearSpec, SceneError> {
         let spec = self.shear.as_ref().ok_or_else(|| SceneError("shear: the scene has no [shear] table".into()))?;
         spec.validate().map_err(SceneError)?;
+        self.check_time()?;
         // (shear_run's default v_ref is the wall speed, at least MIN_V_REF)
         self.v_ref_or(spec.velocity, "the wall speed shear.velocity", spec.velocity)?;
         if self.domain.gravity != [0.0; 3] {
@@ -499,6 +534,7 @@ impl Scene {
 
     /// Assemble the simulation (particles, law, step). Returns it with the step choice.
     pub fn build(&self) -> Result<(Simulation, StepChoice), SceneError> {
+        self.check_time()?;
         let domain = self.domain()?;
         let law = self.law()?;
         let skin = self.skin()?;
