@@ -98,3 +98,36 @@ fn step_counts_past_the_finest_step_and_unused_steps_per_contact_are_refused() {
     Scene::from_toml(&head_on).unwrap().build().unwrap();
     Scene::from_toml(&edit(&head_on, "dt = 1e-6", "steps_per_contact = 1e4")).unwrap().build().unwrap();
 }
+
+/// Defect: fixed-length arrays silently dropped extra values (the toml deserializer does not
+/// check that serde's array visitor used the whole array); shorter arrays were refused.
+#[test]
+fn arrays_of_the_wrong_length_are_refused() {
+    let head_on = file("validation/cases/head_on.toml");
+    let two_rods = file("validation/cases/two_rods.toml");
+    let cases = [
+        (edit(&head_on, "lo = [-0.01, -0.01, -0.01]", "lo = [-0.01, -0.01, -0.01, 5.0]"), "lo = ", 4, 3),
+        (edit(&head_on, "hi = [0.01, 0.01, 0.01]", "hi = [0.01, 0.01, 0.01, 0.01]"), "hi = ", 4, 3),
+        (edit(&head_on, "[domain]", "[domain]\nperiodic = [true, true, true, true]"), "periodic = ", 4, 3),
+        (edit(&head_on, "[domain]", "[domain]\ngravity = [0.0, 0.0]"), "gravity = ", 2, 3),
+        (edit(&head_on, "x = [8.0e-4, 0.0, 0.0]", "x = [8e-4, 0, 0, 9.0]"), "x = ", 4, 3),
+        (edit(&head_on, "v = [-0.25, 0.0, 0.0]", "v = [-0.25, 0.0, 0.0, 1.0]"), "v = ", 4, 3),
+        (edit(&head_on, "v = [-0.25, 0.0, 0.0]", "v = [-0.25, 0.0, 0.0]\nw = [0.0, 0.0, 0.0, 1.0]"), "w = ", 4, 3),
+        (edit(&two_rods, "q = [1.0, 0.0, 0.0, 0.0]", "q = [1, 0, 0, 0, 7.0]"), "q = ", 5, 4),
+        (edit(&two_rods, "[-2.25e-3, 0.0, 0.0, 7.5e-4]", "[-2.25e-3, 0.0, 0.0, 7.5e-4, 9.0]"), "spheres = ", 5, 4),
+        (edit(&two_rods, "inertia = [5.7233781934005705e-12, 6.2122339020499139e-11, 6.2122339020499139e-11]", "inertia = [5.7233781934005705e-12, 6.2122339020499139e-11, 6.2122339020499139e-11, 1.0]"), "inertia = ", 4, 3),
+        (edit(&two_rods, "axis = [1.0, 0.0, 0.0]", "axis = [1.0, 0.0, 0.0, 0.0]"), "axis = ", 4, 3),
+        (edit(&quick_rods(), "cell = [12.0, 8.0]", "cell = [6.0, 6.0, 6.0]"), "cell = ", 3, 2),
+        (edit(&quick_rods(), "cell = [12.0, 8.0]", "cell = [6.0]"), "cell = ", 1, 2),
+    ];
+    for (text, field, got, want) in cases {
+        let e = Scene::from_toml(&text).err().unwrap_or_else(|| panic!("{field}: {got} values accepted")).to_string();
+        assert!(e.contains(&format!("invalid length {got}, expected an array of length {want}")), "{field}: {e}");
+        // The toml error quotes the offending line, which names the field.
+        assert!(e.lines().any(|l| l.contains(field)), "{field}: {e}");
+    }
+    // The shipped files still parse.
+    for t in [&head_on, &two_rods, &quick_rods()] {
+        Scene::from_toml(t).unwrap();
+    }
+}

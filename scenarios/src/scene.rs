@@ -47,12 +47,14 @@ pub struct Scene {
 #[serde(deny_unknown_fields)]
 pub struct DomainSpec {
     /// Box corners (m).
+    #[serde(deserialize_with = "exact::array")]
     pub lo: [f64; 3],
+    #[serde(deserialize_with = "exact::array")]
     pub hi: [f64; 3],
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact::array")]
     pub periodic: [bool; 3],
     /// Gravity (m/s^2).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact::array")]
     pub gravity: [f64; 3],
 }
 
@@ -229,11 +231,14 @@ pub struct TemplateSpec {
     /// Sphere diameter for `shape_ratio` (m).
     pub sphere_diameter: Option<f64>,
     /// Explicit spheres [x, y, z, r] (m), template frame.
+    #[serde(default, deserialize_with = "exact::option_vec")]
     pub spheres: Option<Vec<[f64; 4]>>,
     /// Explicit mass (kg) and principal moments (kg m^2); spheres then in the principal frame about the COM.
     pub mass: Option<f64>,
+    #[serde(default, deserialize_with = "exact::option")]
     pub inertia: Option<[f64; 3]>,
     /// Symmetry axis in the template frame, with explicit mass; default: derived.
+    #[serde(default, deserialize_with = "exact::option")]
     pub axis: Option<[f64; 3]>,
 }
 
@@ -254,15 +259,45 @@ pub struct ParticleSpec {
     /// A template name, or none for a single sphere of `radius`.
     pub template: Option<String>,
     pub radius: Option<f64>,
+    #[serde(deserialize_with = "exact::array")]
     pub x: [f64; 3],
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact::array")]
     pub v: [f64; 3],
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact::array")]
     pub w: [f64; 3],
     /// Orientation quaternion [w, x, y, z] (body to space).
+    #[serde(default, deserialize_with = "exact::option")]
     pub q: Option<[f64; 4]>,
     #[serde(default)]
     pub motion: MotionName,
+}
+
+/// Fixed-length arrays read to their exact length. The toml deserializer hands serde's `[T; N]`
+/// visitor the whole array and does not check that it was used up, so `x = [8e-4, 0, 0, 9.0]`
+/// was read as `[8e-4, 0, 0]`, the 9.0 silently dropped (a shorter array was refused by the
+/// visitor itself). These read the array as a list and refuse any other length with serde's
+/// own message for the shorter case, "invalid length N, expected an array of length M", which
+/// the toml error shows under the offending line.
+pub(crate) mod exact {
+    use serde::de::{Deserialize, Deserializer, Error};
+
+    struct Array<T, const N: usize>([T; N]);
+    impl<'de, T: Deserialize<'de>, const N: usize> Deserialize<'de> for Array<T, N> {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            let v = Vec::<T>::deserialize(d)?;
+            let n = v.len();
+            <[T; N]>::try_from(v).map(Array).map_err(|_| D::Error::invalid_length(n, &format!("an array of length {N}").as_str()))
+        }
+    }
+    pub fn array<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(d: D) -> Result<[T; N], D::Error> {
+        Array::<T, N>::deserialize(d).map(|a| a.0)
+    }
+    pub fn option<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(d: D) -> Result<Option<[T; N]>, D::Error> {
+        Option::<Array<T, N>>::deserialize(d).map(|o| o.map(|a| a.0))
+    }
+    pub fn option_vec<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(d: D) -> Result<Option<Vec<[T; N]>>, D::Error> {
+        Option::<Vec<Array<T, N>>>::deserialize(d).map(|o| o.map(|v| v.into_iter().map(|a| a.0).collect()))
+    }
 }
 
 /// A scene error: the field path and what is wrong with it.

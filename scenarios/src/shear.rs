@@ -34,7 +34,7 @@ pub struct ShearSpec {
     pub grains: usize,
     /// Cell size in x and y, in sphere diameters, before compaction scales it (the aspect of the
     /// box, x : y : expected gap, is kept through the isotropic compaction).
-    #[serde(default = "default_cell")]
+    #[serde(default = "default_cell", deserialize_with = "crate::scene::exact::array")]
     pub cell: [f64; 2],
     /// Relative wall velocity V (m/s); the walls move at +V/2 and -V/2.
     #[serde(default = "default_velocity")]
