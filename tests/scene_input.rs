@@ -131,3 +131,68 @@ fn arrays_of_the_wrong_length_are_refused() {
         Scene::from_toml(t).unwrap();
     }
 }
+
+/// Defect: fields that were parsed and then ignored. Each is refused with the field and why
+/// it does not apply.
+#[test]
+fn fields_that_do_not_apply_are_refused() {
+    let q = quick_rods();
+    let sphere_particle = "[[particle]]\nradius = 7.5e-4\nx = [0.0, 0.0, 0.0]\n";
+    let template = "[[template]]\nname = \"t\"\nshape_ratio = 5.0\n";
+    for (text, field, why) in [
+        (edit(&q, "dt = 1.5e-5", "dt = 1.5e-5\nsteps = 1000"), "time.steps = 1000", "strain_forward"),
+        (edit(&q, "dt = 1.5e-5", "dt = 1.5e-5\nsteps = 0"), "time.steps = 0", "strain_forward"),
+        (format!("{q}\n[output]\nevery = 10\n"), "output.every = 10", "observe.every"),
+        (edit(&q, "[domain]", "[domain]\nperiodic = [true, true, false]"), "domain.periodic", "its own box"),
+        (format!("{q}\n{sphere_particle}"), "particle[0]", "shear.shape_ratio"),
+        (format!("{q}\n{template}"), "template[0] (\"t\")", "shear.shape_ratio"),
+    ] {
+        let e = shear_err(&text);
+        assert!(e.contains(field) && e.contains("apply to a [shear] scene") && e.contains(why), "{field}: {e}");
+    }
+    // The trajectory's output.vtk_every does apply to shear scenes (VTK frames).
+    Scene::from_toml(&format!("{q}\n[output]\nvtk_every = 0\n")).unwrap().shear_checked().unwrap();
+
+    let head_on = file("validation/cases/head_on.toml");
+    let two_rods = file("validation/cases/two_rods.toml");
+    let e = plain_err(&format!("{head_on}\n[observe]\nevery = 10\n"));
+    assert!(e.contains("[observe] does not apply to a plain scene"), "{e}");
+    for (v, w) in [("[1.0, 0.0, 0.0]", "[0.0, 0.0, 0.0]"), ("[0.0, 0.0, 0.0]", "[0.0, 0.0, 5.0]")] {
+        let e = plain_err(&edit(&head_on, "v = [-0.25, 0.0, 0.0]", &format!("v = {v}\nw = {w}\nmotion = \"frozen\"")));
+        assert!(e.contains("particle[1]") && e.contains("frozen") && e.contains("ignored"), "{e}");
+    }
+    Scene::from_toml(&edit(&head_on, "v = [-0.25, 0.0, 0.0]", "motion = \"frozen\"")).unwrap().build().unwrap();
+    let e = plain_err(&edit(&head_on, "v = [-0.25, 0.0, 0.0]", "v = [-0.25, 0.0, 0.0]\nq = [1.0, 0.0, 0.0, 0.0]"));
+    assert!(e.contains("particle[1].q does not apply to a single sphere"), "{e}");
+    // Template axis: used only with explicit mass and inertia.
+    let no_mass = two_rods.replacen("mass = 2.2641556429192065e-05\n", "", 1).replacen("inertia = [5.7233781934005705e-12, 6.2122339020499139e-11, 6.2122339020499139e-11]\n", "", 1);
+    let e = plain_err(&no_mass);
+    assert!(e.contains("template[0] (\"rod_x\").axis applies only with explicit mass and inertia"), "{e}");
+    let rule = format!("{head_on}\n[[template]]\nname = \"r\"\nshape_ratio = 0.6\naxis = [0.0, 0.0, 1.0]\n");
+    let e = plain_err(&rule);
+    assert!(e.contains("template[0] (\"r\").axis does not apply with shape_ratio"), "{e}");
+    let e = plain_err(&edit(&two_rods, "name = \"rod_x\"", "name = \"rod_x\"\nsphere_diameter = 1.5e-3"));
+    assert!(e.contains("template[0] (\"rod_x\").sphere_diameter = 0.0015 does not apply with spheres"), "{e}");
+}
+
+/// Every shipped scene (presets, validation cases) loads and passes every check its runs make.
+#[test]
+fn every_shipped_scene_passes_its_checks() {
+    let mut n = 0;
+    for dir in ["scenarios/presets", "validation/cases"] {
+        for entry in std::fs::read_dir(root().join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+                continue;
+            }
+            let scene = Scene::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+            if scene.shear.is_some() {
+                scene.shear_checked().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            } else {
+                scene.build().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            }
+            n += 1;
+        }
+    }
+    assert!(n >= 11, "{n} scenes");
+}

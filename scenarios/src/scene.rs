@@ -347,6 +347,27 @@ impl Scene {
         self.given.iter().any(|k| k == key)
     }
 
+    /// Fields a `[shear]` scene does not use (it makes its own box, grains and run length, and
+    /// writes observation rows, not a trajectory): refused, as they would be silently ignored.
+    fn check_shear_fields(&self) -> Result<(), SceneError> {
+        if self.given("domain.periodic") || self.domain.periodic != [false; 3] {
+            return err(format!("domain.periodic = {:?} does not apply to a [shear] scene: the cell builder makes its own box, periodic in x and y with walls in z; remove it", self.domain.periodic));
+        }
+        if self.given("time.steps") || self.time.steps != 0 {
+            return err(format!("time.steps = {} does not apply to a [shear] scene: it runs for shear.strain_forward and shear.strain_reverse; remove it", self.time.steps));
+        }
+        if self.given("output.every") {
+            return err(format!("output.every = {} does not apply to a [shear] scene: it writes no trajectory (its timeseries rows come every observe.every steps); remove it", self.output.every));
+        }
+        if !self.particles.is_empty() {
+            return err(format!("particle[0]: [[particle]] tables ({} given) do not apply to a [shear] scene: its grains are built from shear.shape_ratio, shear.sphere_diameter and shear.grains; remove them", self.particles.len()));
+        }
+        if let Some(t) = self.templates.first() {
+            return err(format!("template[0] (\"{}\"): [[template]] tables do not apply to a [shear] scene: its grain shape comes from shear.shape_ratio and shear.sphere_diameter; remove them", t.name));
+        }
+        Ok(())
+    }
+
     /// Fields of `[time]` that exclude each other: `steps_per_contact` sets the step only when
     /// `dt` is absent (it is range-checked either way by `timestep::choose`).
     fn check_time(&self) -> Result<(), SceneError> {
@@ -449,6 +470,9 @@ impl Scene {
             }
             let tpl = match (&t.shape_ratio, &t.spheres) {
                 (Some(rg), None) => {
+                    if t.axis.is_some() {
+                        return err(format!("{f}.axis does not apply with shape_ratio (the rule's rods lie along x, discs normal to z); remove it"));
+                    }
                     let d = positive(&format!("{f}.sphere_diameter"), t.sphere_diameter.unwrap_or(1.5e-3))?;
                     if t.mass.is_some() || t.inertia.is_some() {
                         return err(format!("{f}: mass and inertia go with explicit spheres, not with shape_ratio"));
@@ -460,6 +484,12 @@ impl Scene {
                 (None, Some(sph)) => {
                     if sph.is_empty() {
                         return err(format!("{f}.spheres must list at least one sphere"));
+                    }
+                    if let Some(d) = t.sphere_diameter {
+                        return err(format!("{f}.sphere_diameter = {d} does not apply with spheres (each sphere gives its own radius); remove it"));
+                    }
+                    if t.axis.is_some() && (t.mass.is_none() || t.inertia.is_none()) {
+                        return err(format!("{f}.axis applies only with explicit mass and inertia (without them the axis is derived from the spheres' own principal moments); remove it or give both"));
                     }
                     let specs: Vec<SphereSpec> = sph.iter().map(|s| SphereSpec { offset: DVec3::new(s[0], s[1], s[2]), radius: s[3] }).collect();
                     for (i, s) in specs.iter().enumerate() {
@@ -515,6 +545,7 @@ impl Scene {
         let spec = self.shear.as_ref().ok_or_else(|| SceneError("shear: the scene has no [shear] table".into()))?;
         spec.validate().map_err(SceneError)?;
         self.check_time()?;
+        self.check_shear_fields()?;
         // (shear_run's default v_ref is the wall speed, at least MIN_V_REF)
         self.v_ref_or(spec.velocity, "the wall speed shear.velocity", spec.velocity)?;
         if self.domain.gravity != [0.0; 3] {
@@ -570,6 +601,9 @@ impl Scene {
     /// Assemble the simulation (particles, law, step). Returns it with the step choice.
     pub fn build(&self) -> Result<(Simulation, StepChoice), SceneError> {
         self.check_time()?;
+        if self.observe.is_some() {
+            return err("[observe] does not apply to a plain scene (no [shear] table): it sets the shear cell's timeseries; a plain scene writes trajectory rows every output.every steps; remove it");
+        }
         let domain = self.domain()?;
         let law = self.law()?;
         let skin = self.skin()?;
@@ -598,8 +632,14 @@ impl Scene {
             match (&p.template, p.radius) {
                 (None, Some(r)) => {
                     positive(&format!("{f}.radius"), r)?;
+                    if p.q.is_some() {
+                        return err(format!("{f}.q does not apply to a single sphere (it has no orientation; q turns a template's clump)"));
+                    }
                     let (motion, v) = match p.motion {
                         MotionName::Free => (Motion::Free, v),
+                        MotionName::Frozen if v != DVec3::ZERO || w != DVec3::ZERO => {
+                            return err(format!("{f}: motion = \"frozen\" never moves, so v = {:?} and w = {:?} would be ignored; remove them (or use motion = \"prescribed\")", p.v, p.w));
+                        }
                         MotionName::Frozen => (Motion::Prescribed, DVec3::ZERO),
                         MotionName::Prescribed => (Motion::Prescribed, v),
                     };
