@@ -196,3 +196,26 @@ fn every_shipped_scene_passes_its_checks() {
     }
     assert!(n >= 11, "{n} scenes");
 }
+
+/// Defect: a particle outside the box was accepted (head_on with x = [0.5, 0, 0] in a box of
+/// +-0.01): wrapped unseen along a periodic axis, dropped by the LIGGGHTS deck along an open one.
+#[test]
+fn particles_must_start_inside_the_box() {
+    let head_on = file("validation/cases/head_on.toml");
+    let far = edit(&head_on, "x = [8.0e-4, 0.0, 0.0]", "x = [0.5, 0.0, 0.0]");
+    let e = plain_err(&far);
+    assert!(e.contains("particle[1].x = [0.5, 0.0, 0.0] lies outside the box along x: [-0.01, 0.01] (domain.lo[0], domain.hi[0])") && e.contains("open"), "{e}");
+    let e = plain_err(&edit(&far, "[domain]", "[domain]\nperiodic = [true, true, true]"));
+    assert!(e.contains("particle[1].x") && e.contains("periodic"), "{e}");
+    let e = plain_err(&edit(&head_on, "x = [-8.0e-4, 0.0, 0.0]", "x = [-8.0e-4, 0.0, -0.0100001]"));
+    assert!(e.contains("particle[0].x") && e.contains("along z"), "{e}");
+    // A clump whose centre is inside but whose end sphere is not (rod_x is 6 mm long).
+    let two_rods = file("validation/cases/two_rods.toml");
+    let e = plain_err(&edit(&two_rods, "x = [8.8041421532650213e-101, 1.2171699252059544e-101, 6.9749329364741843e-101]", "x = [-0.009, 0.0, 0.0]"));
+    assert!(e.contains("particle[0]: the centre of its sphere 0") && e.contains("along x"), "{e}");
+    // ... which a periodic x allows (the clump straddles the boundary).
+    let periodic = edit(&two_rods, "[domain]", "[domain]\nperiodic = [true, false, false]");
+    Scene::from_toml(&edit(&periodic, "x = [8.8041421532650213e-101, 1.2171699252059544e-101, 6.9749329364741843e-101]", "x = [-0.009, 0.0, 0.0]")).unwrap().build().unwrap();
+    // On the boundary is inside.
+    Scene::from_toml(&edit(&head_on, "x = [8.0e-4, 0.0, 0.0]", "x = [0.01, 0.0, 0.0]")).unwrap().build().unwrap();
+}

@@ -612,10 +612,33 @@ impl Scene {
         sim.sort_every = self.sort_every();
         let templates = self.templates()?;
         let rho = self.material.density;
+        // Particles start in the box: along a periodic axis a centre outside [lo, hi] would be
+        // wrapped somewhere else unseen; along an open one the run does not need the box (the
+        // neighbour grid follows the spheres, which may leave [lo, hi] during the run), but a
+        // start outside it is a slip of the scene file (e.g. 0.5 for 5e-4) and the LIGGGHTS deck
+        // (`granalign liggghts-deck`, whose boundary there is fixed) would lose the atom:
+        // `create_atoms single` drops atoms outside the box, and atoms outside a fixed boundary
+        // are lost. Clumps: the centre of mass on every axis, each member sphere's centre along
+        // the open axes (along a periodic one a clump may straddle the boundary).
+        let outside = |what: &str, y: DVec3, axes: &[usize]| -> Result<(), SceneError> {
+            for &k in axes {
+                if !(y[k] >= domain.lo[k] && y[k] <= domain.hi[k]) {
+                    let why = if domain.periodic[k] {
+                        "the axis is periodic, so it would be wrapped to another place"
+                    } else {
+                        "the axis is open during the run, but a scene must start inside the box (a LIGGGHTS deck of it would lose the atom)"
+                    };
+                    return err(format!("{what} = {:?} lies outside the box along {}: [{}, {}] (domain.lo[{k}], domain.hi[{k}]); {why}", y.to_array(), ["x", "y", "z"][k], domain.lo[k], domain.hi[k]));
+                }
+            }
+            Ok(())
+        };
+        let open: Vec<usize> = (0..3).filter(|k| !domain.periodic[*k]).collect();
         let mut vmax: f64 = 0.0;
         for (k, p) in self.particles.iter().enumerate() {
             let f = format!("particle[{k}]");
             let x = finite3(&format!("{f}.x"), p.x)?;
+            outside(&format!("{f}.x"), x, &[0, 1, 2])?;
             let v = finite3(&format!("{f}.v"), p.v)?;
             let w = finite3(&format!("{f}.w"), p.w)?;
             vmax = vmax.max(v.length());
@@ -650,7 +673,11 @@ impl Scene {
                     if p.motion != MotionName::Free {
                         return err(format!("{f}.motion: clumps can only be \"free\""));
                     }
-                    sim.add_clump(&body_shape(t), x, v, w, q);
+                    let shape = body_shape(t);
+                    for (m, s) in shape.spheres.iter().enumerate() {
+                        outside(&format!("{f}: the centre of its sphere {m}"), x + q * s.offset, &open)?;
+                    }
+                    sim.add_clump(&shape, x, v, w, q);
                 }
                 _ => return err(format!("{f}: give exactly one of template or radius")),
             }
