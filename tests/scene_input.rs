@@ -219,3 +219,43 @@ fn particles_must_start_inside_the_box() {
     // On the boundary is inside.
     Scene::from_toml(&edit(&head_on, "x = [8.0e-4, 0.0, 0.0]", "x = [0.01, 0.0, 0.0]")).unwrap().build().unwrap();
 }
+
+/// Defect: a cell too small for its grains failed mid-preparation with an error blaming
+/// `domain` (which a shear scene does not set), and a wall-sphere diameter past its limit was
+/// reported as an empty `wall_spacing` range. Now `shear.cell` / `shear.grains` /
+/// `shear.wall_sphere_diameter` are named up front with the limit.
+#[test]
+fn cells_too_small_for_the_neighbour_list_name_the_shear_fields() {
+    let q = quick_rods();
+    // Short rods (r_g = 0.2, 2.25 mm long), so that the cutoff, not the grain length, binds.
+    let e = shear_err(&edit(&edit(&edit(&q, "grains = 375", "grains = 2"), "cell = [12.0, 8.0]", "cell = [1.0, 1.0]"), "shape_ratio = 0.6", "shape_ratio = 0.2"));
+    assert!(e.contains("shear.cell[0] = 1 is too small") && e.contains("at least 3.4000e-3 m") && e.contains("give shear.cell[0] >= 2.43"), "{e}");
+    assert!(!e.contains("domain"), "{e}");
+    let e = shear_err(&edit(&q, "cell = [12.0, 8.0]", "cell = [12.0, 2.0]"));
+    assert!(e.contains("shear.cell[1] = 2 is too small"), "{e}");
+    // Too few (or too small) grains for the cell: the compacted gap is thinner than 2 cutoffs
+    // (40 rods here failed at preparation step 2770, 53 prepare).
+    let e = shear_err(&edit(&q, "grains = 375", "grains = 40"));
+    assert!(e.contains("shear.grains = 40 grains") && e.contains("give at least"), "{e}");
+    let few = edit(&q, "grains = 375", "grains = 100");
+    Scene::from_toml(&few).unwrap().shear_checked().unwrap();
+    for rg in ["0.0", "1e-9", "0.05"] {
+        let e = shear_err(&edit(&few, "shape_ratio = 0.6", &format!("shape_ratio = {rg}")));
+        assert!(e.contains("shear.grains = 100 grains of shear.shape_ratio") && e.contains("shear.cell of [12, 8]") && e.contains("at least 3.4000e-3 m") && e.contains("give at least"), "{rg}: {e}");
+    }
+    // The limit follows neighbor.skin.
+    let e = shear_err(&edit(&few, "skin = 2e-4", "skin = 2e-3"));
+    assert!(e.contains("shear.grains = 100") && e.contains("at least 7.0000e-3 m"), "{e}");
+    // Wall spheres so large that even touching ones let grain spheres through.
+    let e = shear_err(&edit(&q, "wall_spacing = 1.3", "wall_spacing = 1.3\nwall_sphere_diameter = 0.1"));
+    assert!(e.contains("shear.wall_sphere_diameter = 0.1 m must be at most") && e.contains("3.6213e-3 m"), "{e}");
+    // Large wall spheres (allowed) need a longer cell: 2 (d_w + skin) in x and y.
+    let e = shear_err(&edit(&edit(&q, "wall_spacing = 1.3", "wall_spacing = 1.0\nwall_sphere_diameter = 3.5e-3"), "cell = [12.0, 8.0]", "cell = [12.0, 4.0]"));
+    assert!(e.contains("shear.cell[1] = 4 is too small") && e.contains("at least 7.4000e-3 m"), "{e}");
+    // prepare() itself checks too (the bench and the LIGGGHTS comparison call it directly).
+    let scene = Scene::from_toml(&edit(&q, "cell = [12.0, 8.0]", "cell = [1.0, 1.0]")).unwrap();
+    let spec = scene.shear.clone().unwrap();
+    let tpl = granalign::engine::shape::ClumpTemplate::from_shape_ratio(0.6, 1.5e-3, 2500.0).unwrap();
+    let e = granalign::scenarios::shear::prepare(&spec, scene.law().unwrap(), scene.rotation(), 2e-4, &tpl, 1.5e-5, |_| {}).err().unwrap();
+    assert!(e.contains("shear.cell[0] = 1 is too small"), "{e}");
+}

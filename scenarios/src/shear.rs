@@ -189,6 +189,14 @@ impl ShearSpec {
             pos("wall_mass", m)?;
         }
         let dw = self.wall_sphere_diameter.unwrap_or(self.sphere_diameter);
+        // Touching wall spheres (spacing 1) leave square holes a grain sphere of diameter d
+        // passes through once d_w > (1 + sqrt 2) d: the wall_spacing range below is then empty.
+        let max_dw = (1.0 + std::f64::consts::SQRT_2) * self.sphere_diameter;
+        if dw > max_dw {
+            return Err(format!(
+                "shear.wall_sphere_diameter = {dw} m must be at most (1 + sqrt 2) shear.sphere_diameter = {max_dw:.4e} m: even touching, larger wall spheres leave holes a grain sphere passes through"
+            ));
+        }
         let max_spacing = std::f64::consts::SQRT_2 * (self.sphere_diameter + dw) / (2.0 * dw);
         if !(self.wall_spacing >= 1.0 && self.wall_spacing <= max_spacing) {
             return Err(format!("shear.wall_spacing = {} must lie in [1, {max_spacing:.4}] (wall-sphere diameters; wider grids let grain spheres through)", self.wall_spacing));
@@ -209,6 +217,60 @@ impl ShearSpec {
         pos("prep_rate", self.prep_rate)?;
         pos("prep_quiet", self.prep_quiet)?;
         pos("prep_max_time", self.prep_max_time)?;
+        Ok(())
+    }
+}
+
+/// Densest compaction assumed when checking a cell before it is built (see
+/// [`ShearSpec::check_cell`]): above the random close packings of these grains (frictionless
+/// spheres 0.64, rods and discs of the paper's shape ratios about 0.6-0.7; the quick presets
+/// compact to 0.5-0.6) and equal to the densest packing of spheres.
+pub const MAX_PREP_SOLID_FRACTION: f64 = 0.74;
+
+impl ShearSpec {
+    /// Check the cell against the grains that fill it, before anything is built.
+    /// [`prepare`] draws the grains in a box `cell[0] d x cell[1] d x L_z`, L_z the height
+    /// that holds them at solid fraction 0.6, and compacts it isotropically (its aspect kept),
+    /// so at a solid fraction phi its lengths are those times (0.6/phi)^(1/3), at least 0.932
+    /// times for phi <= [`MAX_PREP_SOLID_FRACTION`]. A periodic length must stay at least twice
+    /// the neighbour list's cutoff 2 r_max + skin (in x and y also with the wall spheres, during
+    /// shear): else the list is refused mid-preparation (too few grains for the cell gave
+    /// "preparation, step 2070: domain: the periodic length along z is ..." instead of naming
+    /// shear.grains).
+    pub fn check_cell(&self, tpl: &ClumpTemplate, skin: f64) -> Result<(), String> {
+        let d = self.sphere_diameter;
+        let n = self.grains as f64;
+        let vgrain = tpl.volume.unwrap_or(tpl.mass / 2500.0);
+        let shrink = (0.6 / MAX_PREP_SOLID_FRACTION).cbrt();
+        let d_grain = 2.0 * tpl.spheres.iter().map(|s| s.radius).fold(0.0, f64::max);
+        let dw = self.wall_sphere_diameter.unwrap_or(d);
+        let (lx, ly) = (self.cell[0] * d, self.cell[1] * d);
+        let lz = n * vgrain / (0.6 * lx * ly);
+        for (k, l) in [(0, lx), (1, ly)] {
+            let needed = 2.0 * (d_grain.max(dw) + skin);
+            if l * shrink < needed {
+                return Err(format!(
+                    "shear.cell[{k}] = {} is too small: the cell, {l:.4e} m long in {} before compaction, compacts to about {:.4e} m (at a solid fraction of {MAX_PREP_SOLID_FRACTION} or less), but a periodic length must be at least {needed:.4e} m, twice the neighbour cutoff 2 r_max + neighbor.skin (2 r_max = {:.4e} m, the larger of the grain and wall sphere diameters); give shear.cell[{k}] >= {:.3}",
+                    self.cell[k],
+                    ["x", "y"][k],
+                    l * shrink,
+                    d_grain.max(dw),
+                    needed / (shrink * d)
+                ));
+            }
+        }
+        let needed = 2.0 * (d_grain + skin);
+        if lz * shrink < needed {
+            return Err(format!(
+                "shear.grains = {} grains of shear.shape_ratio = {} (volume {vgrain:.4e} m^3 each) in a shear.cell of [{}, {}] sphere diameters compact to a cell only about {:.4e} m high (at a solid fraction of {MAX_PREP_SOLID_FRACTION} or less), but a periodic length must be at least {needed:.4e} m, twice the neighbour cutoff 2 r_max + neighbor.skin; give at least {} grains (or a smaller shear.cell, or larger grains)",
+                self.grains,
+                self.shape_ratio,
+                self.cell[0],
+                self.cell[1],
+                lz * shrink,
+                (n * needed / (lz * shrink)).ceil()
+            ));
+        }
         Ok(())
     }
 }
@@ -243,6 +305,7 @@ pub struct PrepReport {
 /// Insert the grains on a loose lattice and compact isotropically (see the module doc).
 pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f64, tpl: &ClumpTemplate, dt: f64, mut progress: impl FnMut(&Simulation)) -> Result<(Simulation, PrepReport), String> {
     let t0 = std::time::Instant::now();
+    spec.check_cell(tpl, skin)?;
     let d = spec.sphere_diameter;
     let vgrain = tpl.volume.unwrap_or(tpl.mass / 2500.0);
     let n = spec.grains;
@@ -292,7 +355,7 @@ pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f
         sim.add_clump(&shape, x, v, DVec3::ZERO, q);
     }
     sim.dt = dt;
-    sim.setup().map_err(|e| e.to_string())?;
+    sim.setup().map_err(|e| prep_error(0, e))?;
     // Compaction: every `k` steps the box shrinks by exp(-rate dt k) with
     // rate = prep_rate (1 - p/P), clamped to [-prep_rate/5, prep_rate]; p the contact pressure
     // averaged over the k steps. Done when p is within 5% of P and the packing is quiet
@@ -308,7 +371,7 @@ pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f
     sim.record_every = 1;
     while sim.time < spec.prep_max_time {
         let mut p_acc = 0.0;
-        sim.run_with(k, |s| p_acc += observe::contact_pressure(s)).map_err(|e| format!("preparation, step {}: {e}", sim.step))?;
+        sim.run_with(k, |s| p_acc += observe::contact_pressure(s)).map_err(|e| prep_error(sim.step, e))?;
         p_mean = p_acc / k as f64;
         quiet = sim.kinetic_energy() / quiet_scale;
         if !quiet.is_finite() {
@@ -353,6 +416,19 @@ pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f
         cell: l.to_array(),
     };
     Ok((sim, report))
+}
+
+/// A failed step of the preparation, with the scene fields to change when the compacted box
+/// became too short for its neighbour list (a packing denser than [`ShearSpec::check_cell`] assumes).
+fn prep_error(step: u64, e: granalign_engine::step::StepError) -> String {
+    use granalign_engine::{neighbor::NeighborError, step::StepError};
+    let hint = match e {
+        StepError::Neighbor(NeighborError::BoxTooSmall { .. }) => {
+            format!(" (the compacting cell became too small for its neighbour list, packed denser than {MAX_PREP_SOLID_FRACTION}: give more shear.grains or a smaller shear.cell)")
+        }
+        _ => String::new(),
+    };
+    format!("preparation, step {step}: {e}{hint}")
 }
 
 /// Cut the z-periodicity and lay the two walls just outside the packing; the top wall carries
