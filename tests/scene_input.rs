@@ -259,3 +259,28 @@ fn cells_too_small_for_the_neighbour_list_name_the_shear_fields() {
     let e = granalign::scenarios::shear::prepare(&spec, scene.law().unwrap(), scene.rotation(), 2e-4, &tpl, 1.5e-5, |_| {}).err().unwrap();
     assert!(e.contains("shear.cell[0] = 1 is too small"), "{e}");
 }
+
+/// Defect: a cell the grains cannot fill had no bound (60 grains in cell = [3000, 3000] or
+/// [1e9, 1e9] made the preparation's insertion lattice take gigabytes in seconds), and a cell or
+/// gap shorter than one grain (a grain then reaches its own periodic image) was accepted.
+#[test]
+fn cells_the_grains_cannot_fill_are_refused() {
+    let q = quick_rods();
+    let sixty = edit(&q, "grains = 375", "grains = 60");
+    for cell in ["[3000.0, 3000.0]", "[1e9, 1e9]"] {
+        let e = shear_err(&edit(&sixty, "cell = [12.0, 8.0]", &format!("cell = {cell}")));
+        assert!(e.contains("shear.grains = 60 grains") && e.contains("shear.cell of [") && e.contains("give at least"), "{cell}: {e}");
+    }
+    // 60 rods 6 mm long in the quick cell: a 3.9 mm gap, above twice the cutoff (3.4 mm) but
+    // less than one rod.
+    let e = shear_err(&sixty);
+    assert!(e.contains("shear.grains = 60") && e.contains("at least 6.0000e-3 m") && e.contains("one grain layer") && e.contains("give at least 93 grains"), "{e}");
+    // A cell narrower than one rod in y (3 d = 4.5 mm against 6 mm).
+    let e = shear_err(&edit(&q, "cell = [12.0, 8.0]", "cell = [12.0, 4.0]"));
+    assert!(e.contains("shear.cell[1] = 4 is too small") && e.contains("own periodic image") && e.contains("give shear.cell[1] >= 4.29"), "{e}");
+    // Discs (r_g = -0.4, 3.5 mm across) in the disc preset's cell pass; in a 2 d one they do not.
+    let discs = file("scenarios/presets/quick-discs--0.4.toml");
+    Scene::from_toml(&discs).unwrap().shear_checked().unwrap();
+    let e = shear_err(&edit(&discs, "cell = [8.0, 8.0]", "cell = [8.0, 2.0]"));
+    assert!(e.contains("shear.cell[1] = 2 is too small") && e.contains("3.5000e-3 m"), "{e}");
+}

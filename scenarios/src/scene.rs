@@ -545,7 +545,7 @@ impl Scene {
         let spec = self.shear.as_ref().ok_or_else(|| SceneError("shear: the scene has no [shear] table".into()))?;
         spec.validate().map_err(SceneError)?;
         let tpl = ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, self.density()?).map_err(|e| SceneError(format!("shear.shape_ratio: {e}")))?;
-        spec.check_cell(&tpl, self.skin()?).map_err(SceneError)?;
+        spec.check_filled(&tpl, self.skin()?).map_err(SceneError)?;
         self.check_time()?;
         self.check_shear_fields()?;
         // (shear_run's default v_ref is the wall speed, at least MIN_V_REF)

@@ -236,8 +236,24 @@ impl ShearSpec {
     /// the neighbour list's cutoff 2 r_max + skin (in x and y also with the wall spheres, during
     /// shear): else the list is refused mid-preparation (too few grains for the cell gave
     /// "preparation, step 2070: domain: the periodic length along z is ..." instead of naming
-    /// shear.grains).
+    /// shear.grains). That also keeps the insertion lattice of the order of the grain count (a
+    /// cell the grains cannot fill, e.g. 60 grains in cell = [3000, 3000], made `prepare`
+    /// allocate gigabytes of lattice sites: the z layer is then far thinner than a grain).
     pub fn check_cell(&self, tpl: &ClumpTemplate, skin: f64) -> Result<(), String> {
+        self.check_lengths(tpl, skin, 0.0)
+    }
+
+    /// [`ShearSpec::check_cell`], and each compacted length at least one grain long (its
+    /// bounding diameter: a rod's length, a disc's diameter), for scenes ([`crate::scene::Scene::shear_checked`]).
+    /// A shorter periodic length lets a grain reach its own image, which no contact stops (a
+    /// grain's own spheres are never paired), and a thinner gap holds less than one layer of
+    /// grains. (`prepare` itself keeps only the neighbour-list bound: the code-built cell of
+    /// examples/liggghts_shear_cases.rs case (e), 48 rods in the 8d cell, is thinner.)
+    pub fn check_filled(&self, tpl: &ClumpTemplate, skin: f64) -> Result<(), String> {
+        self.check_lengths(tpl, skin, 2.0 * tpl.bounding_radius())
+    }
+
+    fn check_lengths(&self, tpl: &ClumpTemplate, skin: f64, extent: f64) -> Result<(), String> {
         let d = self.sphere_diameter;
         let n = self.grains as f64;
         let vgrain = tpl.volume.unwrap_or(tpl.mass / 2500.0);
@@ -246,23 +262,30 @@ impl ShearSpec {
         let dw = self.wall_sphere_diameter.unwrap_or(d);
         let (lx, ly) = (self.cell[0] * d, self.cell[1] * d);
         let lz = n * vgrain / (0.6 * lx * ly);
+        let limit = |r_max_2: f64| {
+            let cutoff = 2.0 * (r_max_2 + skin);
+            if extent > cutoff {
+                (extent, format!("one grain's extent (a rod's length, a disc's diameter): a shorter periodic length lets a grain reach its own periodic image, and a thinner gap holds less than one grain layer; twice the neighbour cutoff is {cutoff:.4e} m"))
+            } else {
+                (cutoff, format!("twice the neighbour cutoff 2 r_max + neighbor.skin (2 r_max = {r_max_2:.4e} m, the largest sphere diameter)"))
+            }
+        };
         for (k, l) in [(0, lx), (1, ly)] {
-            let needed = 2.0 * (d_grain.max(dw) + skin);
+            let (needed, why) = limit(d_grain.max(dw));
             if l * shrink < needed {
                 return Err(format!(
-                    "shear.cell[{k}] = {} is too small: the cell, {l:.4e} m long in {} before compaction, compacts to about {:.4e} m (at a solid fraction of {MAX_PREP_SOLID_FRACTION} or less), but a periodic length must be at least {needed:.4e} m, twice the neighbour cutoff 2 r_max + neighbor.skin (2 r_max = {:.4e} m, the larger of the grain and wall sphere diameters); give shear.cell[{k}] >= {:.3}",
+                    "shear.cell[{k}] = {} is too small: the cell, {l:.4e} m long in {} before compaction, compacts to about {:.4e} m (at a solid fraction of {MAX_PREP_SOLID_FRACTION} or less), but it must be at least {needed:.4e} m, {why}; give shear.cell[{k}] >= {:.3}",
                     self.cell[k],
                     ["x", "y"][k],
                     l * shrink,
-                    d_grain.max(dw),
                     needed / (shrink * d)
                 ));
             }
         }
-        let needed = 2.0 * (d_grain + skin);
+        let (needed, why) = limit(d_grain);
         if lz * shrink < needed {
             return Err(format!(
-                "shear.grains = {} grains of shear.shape_ratio = {} (volume {vgrain:.4e} m^3 each) in a shear.cell of [{}, {}] sphere diameters compact to a cell only about {:.4e} m high (at a solid fraction of {MAX_PREP_SOLID_FRACTION} or less), but a periodic length must be at least {needed:.4e} m, twice the neighbour cutoff 2 r_max + neighbor.skin; give at least {} grains (or a smaller shear.cell, or larger grains)",
+                "shear.grains = {} grains of shear.shape_ratio = {} (volume {vgrain:.4e} m^3 each) in a shear.cell of [{}, {}] sphere diameters compact to a cell only about {:.4e} m high (at a solid fraction of {MAX_PREP_SOLID_FRACTION} or less), but it must be at least {needed:.4e} m, {why}; give at least {} grains (or a smaller shear.cell)",
                 self.grains,
                 self.shape_ratio,
                 self.cell[0],
