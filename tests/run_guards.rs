@@ -103,35 +103,16 @@ fn an_empty_core_stops_the_run() {
     assert!(!rows.to_lowercase().contains("nan"), "a NaN row was written:\n{rows}");
 }
 
-/// Two spheres 1.6 mm apart in a 2 cm periodic box.
-const TWO_SPHERES: &str = r#"
-[domain]
-lo = [-0.01, -0.01, -0.01]
-hi = [0.01, 0.01, 0.01]
-periodic = [true, true, true]
-[material]
-density = 2500.0
-[contact]
-law = "paper"
-[time]
-steps = 200
-[output]
-every = 10
-[[particle]]
-radius = 7.5e-4
-x = [-8.0e-4, 0.0, 0.0]
-v = [0.1, 0.0, 0.0]
-[[particle]]
-radius = 7.5e-4
-x = [8.0e-4, 0.0, 0.0]
-v = [-0.1, 0.0, 0.0]
-"#;
+/// `common::TWO_SPHERES` in a periodic box.
+fn two_spheres() -> String {
+    common::TWO_SPHERES.replace("hi = [0.01, 0.01, 0.01]", "hi = [0.01, 0.01, 0.01]\nperiodic = [true, true, true]")
+}
 
 #[test]
 fn coincident_spheres_are_refused_before_the_first_step() {
     // Both at the same point: e_n = 0/0, every row of the trajectory was NaN from step 10 and the
     // run blamed the time step after its last step.
-    let scene = Scene::from_toml(&TWO_SPHERES.replace("x = [8.0e-4, 0.0, 0.0]", "x = [-8.0e-4, 0.0, 0.0]")).unwrap();
+    let scene = Scene::from_toml(&two_spheres().replace("x = [8.0e-4, 0.0, 0.0]", "x = [-8.0e-4, 0.0, 0.0]")).unwrap();
     let dir = out_dir("coincident");
     let e = granalign::scenarios::run::run_plain(&scene, &dir, true).err().map(|e| e.to_string()).unwrap_or_default();
     let traj = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap_or_default();
@@ -139,7 +120,7 @@ fn coincident_spheres_are_refused_before_the_first_step() {
     assert!(e.contains("particle[0]") && e.contains("particle[1]") && e.contains("same point"), "{e}");
     assert!(!traj.to_lowercase().contains("nan"), "{traj}");
     // One period apart is the same point too (minimum image).
-    let scene = Scene::from_toml(&TWO_SPHERES.replace("x = [8.0e-4, 0.0, 0.0]", "x = [-8.0e-4, 0.02, 0.0]")).unwrap();
+    let scene = Scene::from_toml(&two_spheres().replace("x = [8.0e-4, 0.0, 0.0]", "x = [-8.0e-4, 0.01, 0.0]").replace("x = [-8.0e-4, 0.0, 0.0]", "x = [-8.0e-4, -0.01, 0.0]")).unwrap();
     let e = granalign::scenarios::run::run_plain(&scene, &dir, true).err().map(|e| e.to_string()).unwrap_or_default();
     std::fs::remove_dir_all(&dir).ok();
     assert!(e.contains("same point"), "{e}");
@@ -150,7 +131,7 @@ fn a_state_that_blows_up_stops_the_run_at_that_step() {
     // A NaN velocity stands for a blow-up: the next drift makes the position NaN, and the
     // rebuild test (NaN is never within the skin) sends it to the list build, which refuses it.
     // Before, NaN failed every `>` test, no rebuild came, and the run went to its end.
-    let scene = Scene::from_toml(TWO_SPHERES).unwrap();
+    let scene = Scene::from_toml(&two_spheres()).unwrap();
     let (mut sim, _) = scene.build().unwrap();
     sim.setup().unwrap();
     sim.run(5).unwrap();

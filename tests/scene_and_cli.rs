@@ -4,25 +4,8 @@ use granalign::scenarios::scene::Scene;
 use std::path::Path;
 use std::process::Command;
 
-const TWO_SPHERES: &str = r#"
-[domain]
-lo = [-0.01, -0.01, -0.01]
-hi = [0.01, 0.01, 0.01]
-[contact]
-law = "paper"
-[time]
-steps = 1000
-[output]
-every = 100
-[[particle]]
-radius = 7.5e-4
-x = [-8.0e-4, 0.0, 0.0]
-v = [0.25, 0.0, 0.0]
-[[particle]]
-radius = 7.5e-4
-x = [8.0e-4, 0.0, 0.0]
-v = [-0.25, 0.0, 0.0]
-"#;
+use common::TWO_SPHERES;
+mod common;
 
 fn build_err(text: &str) -> String {
     match Scene::from_toml(text).and_then(|s| s.build().map(|_| ())) {

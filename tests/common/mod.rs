@@ -5,9 +5,33 @@ use granalign::engine::Simulation;
 use granalign::scenarios::scene::Scene;
 use granalign::scenarios::shear::{self, GrainOrder};
 
+/// Two spheres of d = 1.5 mm, 1.6 mm apart and approaching at 0.5 m/s, in a closed 2 cm box:
+/// the smallest plain scene, for tests to mutate.
+#[allow(dead_code)]
+pub const TWO_SPHERES: &str = r#"
+[domain]
+lo = [-0.01, -0.01, -0.01]
+hi = [0.01, 0.01, 0.01]
+[contact]
+law = "paper"
+[time]
+steps = 1000
+[output]
+every = 100
+[[particle]]
+radius = 7.5e-4
+x = [-8.0e-4, 0.0, 0.0]
+v = [0.25, 0.0, 0.0]
+[[particle]]
+radius = 7.5e-4
+x = [8.0e-4, 0.0, 0.0]
+v = [-0.25, 0.0, 0.0]
+"#;
+
 /// The quick rod preset's cell with `grains` rods stored in `order`, prepared, with its walls
 /// sliding at +-1 m/s (fast, so that the list is rebuilt several times within a short run), set
 /// up, and lowered `parallel_min_spheres` so that a team of threads steps it.
+#[allow(dead_code)]
 pub fn sheared_quick_cell(grains: usize, rotation: RotationScheme, order: GrainOrder) -> Simulation {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let scene = Scene::from_file(&root.join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
