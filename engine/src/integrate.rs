@@ -551,7 +551,7 @@ pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3],
         sp.v.set(s, v);
         sp.w.set(s, wb);
         if test {
-            moved |= !((x - x_ref[s]).length_squared() <= lim2);
+            moved |= crate::neighbor::past_limit((x - x_ref[s]).length_squared(), lim2);
         }
     }
     moved

@@ -14,6 +14,15 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// Whether a squared displacement `d2` is past the rebuild limit `lim2`, or not a number: a
+/// blown-up state must send the list to its build, which refuses non-finite positions (`d2 >
+/// lim2` is false for NaN, and the run went on to its end).
+#[inline(always)]
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+pub fn past_limit(d2: f64, lim2: f64) -> bool {
+    !(d2 <= lim2)
+}
+
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct NeighborList {
     /// Second member j of each pair (the first, i < j, is the row: see `row_starts`).
@@ -160,7 +169,7 @@ impl NeighborList {
         // Chunks of 16384 spheres (~10 us, worth a thread wake-up), each a plain loop: rayon's
         // per-item `any` checks a shared flag at every sphere (27 instructions a sphere, callgrind).
         const CHUNK: usize = 16384;
-        let moved = |a: &[DVec3], b: &[DVec3]| a.iter().zip(b).fold(false, |m, (a, b)| m | !((*a - *b).length_squared() <= lim2));
+        let moved = |a: &[DVec3], b: &[DVec3]| a.iter().zip(b).fold(false, |m, (a, b)| m | past_limit((*a - *b).length_squared(), lim2));
         if x.len() <= CHUNK {
             return moved(x, &self.x_ref);
         }

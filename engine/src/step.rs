@@ -291,7 +291,7 @@ impl Simulation {
                 let s = s as usize;
                 unsafe {
                     integrate::free_first_half_one(sc, s, dt, g);
-                    m |= !((sc.x.get(s) - x_ref[s]).length_squared() <= lim2);
+                    m |= crate::neighbor::past_limit((sc.x.get(s) - x_ref[s]).length_squared(), lim2);
                 }
             }
             m |= unsafe { integrate::drift_bodies(bc, sc, parts.bodies(k), dt, g, scheme, x_ref, lim2) };
@@ -387,7 +387,7 @@ impl Simulation {
                         for &s in prescribed {
                             let s = s as usize;
                             let x = unsafe { integrate::prescribed_drift_one(sc, s, dt) };
-                            m |= !((x - x_ref[s]).length_squared() <= lim2);
+                            m |= crate::neighbor::past_limit((x - x_ref[s]).length_squared(), lim2);
                         }
                         m
                     }
