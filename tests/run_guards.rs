@@ -150,3 +150,17 @@ fn a_state_that_blows_up_stops_the_run_at_that_step() {
 }
 
 mod common;
+
+#[test]
+fn a_failed_write_names_the_file() {
+    // `vtk` is a file here, so the frames' directory cannot be made; before, a write failure
+    // named only the output directory.
+    let mut scene = Scene::from_toml(&two_spheres()).unwrap();
+    scene.output.vtk_every = 10;
+    let dir = out_dir("write");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("vtk"), "not a directory").unwrap();
+    let e = granalign::scenarios::run::run_plain(&scene, &dir, true).err().map(|e| e.to_string()).unwrap_or_default();
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(e.contains("VTK") && e.contains(&dir.join("vtk").display().to_string()), "{e}");
+}

@@ -46,6 +46,11 @@ pub struct RunSummary {
 /// partial files, never an older run's summary).
 pub const OUTPUT_FILES: [&str; 4] = ["summary.json", "trajectory.csv", "timeseries.csv", "profile.csv"];
 
+/// The error of writing `file`, naming it.
+pub fn writing(file: &Path) -> impl Fn(std::io::Error) -> SceneError + '_ {
+    move |e| SceneError(format!("writing {}: {e}", file.display()))
+}
+
 /// Create `out_dir` and remove what an earlier run wrote there ([`OUTPUT_FILES`] and the VTK
 /// frames `vtk/spheres_*.vtk`, `vtk/grains_*.vtk`); nothing else is touched.
 pub fn clear_outputs(out_dir: &Path) -> Result<(), SceneError> {
@@ -75,9 +80,10 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
         eprintln!("granalign: {choice}");
     }
     clear_outputs(out_dir)?;
-    let io = |e: std::io::Error| SceneError(format!("writing to {}: {e}", out_dir.display()));
-    let mut traj = BufWriter::new(File::create(out_dir.join("trajectory.csv")).map_err(io)?);
-    writeln!(traj, "{TRAJECTORY_HEADER}").map_err(io)?;
+    let traj_path = out_dir.join("trajectory.csv");
+    let io = writing(&traj_path);
+    let mut traj = BufWriter::new(File::create(&traj_path).map_err(&io)?);
+    writeln!(traj, "{TRAJECTORY_HEADER}").map_err(&io)?;
     sim.setup().map_err(|e| SceneError(e.to_string()))?;
     if let Some((i, j)) = sim.coincident_spheres() {
         let of = sim.particle_of_spheres();
@@ -88,7 +94,7 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     let every = scene.output.every;
     let t0 = Instant::now();
     if every > 0 {
-        write_trajectory_rows(&sim, &mut traj).map_err(io)?;
+        write_trajectory_rows(&sim, &mut traj).map_err(&io)?;
     }
     let mut failed: Option<std::io::Error> = None;
     sim.run_with(scene.time.steps, |s| {
@@ -104,9 +110,9 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     })
     .map_err(|e| SceneError(format!("step {}: {e}", sim.step)))?;
     if let Some(e) = failed {
-        return Err(io(e));
+        return Err(SceneError(format!("writing a VTK frame: {e}")));
     }
-    traj.flush().map_err(io)?;
+    traj.flush().map_err(&io)?;
     let wall_s = t0.elapsed().as_secs_f64();
     let e1 = sim.kinetic_energy();
     if !e1.is_finite() {
@@ -128,6 +134,7 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
         sphere_steps_per_s: if wall_s > 0.0 { sim.spheres.len() as f64 * sim.step as f64 / wall_s } else { 0.0 },
     };
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    std::fs::write(out_dir.join("summary.json"), json).map_err(io)?;
+    let summary_path = out_dir.join("summary.json");
+    std::fs::write(&summary_path, json).map_err(writing(&summary_path))?;
     Ok(summary)
 }

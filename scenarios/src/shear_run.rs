@@ -38,10 +38,6 @@ pub struct ShearSummary {
     pub cost: Cost,
 }
 
-fn io_err(dir: &Path) -> impl Fn(std::io::Error) -> SceneError + '_ {
-    move |e| SceneError(format!("writing to {}: {e}", dir.display()))
-}
-
 /// Run a scene that has a `[shear]` table.
 pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSummary, SceneError> {
     if rayon::current_thread_index().is_none() {
@@ -70,7 +66,6 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         eprintln!("granalign: grains of r_g = {} (realised {:.4}): {} spheres each, bumpiness {:.3}", spec.shape_ratio, tpl.rg_actual, tpl.spheres.len(), tpl.bumpiness);
     }
     crate::run::clear_outputs(out_dir)?;
-    let io = io_err(out_dir);
     let t_start = Instant::now();
     let progress = crate::progress::Progress::new(quiet, spec.strain_forward + spec.strain_reverse);
     let (mut sim, prep) = prepare(spec, law, scene.rotation(), skin, &tpl, choice.dt, |s| progress.prep(s.time, spec.prep_max_time)).map_err(SceneError)?;
@@ -103,10 +98,12 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     }
     check_rows_per_leg(&obs, spec, spec.velocity / (2.0 * observer.gap(&sim)) * sim.dt)?;
     let params = model::Params::from_rg(spec.shape_ratio.clamp(-0.99, 0.99)).map_err(|e| SceneError(format!("model parameters: {e}")))?;
-    let mut ts = BufWriter::new(File::create(out_dir.join("timeseries.csv")).map_err(&io)?);
+    let (ts_path, prof_path) = (out_dir.join("timeseries.csv"), out_dir.join("profile.csv"));
+    let (io, io_prof) = (crate::run::writing(&ts_path), crate::run::writing(&prof_path));
+    let mut ts = BufWriter::new(File::create(&ts_path).map_err(&io)?);
     writeln!(ts, "{TIMESERIES_HEADER}").map_err(&io)?;
-    let mut prof = BufWriter::new(File::create(out_dir.join("profile.csv")).map_err(&io)?);
-    writeln!(prof, "{}", crate::observe_shear::PROFILE_HEADER).map_err(&io)?;
+    let mut prof = BufWriter::new(File::create(&prof_path).map_err(&io_prof)?);
+    writeln!(prof, "{}", crate::observe_shear::PROFILE_HEADER).map_err(&io_prof)?;
     let vtk_every = scene.output.vtk_every;
     let legs_plan = legs_of(spec);
     let mut rows: Vec<Row> = Vec::new();
@@ -133,7 +130,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
             })
             .map_err(|e| SceneError(format!("shear, step {}: {e}", sim.step)))?;
             if let Some(e) = failed {
-                return Err(io(e));
+                return Err(SceneError(format!("writing a VTK frame: {e}")));
             }
             let mut row = observer.row(&sim, strain, dir, leg);
             if !row.kinetic_energy.is_finite() {
@@ -160,14 +157,14 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
             last_sample = Some((sim.time, row.gamma_dot));
             row.set_model(&a);
             row.write(&mut ts).map_err(&io)?;
-            observer.profile_window(&sim, strain, leg, &mut prof).map_err(&io)?;
+            observer.profile_window(&sim, strain, leg, &mut prof).map_err(&io_prof)?;
             progress.shear(strain, &row, sim.spheres.len(), sim.step - steps_before_shear, t_shear.elapsed().as_secs_f64());
             rows.push(row);
         }
         ts.flush().map_err(&io)?;
     }
     ts.flush().map_err(&io)?;
-    prof.flush().map_err(&io)?;
+    prof.flush().map_err(&io_prof)?;
     progress.finish();
     let shear_steps = sim.step - steps_before_shear;
     let shear_s = t_shear.elapsed().as_secs_f64();
@@ -197,7 +194,8 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         cost: Cost { steps: sim.step, wall_s: total_s, sphere_steps_per_s: sim.spheres.len() as f64 * shear_steps as f64 / shear_s.max(1e-9) },
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| SceneError(format!("summary: {e}")))?;
-    std::fs::write(out_dir.join("summary.json"), json).map_err(&io)?;
+    let summary_path = out_dir.join("summary.json");
+    std::fs::write(&summary_path, json).map_err(crate::run::writing(&summary_path))?;
     if !quiet {
         eprintln!("{}", crate::steady::side_by_side_table(&summary.legs, &summary.model, spec.pressure));
     }

@@ -45,11 +45,21 @@ impl SceneOrder {
     }
 }
 
+/// Write the frame of step `step` into `dir` (`spheres_*.vtk`, `grains_*.vtk`); an error names
+/// the file.
 pub fn write_frame(sim: &Simulation, dir: &Path, step: u64) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    let sp = &sim.spheres;
+    let named = |p: std::path::PathBuf| move |e: std::io::Error| std::io::Error::new(e.kind(), format!("{}: {e}", p.display()));
+    std::fs::create_dir_all(dir).map_err(named(dir.to_path_buf()))?;
     let order = SceneOrder::of(sim);
-    let mut w = BufWriter::new(File::create(dir.join(format!("spheres_{step:010}.vtk")))?);
+    let spheres = dir.join(format!("spheres_{step:010}.vtk"));
+    write_spheres(sim, &order, &spheres, step).map_err(named(spheres.clone()))?;
+    let grains = dir.join(format!("grains_{step:010}.vtk"));
+    write_grains(sim, &order, &grains, step).map_err(named(grains.clone()))
+}
+
+fn write_spheres(sim: &Simulation, order: &SceneOrder, path: &Path, step: u64) -> std::io::Result<()> {
+    let sp = &sim.spheres;
+    let mut w = BufWriter::new(File::create(path)?);
     writeln!(w, "# vtk DataFile Version 3.0\ngranalign spheres step {step}\nASCII\nDATASET POLYDATA\nPOINTS {} double", sp.len())?;
     for &s in &order.spheres {
         let x = sp.x[s];
@@ -74,9 +84,12 @@ pub fn write_frame(sim: &Simulation, dir: &Path, step: u64) -> std::io::Result<(
         let k = if b == NO_BODY { granalign_engine::glam::DVec3::ZERO } else { body_axis(sim, b as usize) };
         writeln!(w, "{} {} {}", k.x, k.y, k.z)?;
     }
-    w.flush()?;
+    w.flush()
+}
+
+fn write_grains(sim: &Simulation, order: &SceneOrder, path: &Path, step: u64) -> std::io::Result<()> {
     let n = order.bodies.len();
-    let mut g = BufWriter::new(File::create(dir.join(format!("grains_{step:010}.vtk")))?);
+    let mut g = BufWriter::new(File::create(path)?);
     writeln!(g, "# vtk DataFile Version 3.0\ngranalign grains step {step}\nASCII\nDATASET POLYDATA\nPOINTS {n} double")?;
     for &b in &order.bodies {
         let x = sim.bodies.x[b];
