@@ -249,6 +249,9 @@ fn cells_too_small_for_the_neighbour_list_name_the_shear_fields() {
     // Wall spheres so large that even touching ones let grain spheres through.
     let e = shear_err(&edit(&q, "wall_spacing = 1.3", "wall_spacing = 1.3\nwall_sphere_diameter = 0.1"));
     assert!(e.contains("shear.wall_sphere_diameter = 0.1 m must be at most") && e.contains("3.6213e-3 m"), "{e}");
+    // Wall spheres so small that a wall's sphere count explodes (1e-7 m exhausted the memory).
+    let e = shear_err(&edit(&q, "wall_spacing = 1.3", "wall_spacing = 1.3\nwall_sphere_diameter = 1e-7"));
+    assert!(e.contains("shear.wall_sphere_diameter = 0.0000001 m must be at least") && e.contains("1.5000e-4 m"), "{e}");
     // Large wall spheres (allowed) need a longer cell: 2 (d_w + skin) in x and y.
     let e = shear_err(&edit(&edit(&q, "wall_spacing = 1.3", "wall_spacing = 1.0\nwall_sphere_diameter = 3.5e-3"), "cell = [12.0, 8.0]", "cell = [12.0, 4.0]"));
     assert!(e.contains("shear.cell[1] = 4 is too small") && e.contains("at least 7.4000e-3 m"), "{e}");

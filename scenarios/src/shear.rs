@@ -197,6 +197,15 @@ impl ShearSpec {
                 "shear.wall_sphere_diameter = {dw} m must be at most (1 + sqrt 2) shear.sphere_diameter = {max_dw:.4e} m: even touching, larger wall spheres leave holes a grain sphere passes through"
             ));
         }
+        // A wall holds about (L / d_w)^2 spheres: below d/10 a wall is 100 times as many spheres
+        // as a layer of grain spheres (1e-7 m walls exhausted the memory), and its roughness, the
+        // point of a wall of spheres, is gone at the grains' scale.
+        let min_dw = 0.1 * self.sphere_diameter;
+        if dw < min_dw {
+            return Err(format!(
+                "shear.wall_sphere_diameter = {dw} m must be at least shear.sphere_diameter / 10 = {min_dw:.4e} m: smaller wall spheres are no rougher at the grains' scale and multiply the wall's spheres by (d / d_w)^2"
+            ));
+        }
         let max_spacing = std::f64::consts::SQRT_2 * (self.sphere_diameter + dw) / (2.0 * dw);
         if !(self.wall_spacing >= 1.0 && self.wall_spacing <= max_spacing) {
             return Err(format!("shear.wall_spacing = {} must lie in [1, {max_spacing:.4}] (wall-sphere diameters; wider grids let grain spheres through)", self.wall_spacing));
