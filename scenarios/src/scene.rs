@@ -548,8 +548,7 @@ impl Scene {
         spec.check_filled(&tpl, self.skin()?).map_err(SceneError)?;
         self.check_time()?;
         self.check_shear_fields()?;
-        // (shear_run's default v_ref is the wall speed, at least MIN_V_REF)
-        self.v_ref_or(spec.velocity, "the wall speed shear.velocity", spec.velocity)?;
+        self.shear_v_ref(spec)?;
         if self.domain.gravity != [0.0; 3] {
             return err(format!("domain.gravity = {:?}: a [shear] scene runs without gravity (its box and walls come from [shear]); remove it", self.domain.gravity));
         }
@@ -573,6 +572,12 @@ impl Scene {
             ));
         }
         Ok(v)
+    }
+
+    /// The reference impact speed of a shear cell's step choice (m/s): `time.v_ref`, checked by
+    /// [`Scene::v_ref_or`] against the wall speed, or the wall speed (at least `MIN_V_REF`).
+    pub fn shear_v_ref(&self, spec: &crate::shear::ShearSpec) -> Result<f64, SceneError> {
+        self.v_ref_or(spec.velocity, "the wall speed shear.velocity", spec.velocity.max(granalign_engine::timestep::MIN_V_REF))
     }
 
     /// The Verlet skin, checked (m).

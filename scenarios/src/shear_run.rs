@@ -55,11 +55,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     let law = scene.law()?;
     let (rho, skin) = (scene.density()?, scene.skin()?);
     let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(format!("shear.shape_ratio: {e}")))?;
-    let v_ref = match scene.time.v_ref {
-        Some(v) if v > 0.0 && v.is_finite() => v,
-        Some(v) => return Err(SceneError(format!("time.v_ref = {v} must be positive and finite"))),
-        None => spec.velocity.max(0.1),
-    };
+    let v_ref = scene.shear_v_ref(spec)?;
     let choice = crate::scene::step_for_grains(&law, spec.sphere_diameter, rho, v_ref, scene.time.dt, scene.time.steps_per_contact)?;
     if !quiet {
         eprintln!("granalign: {choice}");

@@ -135,7 +135,7 @@ pub fn analyse_leg_from(rows: &[&Row], dir: f64, obs: &ObserveSpec, profiles: &[
     let after: Vec<&Row> = rows.iter().copied().filter(|r| r.strain - start >= s0).collect();
     let bl = blocks(&after, block);
     let mut stats = BTreeMap::new();
-    let names = ["A11", "A22", "A33", "A12", "A13", "A23"];
+    let names = model::tensor::SYM6_NAMES;
     let block_a: Vec<[[f64; 3]; 3]> = bl.iter().map(|b| block_tensor(b)).collect();
     for (k, name) in names.iter().enumerate() {
         let v: Vec<f64> = block_a.iter().map(|a| sym6(a)[k]).collect();
@@ -182,7 +182,7 @@ fn block_tensor(b: &[&Row]) -> [[f64; 3]; 3] {
 
 /// The blocking-plateau standard errors of [`LegSummary::se_plateau`].
 fn plateau_errors(rows: &[&Row], base: f64) -> BTreeMap<String, f64> {
-    let names = ["A11", "A22", "A33", "A12", "A13", "A23"];
+    let names = model::tensor::SYM6_NAMES;
     let mut out: BTreeMap<String, f64> = BTreeMap::new();
     let mut len = base;
     loop {
@@ -268,13 +268,13 @@ pub fn compare_with_model(legs: &[LegSummary], rg: f64, _pressure: f64) -> Model
     let ms: Vec<model::Measurement> = legs
         .iter()
         .map(|l| {
-            let names = ["A11", "A22", "A33", "A12", "A13", "A23"];
+            let names = model::tensor::SYM6_NAMES;
             model::Measurement { direction: l.direction, mean: names.map(|n| l.get(n).mean), se: names.map(|n| l.get(n).se.max(1e-6)) }
         })
         .collect();
     // A leg of fewer than two blocks has no standard error: a fit would weigh it with the
     // 1e-6 floor and report an interval it does not have.
-    let no_se = legs.iter().find(|l| ["A11", "A22", "A33", "A12", "A13", "A23"].iter().any(|n| !l.get(n).se.is_finite()));
+    let no_se = legs.iter().find(|l| model::tensor::SYM6_NAMES.iter().any(|n| !l.get(n).se.is_finite()));
     let (fit, fit_error) = match no_se {
         Some(l) => (None, Some(format!("leg {:+}: no standard error of A (fewer than two blocks of observe.block_strain after the steady start), so no fit", l.direction))),
         None => match model::fit(&ms, &model::FitOptions::default()) {

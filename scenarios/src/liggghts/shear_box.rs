@@ -755,7 +755,7 @@ pub fn prepared_start(scene: &crate::scene::Scene) -> Result<(BoxState, Simulati
     let law = scene.law()?;
     let rho = scene.material.density;
     let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(e.to_string()))?;
-    let v_ref = scene.time.v_ref.unwrap_or(spec.velocity.max(0.1));
+    let v_ref = scene.shear_v_ref(spec)?;
     let choice = crate::scene::step_for_grains(&law, spec.sphere_diameter, rho, v_ref, scene.time.dt, scene.time.steps_per_contact)?;
     let (mut sim, _) = crate::shear::prepare(spec, law, scene.rotation(), scene.neighbor.skin, &tpl, choice.dt, |_| {}).map_err(SceneError)?;
     let (bottom, top) = crate::shear::add_walls(&mut sim, spec, rho);
