@@ -147,6 +147,13 @@ fn bad_input_messages() {
     assert!(e.contains("L33") && e.contains("finite"), "{e}");
     let e = out(&["run", "--grad", "0,0,1,0,0,0,0,0,0", "--rg", "0.5", "--until", "-1"]).unwrap_err();
     assert!(e.contains("--until"), "{e}");
+    // A duration past the work bound is refused up front (it ran ~75 s into the step limit).
+    let e = out(&["run", "--grad", "0,1,0,0,0,0,0,0,0", "--rg", "0.6", "--until", "1e9"]).unwrap_err();
+    assert!(e.contains("--until") && e.contains("1e7"), "{e}");
+    let e = out(&["run", "--grad", "0,1,0,0,0,0,0,0,0", "--rg", "0.6", "--until", "2e4", "--psi", "1000"]).unwrap_err();
+    assert!(e.contains("--until") && e.contains("psi = 1000"), "{e}");
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1e9", "--every", "1e6"]).unwrap_err();
+    assert!(e.contains("until") && e.contains("1e7"), "{e}");
     let e = out(&["reversal", "--rg", "0.5", "--until", "5", "--every", "0"]).unwrap_err();
     assert!(e.contains("every") && e.contains("> 0"), "{e}");
     assert!(out(&["steady", "--rg", "abc"]).is_err());

@@ -15,7 +15,7 @@
 
 use crate::error::ModelError;
 use crate::fit::{fit, parse_summary, FitOptions, FitResult, Measurement, Weighting};
-use crate::integrate::{check_orientation, integrate_const, Options};
+use crate::integrate::{check_orientation, check_work, integrate_const, Options};
 use crate::invariants::invariants;
 use crate::params::{paper_lambda, paper_psi, Params};
 use crate::steady::steady_shear;
@@ -216,6 +216,7 @@ pub fn run_json(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Optio
     if !(until.is_finite() && until >= 0.0) {
         return Err(ModelError::invalid("--until", until, "finite and >= 0"));
     }
+    check_work("--until", until * l.norm(), &p)?;
     let (a, _) = integrate_const(Tensor::isotropic(), l, until, &p, &Options::default())?;
     check_orientation(&a, "A(until)")?;
     let inv = invariants(&a);

@@ -51,6 +51,29 @@ impl Default for Options {
     }
 }
 
+/// The most work one integration may be asked for, as (1 + psi) x strain units (dimensionless).
+///
+/// An explicit step must stay below ~3/(psi |D'|) (see [`crate::params::PSI_MAX`]), so a unit of
+/// strain costs ~(1 + psi)/3 steps: at this bound ~3e6 steps, seconds at most, while
+/// [`Options::max_steps`] would only stop a run after 5e7 steps (a minute or more). Eq. 3 comes
+/// to its steady state within ~100 strain units at any admissible psi, so nothing a user can
+/// see lies beyond the bound.
+pub const MAX_WORK: f64 = 1e7;
+
+/// Refuses an integration of `strain` strain units (|L| times the duration, or t_hat) under `p` past
+/// [`MAX_WORK`]; `field` names what set the duration.
+pub fn check_work(field: &str, strain: f64, p: &Params) -> Result<(), ModelError> {
+    let work = strain * (1.0 + p.psi);
+    if work > MAX_WORK {
+        return Err(ModelError::invalid(
+            field,
+            format!("{strain:e} strain units at psi = {}", p.psi),
+            "(1 + psi) x strain <= 1e7 (Eq. 3 reaches its steady state within ~100 strain units; a longer run only costs steps)",
+        ));
+    }
+    Ok(())
+}
+
 /// Counters of one integration.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Stats {

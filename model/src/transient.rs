@@ -2,7 +2,7 @@
 
 use crate::eq3::simple_shear;
 use crate::error::ModelError;
-use crate::integrate::{integrate_const, Options};
+use crate::integrate::{check_work, integrate_const, Options};
 use crate::params::Params;
 use crate::steady::steady_shear;
 use crate::tensor::Tensor;
@@ -20,6 +20,8 @@ pub fn shear_reversal(p: &Params, until: f64, every: f64) -> Result<Vec<(f64, Te
     if !(every.is_finite() && every > 0.0) {
         return Err(ModelError::invalid("every", every, "finite and > 0"));
     }
+    // t_hat = t |gamma_dot| is the strain (|L| t is twice it: the bound has room for that).
+    check_work("until", until, p)?;
     let n = (until / every * (1.0 + 1e-12)).floor();
     if n > 1e7 {
         return Err(ModelError::invalid("until/every", n, "at most 1e7 output rows"));
