@@ -52,7 +52,7 @@ fn bad_scenes_are_refused_with_the_field_and_the_limit() {
         assert!(e.contains(field) && e.contains("positive"), "{bad}: {e}");
     }
     // A gravity in a shear scene would be ignored (the cell builder makes the box): refused.
-    let scene = Scene::from_toml(&shear.replacen("[domain]", "[domain]\ngravity = [0.0, 0.0, -9.81]", 1)).unwrap();
+    let scene = Scene::from_toml(&format!("{shear}\n[domain]\ngravity = [0.0, 0.0, -9.81]\n")).unwrap();
     let e = granalign::scenarios::shear_run::run_shear(&scene, &std::env::temp_dir().join("granalign-never"), true).err().unwrap().to_string();
     assert!(e.contains("domain.gravity") && e.contains("without gravity"), "{e}");
     let e = Scene::from_toml(&shear.replace("seed = 1", "seed = 1\ngrain_order = \"random\"")).err().map(|e| e.to_string()).unwrap_or_default();

@@ -143,7 +143,9 @@ fn fields_that_do_not_apply_are_refused() {
         (edit(&q, "dt = 1.5e-5", "dt = 1.5e-5\nsteps = 1000"), "time.steps = 1000", "strain_forward"),
         (edit(&q, "dt = 1.5e-5", "dt = 1.5e-5\nsteps = 0"), "time.steps = 0", "strain_forward"),
         (format!("{q}\n[output]\nevery = 10\n"), "output.every = 10", "observe.every"),
-        (edit(&q, "[domain]", "[domain]\nperiodic = [true, true, false]"), "domain.periodic", "its own box"),
+        (format!("{q}\n[domain]\nperiodic = [true, true, false]\n"), "domain.periodic", "its own box"),
+        (format!("{q}\n[domain]\nlo = [0.0, 0.0, 0.0]\n"), "domain.lo = [0.0, 0.0, 0.0]", "its own box"),
+        (format!("{q}\n[domain]\nhi = [1.0, 1.0, 1.0]\n"), "domain.hi = [1.0, 1.0, 1.0]", "its own box"),
         (format!("{q}\n{sphere_particle}"), "particle[0]", "shear.shape_ratio"),
         (format!("{q}\n{template}"), "template[0] (\"t\")", "shear.shape_ratio"),
     ] {
@@ -155,6 +157,12 @@ fn fields_that_do_not_apply_are_refused() {
 
     let head_on = file("validation/cases/head_on.toml");
     let two_rods = file("validation/cases/two_rods.toml");
+    // A plain scene needs its box: each corner missing is named.
+    for key in ["lo", "hi"] {
+        let without: String = head_on.lines().filter(|l| !l.starts_with(&format!("{key} ="))).map(|l| format!("{l}\n")).collect();
+        let e = plain_err(&without);
+        assert!(e.contains(&format!("domain.{key}: missing")) && e.contains("plain scene"), "{key}: {e}");
+    }
     let e = plain_err(&format!("{head_on}\n[observe]\nevery = 10\n"));
     assert!(e.contains("[observe] does not apply to a plain scene"), "{e}");
     for (v, w) in [("[1.0, 0.0, 0.0]", "[0.0, 0.0, 0.0]"), ("[0.0, 0.0, 0.0]", "[0.0, 0.0, 5.0]")] {

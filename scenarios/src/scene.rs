@@ -16,6 +16,9 @@ use std::path::Path;
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
+    /// The box of a plain scene (a shear scene makes its own: there only `[domain]` without
+    /// `lo`/`hi`, or none).
+    #[serde(default)]
     pub domain: DomainSpec,
     #[serde(default)]
     pub material: MaterialSpec,
@@ -43,14 +46,14 @@ pub struct Scene {
     pub(crate) given: Vec<String>,
 }
 
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DomainSpec {
-    /// Box corners (m).
-    #[serde(deserialize_with = "exact::array")]
-    pub lo: [f64; 3],
-    #[serde(deserialize_with = "exact::array")]
-    pub hi: [f64; 3],
+    /// Box corners (m): required in a plain scene, refused in a shear scene.
+    #[serde(default, deserialize_with = "exact::option")]
+    pub lo: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact::option")]
+    pub hi: Option<[f64; 3]>,
     #[serde(default, deserialize_with = "exact::array")]
     pub periodic: [bool; 3],
     /// Gravity (m/s^2).
@@ -350,6 +353,11 @@ impl Scene {
     /// Fields a `[shear]` scene does not use (it makes its own box, grains and run length, and
     /// writes observation rows, not a trajectory): refused, as they would be silently ignored.
     fn check_shear_fields(&self) -> Result<(), SceneError> {
+        for (key, given) in [("domain.lo", self.domain.lo), ("domain.hi", self.domain.hi)] {
+            if let Some(v) = given {
+                return err(format!("{key} = {v:?} does not apply to a [shear] scene: the cell builder makes its own box from shear.cell and the settled gap; remove it"));
+            }
+        }
         if self.given("domain.periodic") || self.domain.periodic != [false; 3] {
             return err(format!("domain.periodic = {:?} does not apply to a [shear] scene: the cell builder makes its own box, periodic in x and y with walls in z; remove it", self.domain.periodic));
         }
@@ -389,8 +397,9 @@ impl Scene {
     }
 
     pub fn domain(&self) -> Result<Domain, SceneError> {
-        let lo = finite3("domain.lo", self.domain.lo)?;
-        let hi = finite3("domain.hi", self.domain.hi)?;
+        let corner = |key: &str, v: Option<[f64; 3]>| v.ok_or_else(|| SceneError(format!("{key}: missing; a plain scene needs its box, [domain] lo = [x, y, z] and hi = [x, y, z] (m)")));
+        let lo = finite3("domain.lo", corner("domain.lo", self.domain.lo)?)?;
+        let hi = finite3("domain.hi", corner("domain.hi", self.domain.hi)?)?;
         for k in 0..3 {
             if !(hi[k] > lo[k]) {
                 return err(format!("domain.hi[{k}] = {} must exceed domain.lo[{k}] = {}", hi[k], lo[k]));

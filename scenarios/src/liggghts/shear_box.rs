@@ -118,7 +118,7 @@ impl BoxState {
     }
 
     pub fn law(&self) -> Result<LawSpec, SceneError> {
-        crate::scene::Scene { contact: self.contact.clone(), ..crate::scene::Scene::from_toml("[domain]\nlo=[0,0,0]\nhi=[1,1,1]\n[time]\n").expect("minimal scene") }.law()
+        crate::scene::Scene { contact: self.contact.clone(), ..crate::scene::Scene::from_toml("[time]\n").expect("minimal scene") }.law()
     }
 
     pub fn shape(&self) -> BodyShape {
