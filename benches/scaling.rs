@@ -11,6 +11,8 @@
 //! cells of one rod length (z slowest), in Morton order of those cells, or shuffled: how much
 //! the storage order costs once the state leaves the caches. `SCALING_SORT=1000` lets the engine
 //! sort the state in space at set-up and every 1000 steps (engine/src/order.rs).
+//! `SCALING_REACH=1` prints, per size, how far in storage each listed pair's j lies from its i
+//! (fractions of the pairs by |j - i|): what a storage order leaves for the caches to bridge.
 mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -69,6 +71,17 @@ fn main() {
         let live = LIVE.load(Ordering::Relaxed) - before;
         let peak = PEAK.load(Ordering::Relaxed) - before;
         let contacts = common::touching(&sim) as f64 / n as f64;
+        if std::env::var_os("SCALING_REACH").is_some() {
+            let mut h = [0usize; 6];
+            let mut tot = 0;
+            sim.list.for_each_pair(|_, i, j| {
+                let r = (j as i64 - i as i64).unsigned_abs() as usize;
+                let b = match r { 0..256 => 0, 256..2048 => 1, 2048..16384 => 2, 16384..65536 => 3, 65536..262144 => 4, _ => 5 };
+                h[b] += 1;
+                tot += 1;
+            });
+            println!("reach |j-i| <256, <2k, <16k, <64k, <256k, more: {:?} of {tot} pairs ({:.2}/sphere)", h.map(|c| format!("{:.3}", c as f64 / tot as f64)), tot as f64 / n as f64);
+        }
         // About 2e7 sphere-steps per repeat, at least 3 steps.
         let steps = ((2e7 / n as f64) as u64).max(3);
         let mut rate = [0.0; 2];
