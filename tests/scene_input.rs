@@ -56,6 +56,21 @@ fn a_tiny_v_ref_cannot_defeat_the_stability_check() {
     let two = file("validation/cases/head_on.toml");
     let e = plain_err(&edit(&two, "dt = 1e-6", "dt = 1e-6\nv_ref = 0.2"));
     assert!(e.contains("time.v_ref = 0.2") && e.contains("at least 0.25 m/s"), "{e}");
+    // A spinning particle's surface counts: 0.25 m/s + 1000 rad/s x 7.5e-4 m = 1.0 m/s (the
+    // floor was the centre's 0.25 m/s, so v_ref = 0.5 passed).
+    let spin = edit(&two, "v = [-0.25, 0.0, 0.0]", "v = [-0.25, 0.0, 0.0]\nw = [0.0, 0.0, 1000.0]");
+    let e = plain_err(&edit(&spin, "dt = 1e-6", "dt = 1e-6\nv_ref = 0.5"));
+    assert!(e.contains("time.v_ref = 0.5") && e.contains("at least 1 m/s") && e.contains("|w|"), "{e}");
+    // ... and a clump's reach is its farthest sphere surface (two_rods: 7 spheres of d = 1.5 mm).
+    let rods = file("validation/cases/two_rods.toml");
+    let (sim, _) = Scene::from_toml(&rods).unwrap().build().unwrap();
+    let (first, count) = (sim.bodies.first[0] as usize, sim.bodies.count[0] as usize);
+    let reach = (first..first + count).map(|s| (sim.spheres.x[s] - sim.bodies.x[0]).length() + sim.spheres.radius[s]).fold(0.0, f64::max);
+    assert!(reach > 2e-3, "a rod's reach {reach}");
+    // 1 m/s at the tips, on top of its centre's 0.2 m/s: floor 1.2 m/s.
+    let spun = rods.replacen("[[particle]]\n", &format!("[[particle]]\nw = [0.0, {:e}, 0.0]\n", 1.0 / reach), 1);
+    let e = plain_err(&spun.replacen("[time]\n", "[time]\nv_ref = 0.9\n", 1));
+    assert!(e.contains("time.v_ref = 0.9") && e.contains("at least 1.2"), "{e}");
     // Slow particles: the documented floor of 0.1 m/s.
     let slow = two.replace("0.25", "0.01");
     let e = plain_err(&edit(&slow, "dt = 1e-6", "dt = 1e-6\nv_ref = 0.05"));

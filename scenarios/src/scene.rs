@@ -650,6 +650,9 @@ impl Scene {
             Ok(())
         };
         let open: Vec<usize> = (0..3).filter(|k| !domain.periodic[*k]).collect();
+        // The fastest surface point of any particle (m/s): |v| + |w| times its reach from its
+        // centre (a sphere's radius; a clump's farthest sphere surface), the fastest impact the
+        // particles bring to their first contacts.
         let mut vmax: f64 = 0.0;
         for (k, p) in self.particles.iter().enumerate() {
             let f = format!("particle[{k}]");
@@ -657,7 +660,6 @@ impl Scene {
             outside(&format!("{f}.x"), x, &[0, 1, 2])?;
             let v = finite3(&format!("{f}.v"), p.v)?;
             let w = finite3(&format!("{f}.w"), p.w)?;
-            vmax = vmax.max(v.length());
             let q = match p.q {
                 None => DQuat::IDENTITY,
                 Some(q) => {
@@ -682,6 +684,7 @@ impl Scene {
                         MotionName::Frozen => (Motion::Prescribed, DVec3::ZERO),
                         MotionName::Prescribed => (Motion::Prescribed, v),
                     };
+                    vmax = vmax.max(v.length() + w.length() * r);
                     sim.add_sphere(x, v, w, r, rho, motion);
                 }
                 (Some(name), None) => {
@@ -693,12 +696,14 @@ impl Scene {
                     for (m, s) in shape.spheres.iter().enumerate() {
                         outside(&format!("{f}: the centre of its sphere {m}"), x + q * s.offset, &open)?;
                     }
+                    let reach = shape.spheres.iter().map(|s| s.offset.length() + s.radius).fold(0.0, f64::max);
+                    vmax = vmax.max(v.length() + w.length() * reach);
                     sim.add_clump(&shape, x, v, w, q);
                 }
                 _ => return err(format!("{f}: give exactly one of template or radius")),
             }
         }
-        let v_ref = self.v_ref_or(vmax, "the fastest particle's speed", (2.0 * vmax).max(self.shear.as_ref().map(|s| s.velocity).unwrap_or(0.0)).max(granalign_engine::timestep::MIN_V_REF))?;
+        let v_ref = self.v_ref_or(vmax, "the fastest particle surface's speed, |v| + |w| x reach", (2.0 * vmax).max(self.shear.as_ref().map(|s| s.velocity).unwrap_or(0.0)).max(granalign_engine::timestep::MIN_V_REF))?;
         if let Some(dt) = self.time.dt {
             positive("time.dt", dt)?;
         }
