@@ -155,3 +155,15 @@ fn quick_rods_deck_is_the_committed_one() {
     assert_eq!(deck, std::fs::read_to_string(d.join("in.deck")).unwrap());
     assert_eq!(tpl, std::fs::read_to_string(d.join("rod.multisphere")).unwrap());
 }
+
+/// The LIGGGHTS comparison's prepared start checks its scene as a granalign shear run does
+/// (it skipped `Scene::shear_checked`, so a field that does not apply passed there).
+#[test]
+fn prepared_start_refuses_what_a_shear_run_refuses() {
+    use granalign::scenarios::liggghts::shear_box::prepared_start;
+    let val = validate::validation_dir().unwrap();
+    let text = std::fs::read_to_string(val.join("cases/quick_rods_liggghts.toml")).unwrap();
+    let scene = granalign::scenarios::scene::Scene::from_toml(&format!("{text}\n[output]\nevery = 10\n")).unwrap();
+    let e = prepared_start(&scene).err().expect("output.every refused").to_string();
+    assert!(e.contains("output.every") && e.contains("apply to a [shear] scene"), "{e}");
+}

@@ -750,7 +750,8 @@ pub fn case_e_rows(ref_dir: &Path) -> Result<(Vec<crate::validate::Row>, StepCom
 /// `prepare`, `add_walls`, the scene's law, `settle_walls` (same seeds, same step). Returns the
 /// state (walls at rest in x) and the granalign simulation at that point.
 pub fn prepared_start(scene: &crate::scene::Scene) -> Result<(BoxState, Simulation), SceneError> {
-    let spec = scene.shear.as_ref().ok_or_else(|| SceneError("the scene has no [shear] table".into()))?;
+    // The same checks as a granalign shear run (fields, v_ref, cell against grains).
+    let spec = scene.shear_checked()?;
     let obs = scene.observe.clone().unwrap_or_default();
     let law = scene.law()?;
     let rho = scene.material.density;
