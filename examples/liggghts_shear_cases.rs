@@ -40,7 +40,7 @@ fn main() {
             // integral gives the same to 1 ulp), and the sphere offsets as exact literals.
             state.template.spheres = [-2.25e-3, -1.5e-3, -7.5e-4, 0.0, 7.5e-4, 1.5e-3, 2.25e-3].map(|x| [x, 0.0, 0.0, 7.5e-4]).to_vec();
             state.template.mass = 2.2641556429192065e-05;
-            state.template.inertia = [5.7233781934005705e-12, 6.2122339020499139e-11, 6.2122339020499139e-11];
+            state.template.inertia = [5.7233781934005705e-12, 6.212_233_902_049_914e-11, 6.212_233_902_049_914e-11];
             std::fs::write(dir.join("state.json"), serde_json::to_string_pretty(&state).unwrap()).unwrap();
             let legs = [Leg { steps: granalign::scenarios::liggghts::shear_box::SHEAR_BOX_STEPS, vx: [state.walls[0].v[0], state.walls[1].v[0]] }];
             let (deck, tplf) = deck_text(&state, &legs, &DeckOutput { thermo_every: 1, body_every: 1, atom_every: 1, wall_avg_every: 0 }, "granalign case (e) shear_box: 48 r_g = 0.6 rods between two load-controlled sphere walls, sheared").unwrap();
@@ -198,7 +198,7 @@ fn main() {
             // f-process DIR RUN_DIR N1 N2: LIGGGHTS's output in RUN_DIR through granalign's rows and legs.
             let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
             let run = PathBuf::from(&args[3]);
-            let legs = quick_rods_legs(&scene, &args[1..].to_vec());
+            let legs = quick_rods_legs(&scene, &args[1..]);
             let (rows, legs) = granalign::scenarios::liggghts::shear_box::liggghts_shear_rows(&scene, &state, &run, &legs).unwrap();
             let mut ts = Vec::new();
             use std::io::Write;

@@ -73,7 +73,7 @@ fn common_checks(s: &ShearSummary, rows: &[HashMap<String, f64>]) {
         }
     }
     for (leg, ml) in s.legs.iter().zip(&s.model.legs) {
-        let last = rows.iter().filter(|r| r["direction"] == leg.direction).last().unwrap();
+        let last = rows.iter().rfind(|r| r["direction"] == leg.direction).unwrap();
         assert!((last["model_zeta"] - ml.paper_zeta).abs() < 5e-3, "model zeta {} at the end of leg {} vs its steady {}", last["model_zeta"], leg.direction, ml.paper_zeta);
     }
     // `granalign model fit` reads this run's summary and fits both legs; the fitted model's
@@ -88,7 +88,7 @@ fn common_checks(s: &ShearSummary, rows: &[HashMap<String, f64>]) {
     // Reversal transient: zeta drops after the reversal, then recovers.
     let before: Vec<f64> = rows.iter().filter(|r| r["direction"] > 0.0).map(|r| r["zeta"]).collect();
     let after: Vec<&HashMap<String, f64>> = rows.iter().filter(|r| r["direction"] < 0.0).collect();
-    let s_rev = rows.iter().filter(|r| r["direction"] > 0.0).last().unwrap()["strain"];
+    let s_rev = rows.iter().rfind(|r| r["direction"] > 0.0).unwrap()["strain"];
     let z_before = before[before.len() - 20..].iter().sum::<f64>() / 20.0;
     let dip = after.iter().filter(|r| r["strain"] < s_rev + 4.0).map(|r| r["zeta"]).fold(f64::INFINITY, f64::min);
     let z_end = after[after.len() - 20..].iter().map(|r| r["zeta"]).sum::<f64>() / 20.0;

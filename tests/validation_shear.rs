@@ -12,6 +12,7 @@
 //! * LIGGGHTS's walls stay rigid (every wall sphere the same v_z and z shift, to 1e-12);
 //! * mean wall normal and shear stress, mu_eff and mean kinetic energy over the 4000 steps
 //!   within 2 combined standard errors of 8 block means (95% for independent runs).
+//!
 //! Needs no LIGGGHTS (committed data).
 use granalign::scenarios::liggghts::shear_box::{case_e_rows, compare_steps, deck_text, BoxReference, BoxState, DeckOutput, Leg, SHEAR_BOX_HORIZON, SHEAR_BOX_STEPS};
 use granalign::scenarios::validate;

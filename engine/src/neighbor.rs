@@ -278,6 +278,10 @@ impl NeighborList {
 /// the thread count (it would not anyway: rows are concatenated in sphere order).
 const ROW_CHUNK: usize = 1024;
 
+/// The neighbour coordinates of one cell coordinate along one axis (see `Grid::near`): up to
+/// three (flat-index part, image) entries, and how many are used.
+type NearCell = ([(u32, i8); 3], u8);
+
 /// The binning grid of a build: cells of edge >= the cutoff over the box (periodic axes) or the
 /// spheres' extent (other axes).
 struct Grid {
@@ -289,7 +293,7 @@ struct Grid {
     /// (coordinate times the axis's stride, so a neighbour cell is the sum of three), and for
     /// each the image the wrap implies: -1 if the neighbour is reached across the low face (its
     /// spheres' image is x - L), +1 across the high face, 0 otherwise.
-    near: [Vec<([(u32, i8); 3], u8)>; 3],
+    near: [Vec<NearCell>; 3],
     /// Whether the wrap shifts of `near` are the minimum image: not on a periodic axis of fewer
     /// than 3 cells, where one neighbour cell is reached both across a face and not.
     shifts_exact: bool,

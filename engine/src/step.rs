@@ -215,7 +215,7 @@ impl Simulation {
                     done += 1;
                     continue;
                 }
-                let (k, rebuild) = self.team_steps(n - done, at_forces, threads, after_step.as_mut().map(|f| &mut **f));
+                let (k, rebuild) = self.team_steps(n - done, at_forces, threads, after_step.as_deref_mut());
                 done += k;
                 at_forces = rebuild;
                 if rebuild {
@@ -334,7 +334,7 @@ impl Simulation {
         };
         // One member's steps; `lead` runs thread 0's duties through `on_lead`.
         let member = |k: usize, mut on_lead: Option<&mut dyn FnMut(Duty) -> bool>| -> (u64, bool) {
-            let mut lead = |d: Duty| on_lead.as_mut().map_or(false, |f| f(d));
+            let mut lead = |d: Duty| on_lead.as_mut().is_some_and(|f| f(d));
             for step in 0..n {
                 // The stretch is as the last sweep left it, so the copies can be taken first.
                 snapshot(k);

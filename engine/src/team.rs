@@ -50,7 +50,7 @@ impl SpinBarrier {
         let mut spins = 0u32;
         while self.generation.load(Ordering::Acquire) == gen {
             spins = spins.wrapping_add(1);
-            if spins % 32 != 0 {
+            if !spins.is_multiple_of(32) {
                 std::hint::spin_loop();
                 continue;
             }

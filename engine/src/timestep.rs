@@ -77,7 +77,7 @@ impl std::fmt::Display for StepChoice {
 
 /// Choose (or check) the step. `explicit_dt` from the scene; `steps_per_contact` otherwise.
 pub fn choose(mstar: f64, k: f64, v_ref: f64, explicit_dt: Option<f64>, steps_per_contact: f64) -> Result<StepChoice, String> {
-    if !(mstar > 0.0 && mstar.is_finite()) || !(k > 0.0 && k.is_finite()) || !(v_ref > 0.0 && v_ref.is_finite()) {
+    if !(mstar > 0.0 && mstar.is_finite() && k > 0.0 && k.is_finite() && v_ref > 0.0 && v_ref.is_finite()) {
         return Err(format!("time: cannot estimate the contact time from m* = {mstar:e} kg, K = {k:e} N m^-3/2, v_ref = {v_ref:e} m/s (all must be positive and finite)"));
     }
     if v_ref < MIN_V_REF {
@@ -87,7 +87,7 @@ pub fn choose(mstar: f64, k: f64, v_ref: f64, explicit_dt: Option<f64>, steps_pe
     }
     let t_c = hertz_contact_time(mstar, k, v_ref);
     // Checked whether or not an explicit dt makes it unused (a NaN or a 0 is never accepted).
-    if !(steps_per_contact >= MIN_STEPS_PER_CONTACT && steps_per_contact <= MAX_STEPS_PER_CONTACT) {
+    if !(MIN_STEPS_PER_CONTACT..=MAX_STEPS_PER_CONTACT).contains(&steps_per_contact) {
         return Err(format!("time.steps_per_contact = {steps_per_contact} must lie in [{MIN_STEPS_PER_CONTACT}, {MAX_STEPS_PER_CONTACT:e}]"));
     }
     let dt = explicit_dt.unwrap_or(t_c / steps_per_contact);

@@ -183,6 +183,7 @@ pub struct Observer {
 }
 
 impl Observer {
+    #[allow(clippy::too_many_arguments)]
     pub fn new(sim: &Simulation, bottom: usize, top: usize, exclusion: f64, spec: &ShearSpec, tpl: &ClumpTemplate, rho: f64, obs: &ObserveSpec) -> Result<Self, SceneError> {
         let l = sim.domain.length();
         let offset = |w: usize| sim.walls[w].z(&sim.spheres) - sim.spheres.x[sim.walls[w].first as usize].z;

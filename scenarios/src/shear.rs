@@ -347,7 +347,7 @@ pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f
     let a = 2.0 * tpl.bounding_radius() * 1.02;
     let mut s = 1.0;
     let counts = |s: f64| [(lx * s / a).floor() as usize, (ly * s / a).floor() as usize, (lz * s / a).floor() as usize];
-    while counts(s).iter().product::<usize>() < n || counts(s).iter().any(|c| *c == 0) {
+    while counts(s).iter().product::<usize>() < n || counts(s).contains(&0) {
         s *= 1.05;
     }
     let c = counts(s);
@@ -473,7 +473,7 @@ fn prep_error(step: u64, e: granalign_engine::step::StepError) -> String {
 /// a wider grid (s > 1) gives deeper pockets. The wall's plane (for the gap H) is the mean height
 /// of its sphere centres.
 pub fn add_walls(sim: &mut Simulation, spec: &ShearSpec, density: f64) -> (usize, usize) {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(spec.seed ^ 0x5eed_0f_3a11);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(spec.seed ^ 0x005e_ed0f_3a11);
     let dw = spec.wall_sphere_diameter.unwrap_or(spec.sphere_diameter);
     let rw = 0.5 * dw;
     let l = sim.domain.length();

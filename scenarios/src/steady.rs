@@ -151,7 +151,8 @@ pub fn analyse_leg_from(rows: &[&Row], dir: f64, obs: &ObserveSpec, profiles: &[
     stats.insert("zeta".into(), Stat { mean: inv.zeta, se: se_of(&|i| i.zeta) });
     stats.insert("zeta1".into(), Stat { mean: inv.zeta1, se: se_of(&|i| i.zeta1) });
     stats.insert("alpha_deg".into(), Stat { mean: inv.alpha_deg, se: se_of(&|i| i.alpha_deg) });
-    let scalar: [(&str, &dyn Fn(&Row) -> f64); 5] = [
+    type Scalar<'a> = (&'a str, &'a dyn Fn(&Row) -> f64);
+    let scalar: [Scalar; 5] = [
         ("gap", &|r| r.gap),
         ("solid_fraction", &|r| r.solid_fraction),
         ("normal_stress", &|r| r.normal_stress),

@@ -80,7 +80,7 @@ pub(crate) fn next_up(x: f64) -> f64 {
 /// Seeds for LIGGGHTS's random number generators: primes above 10000, fixed so that decks are
 /// reproducible.
 fn primes_from(start: u64, n: usize) -> Vec<u64> {
-    let is_prime = |p: u64| p > 1 && (2..).take_while(|d| d * d <= p).all(|d| p % d != 0);
+    let is_prime = |p: u64| p > 1 && (2..).take_while(|d| d * d <= p).all(|d| !p.is_multiple_of(d));
     (start..).filter(|p| is_prime(*p)).take(n).collect()
 }
 
@@ -89,7 +89,7 @@ const DUMP_FORMAT_ATOMS: usize = 16;
 
 pub(crate) fn fmt_line(ints: usize, doubles: usize) -> String {
     let mut v = vec!["%d"; ints];
-    v.extend(std::iter::repeat("%.17g").take(doubles));
+    v.extend(std::iter::repeat_n("%.17g", doubles));
     v.join(" ")
 }
 

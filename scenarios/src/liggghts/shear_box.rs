@@ -175,8 +175,9 @@ pub struct DeckOutput {
     pub body_every: u64,
     /// 0: no atom dump.
     pub atom_every: u64,
-    /// >0: `fix ave/time 1 N N` of the wall contact forces into `walls.avg` (the mean over the
-    /// N steps up to each multiple of N, as granalign's observer averages them between rows).
+    /// If positive, `fix ave/time 1 N N` of the wall contact forces into `walls.avg` (the mean
+    /// over the N steps up to each multiple of N, as granalign's observer averages them between
+    /// rows).
     pub wall_avg_every: u64,
 }
 
@@ -243,7 +244,7 @@ pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) 
     let mut next_prime = || {
         loop {
             seed += 1;
-            if (2..).take_while(|k: &u64| k * k <= seed).all(|k| seed % k != 0) {
+            if (2..).take_while(|k: &u64| k * k <= seed).all(|k| !seed.is_multiple_of(k)) {
                 return seed;
             }
         }
