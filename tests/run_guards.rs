@@ -164,3 +164,27 @@ fn a_failed_write_names_the_file() {
     std::fs::remove_dir_all(&dir).ok();
     assert!(e.contains("VTK") && e.contains(&dir.join("vtk").display().to_string()), "{e}");
 }
+
+#[test]
+fn a_failed_trajectory_write_names_the_trajectory() {
+    // The trajectory's write errors were reported as "writing a VTK frame". A file-size limit
+    // (RLIMIT_FSIZE, with SIGXFSZ ignored so that the write fails with EFBIG instead of
+    // killing the process) makes the trajectory's first buffer flush fail mid-run.
+    let dir = out_dir("fsize");
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("scene.toml");
+    // A row every step: ~1000 rows, far past the limit.
+    std::fs::write(&scene, two_spheres().replace("every = 100", "every = 1")).unwrap();
+    let out = std::process::Command::new("sh")
+        .args(["-c", "trap '' XFSZ; ulimit -f 4; exec \"$0\" \"$@\"", env!("CARGO_BIN_EXE_granalign"), "run"])
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "the run went through under a 2-4 KB file-size limit: {e}");
+    assert!(e.contains("trajectory.csv") && !e.contains("VTK"), "{e}");
+}

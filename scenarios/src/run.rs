@@ -96,21 +96,22 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     if every > 0 {
         write_trajectory_rows(&sim, &mut traj).map_err(&io)?;
     }
-    let mut failed: Option<std::io::Error> = None;
+    // The first write error, as its message (naming the file); the run then stops writing.
+    let mut failed: Option<String> = None;
     sim.run_with(scene.time.steps, |s| {
         if failed.is_some() {
             return;
         }
         if every > 0 && s.step % every == 0 {
-            failed = write_trajectory_rows(s, &mut traj).err();
+            failed = write_trajectory_rows(s, &mut traj).err().map(|e| io(e).0);
         }
         if failed.is_none() && scene.output.vtk_every > 0 && s.step % scene.output.vtk_every == 0 {
-            failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err();
+            failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err().map(|e| format!("writing a VTK frame: {e}"));
         }
     })
     .map_err(|e| SceneError(format!("step {}: {e}", sim.step)))?;
     if let Some(e) = failed {
-        return Err(SceneError(format!("writing a VTK frame: {e}")));
+        return Err(SceneError(e));
     }
     traj.flush().map_err(&io)?;
     let wall_s = t0.elapsed().as_secs_f64();
