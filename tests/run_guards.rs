@@ -42,12 +42,23 @@ fn shear_err(text: &str, name: &str) -> String {
     e
 }
 
+/// A run that starts removes an earlier run's outputs (a frame it will not write again too),
+/// and nothing else.
 #[test]
 fn the_tiny_cell_runs() {
     let dir = out_dir("ok");
+    std::fs::create_dir_all(dir.join("vtk")).unwrap();
+    std::fs::write(dir.join("vtk/grains_0000000007.vtk"), "old").unwrap();
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
     let s = run_shear(&Scene::from_toml(&tiny_shear_text()).unwrap(), &dir, true).unwrap();
+    let stale_frame = dir.join("vtk/grains_0000000007.vtk").exists();
+    let kept = std::fs::read_to_string(dir.join("notes.txt")).ok();
+    let written = ["summary.json", "timeseries.csv", "profile.csv"].map(|f| dir.join(f).exists());
     std::fs::remove_dir_all(&dir).ok();
     assert_eq!(s.legs.len(), 2);
+    assert!(!stale_frame, "an earlier run's frame survived a new run");
+    assert_eq!(kept.as_deref(), Some("mine"), "a file granalign did not write was touched");
+    assert_eq!(written, [true; 3]);
 }
 
 #[test]
@@ -85,22 +96,23 @@ fn an_empty_core_stops_the_run() {
     let tiny = tiny_shear_text();
     let dir = out_dir("core");
     std::fs::create_dir_all(&dir).unwrap();
-    // An earlier run's summary must not survive beside this run's partial files.
+    // A refused scene leaves an earlier run's outputs as they were (they were removed before
+    // the checks, leaving an empty directory).
     std::fs::write(dir.join("summary.json"), "{}").unwrap();
     std::fs::create_dir_all(dir.join("vtk")).unwrap();
     std::fs::write(dir.join("vtk/grains_0000000100.vtk"), "old").unwrap();
     std::fs::write(dir.join("notes.txt"), "mine").unwrap();
     let scene = Scene::from_toml(&tiny.replace("seed = 1", "seed = 1\ncore_exclusion = 0.0094")).unwrap();
     let e = run_shear(&scene, &dir, true).err().map(|e| e.to_string()).unwrap_or_default();
-    let stale_summary = dir.join("summary.json").exists();
-    let stale_frame = dir.join("vtk/grains_0000000100.vtk").exists();
+    let summary = std::fs::read_to_string(dir.join("summary.json")).ok();
+    let frame = std::fs::read_to_string(dir.join("vtk/grains_0000000100.vtk")).ok();
     let kept = std::fs::read_to_string(dir.join("notes.txt")).ok();
-    let rows = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap_or_default();
+    let rows = dir.join("timeseries.csv").exists();
     std::fs::remove_dir_all(&dir).ok();
     assert!(e.contains("core") && e.contains("shear.core_exclusion") && e.contains("shear.grains"), "{e}");
-    assert!(!stale_summary && !stale_frame, "an earlier run's outputs survived");
+    assert_eq!((summary.as_deref(), frame.as_deref()), (Some("{}"), Some("old")), "a refused scene removed an earlier run's outputs");
     assert_eq!(kept.as_deref(), Some("mine"), "a file granalign did not write was touched");
-    assert!(!rows.to_lowercase().contains("nan"), "a NaN row was written:\n{rows}");
+    assert!(!rows, "a refused scene wrote a timeseries");
 }
 
 /// `common::TWO_SPHERES` in a periodic box.
@@ -187,4 +199,37 @@ fn a_failed_trajectory_write_names_the_trajectory() {
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "the run went through under a 2-4 KB file-size limit: {e}");
     assert!(e.contains("trajectory.csv") && !e.contains("VTK"), "{e}");
+}
+
+/// A refused plain scene (checks that need the built state: coincident spheres, a periodic box
+/// too short for the list) leaves an earlier run's outputs as they were; they were removed
+/// first and a header-only trajectory.csv was left.
+#[test]
+fn a_refused_plain_scene_keeps_the_earlier_outputs() {
+    let dir = out_dir("plain-keep");
+    granalign::scenarios::run::run_plain(&Scene::from_toml(&two_spheres()).unwrap(), &dir, true).unwrap();
+    let before = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let coincident = two_spheres().replace("x = [8.0e-4, 0.0, 0.0]", "x = [-8.0e-4, 0.0, 0.0]");
+    let short_box = common::TWO_SPHERES.replace("hi = [0.01, 0.01, 0.01]", "hi = [0.01, 0.01, 0.01]\nperiodic = [false, false, true]").replace("lo = [-0.01, -0.01, -0.01]", "lo = [-0.01, -0.01, -0.0005]").replace("hi = [0.01, 0.01, 0.01]", "hi = [0.01, 0.01, 0.0005]");
+    let mut errors = Vec::new();
+    for text in [coincident, short_box] {
+        errors.push(granalign::scenarios::run::run_plain(&Scene::from_toml(&text).unwrap(), &dir, true).err().map(|e| e.to_string()).unwrap_or_default());
+    }
+    let after = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap_or_default();
+    let summary = dir.join("summary.json").exists();
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(errors[0].contains("same point"), "{}", errors[0]);
+    assert!(errors[1].contains("periodic length along z"), "{}", errors[1]);
+    assert!(after == before && summary, "a refused scene changed the earlier run's outputs");
+}
+
+#[test]
+fn an_out_path_that_is_a_file_is_named() {
+    let file = out_dir("out-file");
+    std::fs::write(&file, "mine").unwrap();
+    let e = granalign::scenarios::run::run_plain(&Scene::from_toml(&two_spheres()).unwrap(), &file, true).err().map(|e| e.to_string()).unwrap_or_default();
+    let kept = std::fs::read_to_string(&file).ok();
+    std::fs::remove_file(&file).ok();
+    assert!(e.contains("--out") && e.contains("not a directory"), "{e}");
+    assert_eq!(kept.as_deref(), Some("mine"));
 }

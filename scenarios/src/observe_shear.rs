@@ -253,6 +253,11 @@ impl Observer {
         z > self.wall_z(sim, self.bottom) + self.exclusion && z < self.wall_z(sim, self.top) - self.exclusion
     }
 
+    /// How many grains the core holds now.
+    pub fn core_grains(&self, sim: &Simulation) -> usize {
+        (0..sim.bodies.len()).filter(|&b| self.in_core(sim, b)).count()
+    }
+
     /// A of the core.
     pub fn core_tensor(&self, sim: &Simulation) -> [[f64; 3]; 3] {
         observe::orientation_tensor(sim, |b| self.in_core(sim, b)).0

@@ -41,9 +41,10 @@ pub struct RunSummary {
     pub sphere_steps_per_s: f64,
 }
 
-/// The files a run writes into its output directory: `clear_outputs` removes them before a run,
-/// so that the directory never mixes two runs' results (a failed run leaves only its own
-/// partial files, never an older run's summary).
+/// The files a run writes into its output directory: `clear_outputs` removes them when a run
+/// starts (after every check of the scene has passed: a refused scene leaves an earlier run's
+/// results untouched), so that the directory never mixes two runs' results (a run that fails
+/// part way leaves only its own partial files, never an older run's summary).
 pub const OUTPUT_FILES: [&str; 4] = ["summary.json", "trajectory.csv", "timeseries.csv", "profile.csv"];
 
 /// The error of writing `file`, naming it.
@@ -51,10 +52,20 @@ pub fn writing(file: &Path) -> impl Fn(std::io::Error) -> SceneError + '_ {
     move |e| SceneError(format!("writing {}: {e}", file.display()))
 }
 
+/// Create `out_dir` if needed (nothing in it is touched): done first, so that a bad `--out`
+/// is named before any work.
+pub fn ensure_out_dir(out_dir: &Path) -> Result<(), SceneError> {
+    if out_dir.exists() && !out_dir.is_dir() {
+        return Err(SceneError(format!("--out {}: exists and is not a directory", out_dir.display())));
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| SceneError(format!("--out {}: cannot create the output directory: {e}", out_dir.display())))
+}
+
 /// Create `out_dir` and remove what an earlier run wrote there ([`OUTPUT_FILES`] and the VTK
-/// frames `vtk/spheres_*.vtk`, `vtk/grains_*.vtk`); nothing else is touched.
+/// frames `vtk/spheres_*.vtk`, `vtk/grains_*.vtk`); nothing else is touched. Called when the
+/// run starts, once every check of the scene has passed.
 pub fn clear_outputs(out_dir: &Path) -> Result<(), SceneError> {
-    std::fs::create_dir_all(out_dir).map_err(|e| SceneError(format!("cannot create output directory {}: {e}", out_dir.display())))?;
+    ensure_out_dir(out_dir)?;
     let remove = |p: &Path| match std::fs::remove_file(p) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(SceneError(format!("cannot remove the earlier run's {}: {e}", p.display()))),
         _ => Ok(()),
@@ -79,17 +90,18 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     if !quiet {
         eprintln!("granalign: {choice}");
     }
-    clear_outputs(out_dir)?;
-    let traj_path = out_dir.join("trajectory.csv");
-    let io = writing(&traj_path);
-    let mut traj = BufWriter::new(File::create(&traj_path).map_err(&io)?);
-    writeln!(traj, "{TRAJECTORY_HEADER}").map_err(&io)?;
+    ensure_out_dir(out_dir)?;
     sim.setup().map_err(|e| SceneError(e.to_string()))?;
     if let Some((i, j)) = sim.coincident_spheres() {
         let of = sim.particle_of_spheres();
         let name = |s: usize| of[s].map(|p| format!("particle[{p}]")).unwrap_or(format!("sphere {s}"));
         return Err(SceneError(format!("{} and {} have spheres at the same point: their contact has no normal direction; move them apart", name(i), name(j))));
     }
+    clear_outputs(out_dir)?;
+    let traj_path = out_dir.join("trajectory.csv");
+    let io = writing(&traj_path);
+    let mut traj = BufWriter::new(File::create(&traj_path).map_err(&io)?);
+    writeln!(traj, "{TRAJECTORY_HEADER}").map_err(&io)?;
     let e0 = sim.kinetic_energy();
     let every = scene.output.every;
     let t0 = Instant::now();

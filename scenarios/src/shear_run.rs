@@ -38,6 +38,13 @@ pub struct ShearSummary {
     pub cost: Cost,
 }
 
+/// The error of a core that holds fewer than two grains at step `step`.
+fn too_few_core_grains(step: u64, gap: f64, exclusion: f64, grains: usize) -> SceneError {
+    SceneError(format!(
+        "step {step}: the core (the gap {gap:.3e} m less shear.core_exclusion = {exclusion:.3e} m at each wall) holds {grains} grains, too few for its statistics (at least 2): more shear.grains, a smaller shear.cell or a smaller shear.core_exclusion"
+    ))
+}
+
 /// Run a scene that has a `[shear]` table.
 pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSummary, SceneError> {
     if rayon::current_thread_index().is_none() {
@@ -61,7 +68,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         eprintln!("granalign: {choice}");
         eprintln!("granalign: grains of r_g = {} (realised {:.4}): {} spheres each, bumpiness {:.3}", spec.shape_ratio, tpl.rg_actual, tpl.spheres.len(), tpl.bumpiness);
     }
-    crate::run::clear_outputs(out_dir)?;
+    crate::run::ensure_out_dir(out_dir)?;
     let t_start = Instant::now();
     let progress = crate::progress::Progress::new(quiet, spec.strain_forward + spec.strain_reverse);
     let (mut sim, prep) = prepare(spec, law, scene.rotation(), skin, &tpl, choice.dt, |s| progress.prep(s.time, spec.prep_max_time)).map_err(SceneError)?;
@@ -93,6 +100,12 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         eprintln!("granalign: walls settled in {} steps: normal stress {:.1} Pa{}", settle.steps, settle.normal_stress, if settle.converged { "" } else { " -- NOT within 2% of P" });
     }
     check_rows_per_leg(&obs, spec, spec.velocity / (2.0 * observer.gap(&sim)) * sim.dt)?;
+    let core = observer.core_grains(&sim);
+    if core < 2 {
+        return Err(too_few_core_grains(sim.step, observer.gap(&sim), observer.exclusion(), core));
+    }
+    // Every check has passed: the run starts, and an earlier run's outputs go.
+    crate::run::clear_outputs(out_dir)?;
     let params = model::Params::from_rg(spec.shape_ratio.clamp(-0.99, 0.99)).map_err(|e| SceneError(format!("model parameters: {e}")))?;
     let (ts_path, prof_path) = (out_dir.join("timeseries.csv"), out_dir.join("profile.csv"));
     let (io, io_prof) = (crate::run::writing(&ts_path), crate::run::writing(&prof_path));
@@ -133,13 +146,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
                 return Err(SceneError(format!("the run became unstable at step {} (kinetic energy {}); reduce time.dt (now {:e} s)", sim.step, row.kinetic_energy, sim.dt)));
             }
             if row.core_grains < 2 {
-                return Err(SceneError(format!(
-                    "step {}: the core (the gap {:.3e} m less shear.core_exclusion = {:.3e} m at each wall) holds {} grains, too few for its statistics (at least 2): more shear.grains, a smaller shear.cell or a smaller shear.core_exclusion",
-                    sim.step,
-                    row.gap,
-                    observer.exclusion(),
-                    row.core_grains
-                )));
+                return Err(too_few_core_grains(sim.step, row.gap, observer.exclusion(), row.core_grains));
             }
             // The model along the same flow: the paper's homogeneous gamma_dot = V/(2H), signed.
             let a = match (model_a, last_sample) {
