@@ -83,7 +83,13 @@ fn observation_settings_must_fit_the_legs() {
 fn legs_without_standard_errors_get_no_fit() {
     let dir = out_dir("block-long");
     let s = run_shear(&Scene::from_toml(&tiny_shear_text().replace("block_strain = 0.05", "block_strain = 100.0")).unwrap(), &dir, true).unwrap();
+    let json = std::fs::read_to_string(dir.join("summary.json")).unwrap();
     std::fs::remove_dir_all(&dir).ok();
+    // A standard error that could not be estimated is left out (it was written as null).
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let a11 = &v["legs"][0]["A11"];
+    assert!(a11["mean"].is_f64() && a11.get("se").is_none(), "{a11}");
+    assert!(!json.contains("\"se\": null"), "a null standard error in summary.json");
     assert!(s.model.fit.is_none(), "a fit without standard errors");
     let why = s.model.fit_error.clone().unwrap_or_default();
     assert!(why.contains("standard error") && why.contains("observe.block_strain"), "{why}");

@@ -310,3 +310,37 @@ fn cells_the_grains_cannot_fill_are_refused() {
     let e = shear_err(&edit(&discs, "cell = [8.0, 8.0]", "cell = [8.0, 2.0]"));
     assert!(e.contains("shear.cell[1] = 2 is too small") && e.contains("3.5000e-3 m"), "{e}");
 }
+
+/// Defect: template names became file names and LIGGGHTS tokens unchecked ("../escape" wrote a
+/// template file outside the deck's directory; "my rod" gave a deck LIGGGHTS rejects). Also: run
+/// lengths past any sensible run were accepted and ran for ever.
+#[test]
+fn template_names_and_run_lengths_are_checked() {
+    let head_on = file("validation/cases/head_on.toml");
+    for name in ["../escape", "sub/dir", "my rod", "a#b", ""] {
+        let text = format!("{head_on}\n[[template]]\nname = {name:?}\nshape_ratio = 0.6\n");
+        let e = plain_err(&text);
+        assert!(e.contains(&format!("template[0].name = {name:?}")) && e.contains("ASCII letters"), "{name:?}: {e}");
+    }
+    let ok = format!("{head_on}\n[[template]]\nname = \"rod_0-6\"\nshape_ratio = 0.6\n");
+    Scene::from_toml(&ok).unwrap().build().unwrap();
+    let e = plain_err(&edit(&head_on, "steps = 1000", "steps = 9000000000000000000"));
+    assert!(e.contains("time.steps = 9000000000000000000") && e.contains("1e12"), "{e}");
+    for (key, line) in [("strain_forward", "strain_forward = 16.0"), ("strain_reverse", "strain_reverse = 10.0")] {
+        let e = shear_err(&edit(&quick_rods(), line, &format!("{key} = 1e15")));
+        assert!(e.contains(&format!("shear.{key} = 1000000000000000")) && e.contains("1e4"), "{e}");
+    }
+}
+
+/// Defect: a scene without a free particle failed with "cannot estimate the contact time from
+/// m* = inf kg, K = NaN".
+#[test]
+fn a_scene_without_free_particles_is_named() {
+    let head_on = file("validation/cases/head_on.toml");
+    let bare = head_on[..head_on.find("[[particle]]").unwrap()].to_string();
+    let e = plain_err(&bare);
+    assert!(e.contains("no [[particle]]"), "{e}");
+    let frozen = head_on.replace("v = [0.25, 0.0, 0.0]", "motion = \"frozen\"").replace("v = [-0.25, 0.0, 0.0]", "motion = \"prescribed\"\nv = [-0.25, 0.0, 0.0]");
+    let e = plain_err(&frozen);
+    assert!(e.contains("all 2 particles are frozen or prescribed"), "{e}");
+}

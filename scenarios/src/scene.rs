@@ -13,6 +13,9 @@ use granalign_engine::{BodyShape, MemberSphere, Simulation};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// The most steps a plain scene may ask for.
+pub const MAX_STEPS: u64 = 1_000_000_000_000;
+
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
@@ -379,6 +382,9 @@ impl Scene {
     /// Fields of `[time]` that exclude each other: `steps_per_contact` sets the step only when
     /// `dt` is absent (it is range-checked either way by `timestep::choose`).
     fn check_time(&self) -> Result<(), SceneError> {
+        if self.time.steps > MAX_STEPS {
+            return err(format!("time.steps = {} is more than {MAX_STEPS:e}: half a day of stepping even a single sphere here (~2e7 sphere-steps per second at best)", self.time.steps));
+        }
         if let Some(dt) = self.time.dt {
             if self.given("time.steps_per_contact") {
                 return err(format!(
@@ -473,6 +479,10 @@ impl Scene {
         let rho = self.density()?;
         let mut out: Vec<ClumpTemplate> = Vec::new();
         for (k, t) in self.templates.iter().enumerate() {
+            // The name becomes a file name and a LIGGGHTS token in the exported deck.
+            if t.name.is_empty() || !t.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+                return err(format!("template[{k}].name = {:?} must be a non-empty word of ASCII letters, digits, '_' and '-' (it names the template's file and fix in a LIGGGHTS deck)", t.name));
+            }
             let f = format!("template[{k}] (\"{}\")", t.name);
             if out.iter().any(|o| o.name == t.name) {
                 return err(format!("{f}: the name is used twice"));
@@ -706,6 +716,14 @@ impl Scene {
         let v_ref = self.v_ref_or(vmax, "the fastest particle surface's speed, |v| + |w| x reach", (2.0 * vmax).max(self.shear.as_ref().map(|s| s.velocity).unwrap_or(0.0)).max(granalign_engine::timestep::MIN_V_REF))?;
         if let Some(dt) = self.time.dt {
             positive("time.dt", dt)?;
+        }
+        // The step is chosen from the free particles' contacts (a frozen or prescribed sphere
+        // has no mass in the law): without one, nothing would move.
+        if self.particles.is_empty() {
+            return err("particle: the scene has no [[particle]]; a plain scene needs at least one free particle (a sphere with a radius, or a clump with a template)");
+        }
+        if sim.spheres.motion.iter().all(|m| *m == Motion::Prescribed) {
+            return err(format!("particle: all {} particles are frozen or prescribed, so nothing would move; give at least one motion = \"free\" (the default) or a clump", self.particles.len()));
         }
         let choice = sim.choose_dt(v_ref, self.time.dt, self.time.steps_per_contact).map_err(SceneError)?;
         Ok((sim, choice))

@@ -157,6 +157,9 @@ fn default_profile() -> u64 {
 fn default_block() -> f64 {
     0.5
 }
+/// The longest leg a scene may ask for (strain units).
+pub const MAX_LEG_STRAIN: f64 = 1e4;
+
 impl Default for ObserveSpec {
     fn default() -> Self {
         Self { every: default_obs(), profile_every: default_profile(), block_strain: default_block() }
@@ -181,6 +184,11 @@ impl ShearSpec {
         pos("strain_forward", self.strain_forward)?;
         if !(self.strain_reverse >= 0.0 && self.strain_reverse.is_finite()) {
             return Err(format!("shear.strain_reverse = {} must be >= 0 and finite", self.strain_reverse));
+        }
+        for (f, s) in [("strain_forward", self.strain_forward), ("strain_reverse", self.strain_reverse)] {
+            if s > MAX_LEG_STRAIN {
+                return Err(format!("shear.{f} = {s} is more than {MAX_LEG_STRAIN:e} strain units: the paper's legs are 15-30 units and steady within ~10; a leg this long would run for weeks and keep its rows in memory"));
+            }
         }
         if let Some(d) = self.wall_sphere_diameter {
             pos("wall_sphere_diameter", d)?;

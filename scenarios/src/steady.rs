@@ -14,10 +14,19 @@ use granalign_model as model;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
+/// A block mean and its standard error. A value that could not be estimated (a leg with fewer
+/// than two blocks after its steady start has no standard error) is NaN here and left out of
+/// the JSON (it was written as `null`).
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Stat {
+    #[serde(skip_serializing_if = "not_finite")]
     pub mean: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     pub se: f64,
+}
+
+fn not_finite(x: &f64) -> bool {
+    !x.is_finite()
 }
 
 #[derive(Clone, Debug, Serialize)]
