@@ -232,3 +232,38 @@ fn fit_checks_the_summary_legs() {
     assert_eq!(v["warnings"].as_array().unwrap().len(), 1);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A synthetic two-leg summary (model steady states at lambda = 0.8, psi = 0.3, se = 0.003),
+/// written to `name` in a fresh directory; returns (directory, path).
+fn synthetic_summary(name: &str) -> (std::path::PathBuf, String) {
+    let truth = Params::new(0.8, 0.3).unwrap();
+    let legs: Vec<Value> = [1.0, -1.0]
+        .iter()
+        .map(|&d| leg_json(&Measurement { direction: d, mean: steady_shear(d, &truth).unwrap().a.sym6(), se: [0.003; 6] }))
+        .collect();
+    let dir = std::env::temp_dir().join(format!("granalign-model-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("summary.json");
+    std::fs::write(&path, serde_json::json!({"rg": 0.6, "legs": legs}).to_string()).unwrap();
+    let p = path.to_str().unwrap().to_string();
+    (dir, p)
+}
+
+/// `fit --bootstrap N` is bounded on both sides, up front, naming `--bootstrap` and the limits:
+/// usize::MAX panicked (capacity overflow), 1e11 aborted on allocation, 1e7 ran for minutes, and
+/// 0..9 were reported as a failure of "leg 0" after that leg's fit.
+#[test]
+fn bootstrap_count_is_bounded_up_front() {
+    let (dir, p) = synthetic_summary("bootstrap");
+    for n in ["18446744073709551615", "100000000000", "10000000", "2001", "0", "9"] {
+        let e = out(&["fit", &p, "--bootstrap", n]).unwrap_err();
+        assert!(e.contains(&format!("--bootstrap = {n}")) && e.contains("10 <= resamples <= 2000"), "{n}: {e}");
+        assert!(!e.contains("leg 0"), "{n}: {e}");
+    }
+    // checked before the file is read
+    let e = out(&["fit", "/nonexistent/summary.json", "--bootstrap", "0"]).unwrap_err();
+    assert!(e.contains("--bootstrap"), "{e}");
+    let v = json(&["fit", &p, "--json", "--bootstrap", "10"]);
+    assert!(v["joint"]["lambda"]["ci_bootstrap"].as_array().is_some_and(|b| b.len() == 2), "{v}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -103,6 +103,17 @@ fn bootstrap_agrees_with_linearised_intervals() {
     }
 }
 
+/// The library refuses a resample count outside 10..=2000 before fitting (usize::MAX was a
+/// capacity-overflow panic after the fit).
+#[test]
+fn bootstrap_count_is_checked() {
+    let m = model_measurement(&Params::new(0.6, 0.5).unwrap(), 1.0, [0.005; 6]);
+    for n in [usize::MAX, 2001, 9, 0] {
+        let e = fit(&[m], &FitOptions { bootstrap: Some((n, 1)), ..FitOptions::default() }).unwrap_err().to_string();
+        assert!(e.contains(&format!("bootstrap resamples = {n}")) && e.contains("10 <= resamples <= 2000"), "{e}");
+    }
+}
+
 #[test]
 fn bad_measurements_are_errors() {
     let p = Params::new(0.6, 0.5).unwrap();

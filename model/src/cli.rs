@@ -260,6 +260,7 @@ fn fit_value(r: &FitResult) -> Value {
 /// reference) flag legs that are close to their plateau; refusing would leave no way to fit them
 /// short of editing the file, while the warning and the flag keep the caveat in the output.
 pub fn fit_json(summary: &Value, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<Value, ModelError> {
+    cli_bootstrap(bootstrap)?;
     let s = parse_summary(summary)?;
     let opts = FitOptions {
         weighting: if weighted { Weighting::InverseVariance } else { Weighting::Frobenius },
@@ -301,6 +302,18 @@ pub fn fit_json(summary: &Value, weighted: bool, bootstrap: Option<(usize, u64)>
     }))
 }
 
+/// [`crate::fit::check_bootstrap`] naming `--bootstrap`: checked before the summary is read, so a
+/// bad count is refused once, not as a failure of the first leg's fit.
+fn cli_bootstrap(bootstrap: Option<(usize, u64)>) -> Result<(), ModelError> {
+    match bootstrap {
+        Some((n, _)) => crate::fit::check_bootstrap(n).map_err(|e| match e {
+            ModelError::Invalid { value, limit, .. } => ModelError::Invalid { field: "--bootstrap".into(), value, limit },
+            e => e,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Reads and parses a summary file; errors name the file.
 pub fn read_summary(path: &std::path::Path) -> Result<Value, ModelError> {
     let text = std::fs::read_to_string(path).map_err(|e| ModelError::Input(format!("cannot read summary {}: {e}", path.display())))?;
@@ -308,6 +321,7 @@ pub fn read_summary(path: &std::path::Path) -> Result<Value, ModelError> {
 }
 
 fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<(String, Vec<String>), ModelError> {
+    cli_bootstrap(bootstrap)?;
     let summary = read_summary(path)?;
     let v = fit_json(&summary, weighted, bootstrap)?;
     let warnings: Vec<String> = v["warnings"].as_array().into_iter().flatten().filter_map(|w| w.as_str().map(String::from)).collect();

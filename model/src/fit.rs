@@ -362,6 +362,10 @@ pub fn fit(ms: &[Measurement], opts: &FitOptions) -> Result<FitResult, ModelErro
     if !(opts.confidence > 0.0 && opts.confidence < 1.0) {
         return Err(ModelError::invalid("confidence", opts.confidence, "0 < confidence < 1"));
     }
+    // before the fit, not after it: a bad count is refused at once
+    if let Some((n, _)) = opts.bootstrap {
+        check_bootstrap(n)?;
+    }
     let w = opts.weighting;
     let (p, ev, iterations) = best_fit(ms, w, opts.start)?;
     // linearised covariance (sandwich)
@@ -422,6 +426,32 @@ pub fn fit(ms: &[Measurement], opts: &FitOptions) -> Result<FitResult, ModelErro
     })
 }
 
+/// The fewest parametric-bootstrap resamples [`fit`] accepts (fewer give no percentile interval).
+pub const BOOTSTRAP_MIN: usize = 10;
+
+/// The most parametric-bootstrap resamples [`fit`] accepts.
+///
+/// Why a bound: each resample is a full Levenberg–Marquardt refit of every measurement, ~0.3 ms
+/// on a DEM summary (the LIGGGHTS reference: 1000 resamples of its two legs and the joint fit in
+/// 0.8 s) but up to ~12 ms on near-isotropic legs, where the refits run toward psi = [`PSI_MAX`]
+/// and each steady state costs milliseconds (300 resamples took 31 s there). At this bound that is
+/// ~2 s and ~70 s; 10^7 ran for minutes and 10^11 or more failed to allocate (or overflowed the
+/// capacity) before the first refit. 1000–2000 resamples is the usual count for percentile intervals.
+pub const BOOTSTRAP_MAX: usize = 2000;
+
+/// Checks a number of bootstrap resamples against [`BOOTSTRAP_MIN`] and [`BOOTSTRAP_MAX`]
+/// (the error names `bootstrap resamples`).
+pub fn check_bootstrap(n: usize) -> Result<(), ModelError> {
+    if !(BOOTSTRAP_MIN..=BOOTSTRAP_MAX).contains(&n) {
+        return Err(ModelError::invalid(
+            "bootstrap resamples",
+            n,
+            "10 <= resamples <= 2000 (each is a full refit, up to ~12 ms per leg on near-isotropic data; 1000-2000 is the usual count for percentile intervals)",
+        ));
+    }
+    Ok(())
+}
+
 /// Parametric bootstrap: percentile intervals of refits to A_M(theta_hat) + N(0, se^2).
 fn bootstrap(
     ms: &[Measurement],
@@ -432,9 +462,7 @@ fn bootstrap(
     seed: u64,
     conf: f64,
 ) -> Result<([f64; 2], [f64; 2]), ModelError> {
-    if n < 10 {
-        return Err(ModelError::invalid("bootstrap resamples", n, ">= 10"));
-    }
+    check_bootstrap(n)?;
     let mut rng = SplitMix64::new(seed);
     let (mut ls, mut ps) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for _ in 0..n {
