@@ -267,3 +267,22 @@ fn bootstrap_count_is_bounded_up_front() {
     assert!(v["joint"]["lambda"]["ci_bootstrap"].as_array().is_some_and(|b| b.len() == 2), "{v}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `fit FILE` names the file in the summary's errors: a leg without standard errors (a shear run
+/// writes none for fewer than two blocks after the steady start) and a plain run's summary.
+#[test]
+fn fit_names_the_file_and_what_is_missing() {
+    let (dir, p) = synthetic_summary("no-se");
+    let mut v: Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+    for k in ["A11", "A22", "A33", "A12", "A13", "A23"] {
+        v["legs"][1][k]["se"] = Value::Null;
+    }
+    std::fs::write(&p, v.to_string()).unwrap();
+    let e = out(&["fit", &p]).unwrap_err();
+    assert!(e.contains(&format!("summary {p}:")) && e.contains("legs[1] (direction -1) has no standard error"), "{e}");
+    assert!(e.contains("observe.block_strain"), "{e}");
+    std::fs::write(&p, r#"{"steps": 1000, "time": 0.001, "spheres": 2, "particles": 2}"#).unwrap();
+    let e = out(&["fit", &p]).unwrap_err();
+    assert!(e.contains(&format!("summary {p}:")) && e.contains("plain run's summary"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

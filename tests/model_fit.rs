@@ -149,6 +149,31 @@ fn summary_parsing_names_the_field() {
     let mut bad = good.clone();
     bad["rg"] = serde_json::json!(1.5);
     assert!(parse_summary(&bad).unwrap_err().to_string().contains("rg"));
+    // A leg with fewer than two blocks after its steady start has no standard error: a shear run
+    // wrote NaN (JSON null), and may leave the key out; both are named as such (null read as
+    // "legs[0].A11.se must be a number").
+    for no_se in [Some(serde_json::Value::Null), None] {
+        let mut bad = good.clone();
+        match &no_se {
+            Some(v) => bad["legs"][0]["A11"]["se"] = v.clone(),
+            None => drop(bad["legs"][0]["A11"].as_object_mut().unwrap().remove("se")),
+        }
+        let e = parse_summary(&bad).unwrap_err().to_string();
+        let what = if no_se.is_some() { "null" } else { "missing" };
+        assert!(e.contains("legs[0] (direction +1) has no standard error of A11") && e.contains(&format!("legs[0].A11.se is {what}")), "{e}");
+        assert!(e.contains("fewer than two blocks of observe.block_strain") && e.contains("run the leg longer"), "{e}");
+    }
+    let mut bad = good.clone();
+    bad["legs"][0]["A22"]["mean"] = serde_json::Value::Null;
+    let e = parse_summary(&bad).unwrap_err().to_string();
+    assert!(e.contains("has no mean of A22") && e.contains("no block of observe.block_strain"), "{e}");
+    let mut bad = good.clone();
+    bad["legs"][0]["A22"] = serde_json::json!(0.2);
+    assert!(parse_summary(&bad).unwrap_err().to_string().contains("legs[0].A22 must be an object"));
+    // a plain run's summary (no shear legs) is named as such
+    let e = parse_summary(&serde_json::json!({"steps": 1000, "spheres": 2, "wall_s": 0.1})).unwrap_err().to_string();
+    assert!(e.contains("plain run's summary") && e.contains("no shear legs"), "{e}");
+    assert!(parse_summary(&serde_json::json!({"pressure": 900.0})).unwrap_err().to_string().contains("missing array \"legs\""));
     assert!(parse_summary(&serde_json::json!({"legs": []})).is_err());
     assert!(parse_summary(&serde_json::json!([1, 2])).is_err());
 }

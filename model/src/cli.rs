@@ -323,7 +323,14 @@ pub fn read_summary(path: &std::path::Path) -> Result<Value, ModelError> {
 fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<(String, Vec<String>), ModelError> {
     cli_bootstrap(bootstrap)?;
     let summary = read_summary(path)?;
-    let v = fit_json(&summary, weighted, bootstrap)?;
+    // the summary's errors ("summary: ...") name the file
+    let v = fit_json(&summary, weighted, bootstrap).map_err(|e| match e {
+        ModelError::Input(m) => match m.strip_prefix("summary: ") {
+            Some(rest) => ModelError::Input(format!("summary {}: {rest}", path.display())),
+            None => ModelError::Input(m),
+        },
+        e => e,
+    })?;
     let warnings: Vec<String> = v["warnings"].as_array().into_iter().flatten().filter_map(|w| w.as_str().map(String::from)).collect();
     if as_json {
         return Ok((format!("{v}\n"), warnings));

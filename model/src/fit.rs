@@ -502,7 +502,9 @@ pub struct Summary {
 
 /// Parses a shear-cell summary (`{"pressure", "rg"?, "legs": [{"direction", "A11": {"mean",
 /// "se"}, ..., "A23": {...}, "steady"?: bool, ...}], ...}`; other keys are ignored). Errors name
-/// the field; two legs with the same direction are refused. The tensors are checked by [`fit`].
+/// the field; two legs with the same direction are refused, a `mean` or `se` that is null or
+/// left out is named as a leg too short for an estimate, and a plain run's summary (no "legs",
+/// "steps") as such. The tensors are checked by [`fit`].
 pub fn parse_summary(v: &serde_json::Value) -> Result<Summary, ModelError> {
     let obj = v.as_object().ok_or_else(|| ModelError::Input("summary: the top level must be a JSON object".into()))?;
     let num = |x: &serde_json::Value, field: &str| -> Result<f64, ModelError> {
@@ -514,10 +516,16 @@ pub fn parse_summary(v: &serde_json::Value) -> Result<Summary, ModelError> {
     if let Some(r) = rg {
         crate::params::check_rg(r)?;
     }
-    let legs = obj
-        .get("legs")
-        .and_then(|l| l.as_array())
-        .ok_or_else(|| ModelError::Input("summary: missing array \"legs\"".into()))?;
+    let legs = match obj.get("legs") {
+        Some(l) => l.as_array().ok_or_else(|| ModelError::Input("summary: \"legs\" must be an array".into()))?,
+        // a plain scene's summary.json (explicit particles, no [shear]) has "steps" and "spheres"
+        None if obj.contains_key("steps") || obj.contains_key("spheres") => {
+            return Err(ModelError::Input(
+                "summary: this is a plain run's summary (\"steps\", no \"legs\": no shear legs to fit); fit needs the summary.json of a shear run (a scene with [shear])".into(),
+            ))
+        }
+        None => return Err(ModelError::Input("summary: missing array \"legs\"".into())),
+    };
     if legs.is_empty() {
         return Err(ModelError::Input("summary: \"legs\" is empty".into()));
     }
@@ -547,12 +555,23 @@ pub fn parse_summary(v: &serde_json::Value) -> Result<Summary, ModelError> {
         let mut se = [0.0; 6];
         for (k, name) in SYM6_NAMES.iter().enumerate() {
             let c = leg.get(*name).ok_or_else(|| ModelError::Input(format!("summary: legs[{i}].{name} missing")))?;
-            let f = |key: &str| -> Result<f64, ModelError> {
-                let x = c.get(key).ok_or_else(|| ModelError::Input(format!("summary: legs[{i}].{name}.{key} missing")))?;
-                num(x, &format!("legs[{i}].{name}.{key}"))
+            if !c.is_object() {
+                return Err(ModelError::Input(format!("summary: legs[{i}].{name} must be an object {{\"mean\", \"se\"}}")));
+            }
+            // A shear run has no estimate of a leg's mean with no block of observe.block_strain
+            // after its steady start, and no standard error with fewer than two: it writes NaN
+            // (serde_json: null) or, since it stopped writing NaN, leaves the key out.
+            let f = |key: &str, what: &str, why: &str| -> Result<f64, ModelError> {
+                match c.get(key) {
+                    Some(x) if !x.is_null() => num(x, &format!("legs[{i}].{name}.{key}")),
+                    x => Err(ModelError::Input(format!(
+                        "summary: legs[{i}] (direction {direction:+}) has no {what} of {name} (legs[{i}].{name}.{key} is {}): a shear run writes none for a leg with {why} of observe.block_strain after its steady start; run the leg longer or use a shorter observe.block_strain",
+                        if x.is_some() { "null" } else { "missing" }
+                    ))),
+                }
             };
-            mean[k] = f("mean")?;
-            se[k] = f("se")?;
+            mean[k] = f("mean", "mean", "no block")?;
+            se[k] = f("se", "standard error", "fewer than two blocks")?;
             if se[k] < 0.0 {
                 return Err(ModelError::invalid(&format!("legs[{i}].{name}.se"), se[k], ">= 0"));
             }
