@@ -286,3 +286,31 @@ fn fit_names_the_file_and_what_is_missing() {
     assert!(e.contains(&format!("summary {p}:")) && e.contains("plain run's summary"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `run`: the work is |L| x --until, and the message names both (|L| = 1e10 for one time unit
+/// was reported as "--until = 1e10"); an |L| whose squares overflow (an entry of 1e300 gave
+/// "--until = inf") or underflow (|L| = 1e-300 dropped the relaxation term and answered a
+/// different A) is refused naming --grad. Between, Eq. 3 is rate independent.
+#[test]
+fn run_names_grad_and_until_in_the_work_bound() {
+    let run = |g: &str, until: &str| out(&["run", "--grad", &format!("0,0,{g},0,0,0,0,0,0"), "--rg", "0.6", "--until", until, "--json"]);
+    for (g, until) in [("1e300", "1"), ("1e300", "0"), ("1e-300", "1e300"), ("1e101", "1e-101")] {
+        let e = run(g, until).unwrap_err();
+        assert!(e.contains("--grad") && e.contains(&format!("|L| = {g}")) && e.contains("1e-100 <= |L| <= 1e100"), "{g} {until}: {e}");
+        assert!(!e.contains("inf") && !e.contains("NaN"), "{e}");
+    }
+    let e = run("1e10", "1").unwrap_err();
+    assert!(e.contains("|L| = 1e10 from --grad") && e.contains("--until = 1)") && e.contains("= 1e10 strain units") && e.contains("1e7"), "{e}");
+    let e = run("1e-3", "1e12").unwrap_err();
+    assert!(e.contains("|L| = 0.001 from --grad") && e.contains("--until = 1e12") && e.contains("= 1e9 strain units"), "{e}");
+    let a = |v: &Value| tensor(&v["A"]);
+    let unit: Value = serde_json::from_str(&run("1", "1").unwrap()).unwrap();
+    for (g, until) in [("1e100", "1e-100"), ("1e-100", "1e100")] {
+        let v: Value = serde_json::from_str(&run(g, until).unwrap()).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((a(&v)[i][j] - a(&unit)[i][j]).abs() < 1e-9, "{g} x {until}: {v} vs {unit}");
+            }
+        }
+    }
+}

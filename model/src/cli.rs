@@ -13,7 +13,7 @@
 //! [`execute`] returns the text that [`run`] prints, so the commands can be tested without a
 //! process. Every bad input is an `Err` naming the field and the limit.
 
-use crate::error::ModelError;
+use crate::error::{num_text, ModelError};
 use crate::fit::{fit, parse_summary, FitOptions, FitResult, Measurement, Weighting};
 use crate::integrate::{check_orientation, check_work, integrate_const, Options};
 use crate::invariants::invariants;
@@ -209,6 +209,24 @@ pub fn parse_grad(s: &str) -> Result<Tensor, ModelError> {
     Ok(l)
 }
 
+/// The range of a non-zero |L| (Frobenius norm, 1/time) `run` accepts. Eq. 3 is rate independent
+/// (A depends on the strain |L| t only), so nothing is lost by rescaling the time unit, while
+/// Eq. 3 squares entries of L (|D'| = sqrt(2 D':D')): near 1e154 that overflowed, and below
+/// ~1e-154 |D'| underflowed to 0, silently dropping the relaxation term (|L| = 1e-300 for 1e300
+/// time units gave a different A than |L| = 1 for one).
+const GRAD_NORM_MIN: f64 = 1e-100;
+const GRAD_NORM_MAX: f64 = 1e100;
+
+/// |L| without overflow in the squares (an entry of 1e300 gives 1e300, not inf).
+fn grad_norm(l: &Tensor) -> f64 {
+    let m = l.max_abs();
+    if m > 0.0 {
+        m * l.0.iter().flatten().map(|x| (x / m).powi(2)).sum::<f64>().sqrt()
+    } else {
+        0.0
+    }
+}
+
 /// The JSON object of `run`: {"t","A","zeta","zeta1","alpha_deg"}.
 pub fn run_json(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Value, ModelError> {
     let l = parse_grad(grad)?;
@@ -216,7 +234,17 @@ pub fn run_json(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Optio
     if !(until.is_finite() && until >= 0.0) {
         return Err(ModelError::invalid("--until", until, "finite and >= 0"));
     }
-    check_work("--until", until * l.norm(), &p)?;
+    let norm = grad_norm(&l);
+    if !(norm == 0.0 || (GRAD_NORM_MIN..=GRAD_NORM_MAX).contains(&norm)) {
+        return Err(ModelError::invalid(
+            "--grad",
+            format!("{grad:?} (|L| = {norm:e})"),
+            "|L| = 0 or 1e-100 <= |L| <= 1e100 per time unit (Eq. 3 is rate independent: only the strain |L| x --until matters, so rescale the time unit; its products of L overflow near 1e154 and underflow near 1e-154)",
+        ));
+    }
+    // The work is |L| x --until: name both, not only the one that happens to be large.
+    let field = format!("strain |L| x --until (|L| = {} from --grad, --until = {})", num_text(norm), num_text(until));
+    check_work(&field, norm * until, &p)?;
     let (a, _) = integrate_const(Tensor::isotropic(), l, until, &p, &Options::default())?;
     check_orientation(&a, "A(until)")?;
     let inv = invariants(&a);

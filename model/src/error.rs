@@ -48,3 +48,13 @@ pub(crate) fn finite(field: &str, v: f64) -> Result<f64, ModelError> {
         Err(ModelError::invalid(field, v, "a finite number"))
     }
 }
+
+/// A number as error messages print it: as Rust prints it for 1e-4 <= |x| < 1e6 (and 0),
+/// in scientific notation otherwise (1e300 is not printed as 301 digits).
+pub(crate) fn num_text(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
