@@ -314,3 +314,20 @@ fn run_names_grad_and_until_in_the_work_bound() {
         }
     }
 }
+
+/// `reversal`: the row count is printed in scientific notation (--every 1e-300 printed a
+/// 301-digit number), bounded at 1e6 rows (1e7 took 26 s and 2.3 GB), and the errors name the
+/// options (`--until`, `--every`), not the library's fields.
+#[test]
+fn reversal_rows_are_bounded_and_named() {
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1", "--every", "1e-300"]).unwrap_err();
+    assert!(e.contains("--until/--every = 1.0000000000009999e300") && e.contains("at most 1e6 output rows"), "{e}");
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1", "--every", "5e-324"]).unwrap_err();
+    assert!(e.contains("--until/--every = inf") && e.contains("1e6"), "{e}");
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1e6", "--every", "0.5"]).unwrap_err();
+    assert!(e.contains("--until/--every = 2e6") && e.contains("1e6"), "{e}");
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1e9", "--every", "1e6"]).unwrap_err();
+    assert!(e.contains("--until = 1e9"), "{e}");
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1", "--every", "-1"]).unwrap_err();
+    assert!(e.contains("--every = -1"), "{e}");
+}

@@ -133,12 +133,19 @@ fn mat(a: &Tensor) -> Value {
 /// [`Params::from_rg_with`] with the errors naming the command-line options (`--rg`, `--lambda`,
 /// `--psi`) rather than the library's field names.
 fn cli_params(rg: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Params, ModelError> {
-    Params::from_rg_with(rg, lambda, psi).map_err(|e| match e {
-        ModelError::Invalid { field, value, limit } if ["rg", "lambda", "psi"].contains(&field.as_str()) => {
-            ModelError::Invalid { field: format!("--{field}"), value, limit }
+    Params::from_rg_with(rg, lambda, psi).map_err(|e| cli_names(e, &["rg", "lambda", "psi"]))
+}
+
+/// An error naming one of the library's `fields` renamed to the command-line option (`rg` ->
+/// `--rg`, `until/every` -> `--until/--every`).
+fn cli_names(e: ModelError, fields: &[&str]) -> ModelError {
+    match e {
+        ModelError::Invalid { field, value, limit } if fields.contains(&field.as_str()) => {
+            let field = field.split('/').map(|f| format!("--{f}")).collect::<Vec<_>>().join("/");
+            ModelError::Invalid { field, value, limit }
         }
         e => e,
-    })
+    }
 }
 
 /// The JSON object of `steady`: {"rg","lambda","psi","A","zeta","zeta1","alpha_deg"}.
@@ -176,7 +183,7 @@ fn steady_cmd(rg: f64, lambda: Option<f64>, psi: Option<f64>, as_json: bool) -> 
 /// The rows of `reversal`: (t_hat, A) and their invariants.
 fn reversal_cmd(rg: f64, until: f64, every: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<String, ModelError> {
     let p = cli_params(rg, lambda, psi)?;
-    let rows = shear_reversal(&p, until, every)?;
+    let rows = shear_reversal(&p, until, every).map_err(|e| cli_names(e, &["until", "every", "until/every"]))?;
     let mut s = String::from("t_hat,A11,A22,A33,A12,A13,A23,zeta,zeta1,alpha_deg\n");
     for (t, a) in rows {
         let c = a.sym6();

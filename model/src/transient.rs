@@ -1,11 +1,15 @@
 //! Transients of simple shear: the paper's shear reversal (its Fig. 5).
 
 use crate::eq3::simple_shear;
-use crate::error::ModelError;
+use crate::error::{num_text, ModelError};
 use crate::integrate::{check_work, integrate_const, Options};
 use crate::params::Params;
 use crate::steady::steady_shear;
 use crate::tensor::Tensor;
+
+/// The most output intervals (rows after the first) of [`shear_reversal`]: each row is kept, and
+/// the command line prints ~150 bytes per row; 1e7 rows took 26 s and 2.3 GB, 1e6 3 s and 240 MB.
+pub const MAX_ROWS: f64 = 1e6;
 
 /// Shear reversal: A starts at the steady state of simple shear with gamma_dot > 0 and is
 /// sheared with -gamma_dot from t_hat = 0. t_hat = t |gamma_dot| (paper's gamma_dot, so the
@@ -23,8 +27,8 @@ pub fn shear_reversal(p: &Params, until: f64, every: f64) -> Result<Vec<(f64, Te
     // t_hat = t |gamma_dot| is the strain (|L| t is twice it: the bound has room for that).
     check_work("until", until, p)?;
     let n = (until / every * (1.0 + 1e-12)).floor();
-    if n > 1e7 {
-        return Err(ModelError::invalid("until/every", n, "at most 1e7 output rows"));
+    if !(n <= MAX_ROWS) {
+        return Err(ModelError::invalid("until/every", num_text(n), "at most 1e6 output rows (1e7 took 26 s and 2.3 GB of memory; a plot needs far fewer)"));
     }
     let n = n as usize;
     // the output times: 0, every, ..., and until itself (n every is until up to rounding when
