@@ -331,3 +331,24 @@ fn reversal_rows_are_bounded_and_named() {
     let e = out(&["reversal", "--rg", "0.6", "--until", "1", "--every", "-1"]).unwrap_err();
     assert!(e.contains("--every = -1"), "{e}");
 }
+
+/// `run` of an L with a trace (a compressible flow) is accepted with a warning on stderr: Eq. 3
+/// ignores the volumetric rate exactly (it was accepted silently), so A is that of the deviator.
+#[test]
+fn run_warns_that_the_trace_is_ignored() {
+    let run = |g: &str| execute_with_warnings(&parse_args(["run", "--grad", g, "--rg", "0.6", "--until", "1", "--json"]).unwrap()).unwrap();
+    let (s, w) = run("1,0,0,0,0,0,0,0,0");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("--grad has tr L = 1") && w[0].contains("ignores it") && w[0].contains("L - (tr L/3) I"), "{}", w[0]);
+    let (d, wd) = run("0.6666666666666666,0,0,0,-0.3333333333333333,0,0,0,-0.3333333333333334");
+    assert!(wd.is_empty(), "{wd:?}");
+    let (a, b): (Value, Value) = (serde_json::from_str(&s).unwrap(), serde_json::from_str(&d).unwrap());
+    let (a, b) = (tensor(&a["A"]), tensor(&b["A"]));
+    for i in 0..3 {
+        for j in 0..3 {
+            assert!((a[i][j] - b[i][j]).abs() < 1e-9, "{a:?} vs {b:?}"); // the integrator's rtol 1e-10
+        }
+    }
+    assert!(run("0,0,1,0,0,0,0,0,0").1.is_empty());
+    assert!(run("-1,0,0,0,0.5,0,0,0,0.5").1.is_empty());
+}

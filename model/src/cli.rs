@@ -114,12 +114,13 @@ pub fn execute(cmd: &ModelCommand) -> Result<String, ModelError> {
 }
 
 /// Runs a subcommand and returns what [`run`] prints to stdout and, separately, the warnings it
-/// prints to stderr (e.g. `fit` of a leg the shear run did not find steady).
+/// prints to stderr (e.g. `fit` of a leg the shear run did not find steady, `run` of an L with a
+/// trace).
 pub fn execute_with_warnings(cmd: &ModelCommand) -> Result<(String, Vec<String>), ModelError> {
     match cmd {
         ModelCommand::Steady { rg, lambda, psi, json } => steady_cmd(*rg, *lambda, *psi, *json).map(|s| (s, vec![])),
         ModelCommand::Reversal { rg, until, every, lambda, psi } => reversal_cmd(*rg, *until, *every, *lambda, *psi).map(|s| (s, vec![])),
-        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json).map(|s| (s, vec![])),
+        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json),
         ModelCommand::Fit { summary, json, weighted, bootstrap, seed } => {
             fit_cmd(summary, *json, *weighted, bootstrap.map(|n| (n, *seed)))
         }
@@ -258,10 +259,26 @@ pub fn run_json(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Optio
     Ok(json!({ "t": until, "A": mat(&a), "zeta": inv.zeta, "zeta1": inv.zeta1, "alpha_deg": inv.alpha_deg }))
 }
 
-fn run_cmd(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64>, as_json: bool) -> Result<String, ModelError> {
+/// The warning of `run` for a gradient with a volumetric part: Eq. 3 does not see it. With
+/// D = D' + (tr L/3) I, the lambda term gains (2 tr L/3) (1 - tr A) A = 0 on tr A = 1, |D'| is
+/// deviatoric and W has no trace, so A evolves exactly as under L - (tr L/3) I. Accepted (a
+/// measured L of a dilating or compacting flow has a trace, and dropping it is the model), but
+/// said, since a compressible L typed on purpose might be expected to matter.
+fn trace_warning(l: &Tensor) -> Option<String> {
+    let tr = l.trace();
+    (tr.abs() > 1e-9 * grad_norm(l)).then(|| {
+        format!(
+            "--grad has tr L = {} (a volumetric rate): Eq. 3 ignores it (its isotropic part of D cancels in lambda [D A + A D - 2 (A:D) A] on tr A = 1, and |D'| is deviatoric), so A is that of L - (tr L/3) I",
+            num_text(tr)
+        )
+    })
+}
+
+fn run_cmd(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64>, as_json: bool) -> Result<(String, Vec<String>), ModelError> {
     let v = run_json(grad, rg, until, lambda, psi)?;
+    let warnings: Vec<String> = trace_warning(&parse_grad(grad)?).into_iter().collect();
     if as_json {
-        return Ok(format!("{v}\n"));
+        return Ok((format!("{v}\n"), warnings));
     }
     let mut s = format!("A at t = {until} from A = I/3:\n");
     for row in v["A"].as_array().into_iter().flatten() {
@@ -269,7 +286,7 @@ fn run_cmd(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64
         let _ = writeln!(s, "  [{}]", r.join(" "));
     }
     let _ = writeln!(s, "  zeta = {:.6}, zeta1 = {:.6}, alpha_deg = {:.4}", v["zeta"], v["zeta1"], v["alpha_deg"]);
-    Ok(s)
+    Ok((s, warnings))
 }
 
 fn fit_value(r: &FitResult) -> Value {
