@@ -127,6 +127,16 @@ fn bad_measurements_are_errors() {
     assert!(e.to_string().contains("A12.se"), "{e}");
     m.mean[2] = f64::NAN;
     assert!(fit(&[m], &FitOptions::default()).is_err());
+    // a standard error beyond what a component in [0, 1] allows (se = 1e300 gave sd = 0, a
+    // point interval, from an overflowed covariance)
+    for w in [Weighting::Frobenius, Weighting::InverseVariance] {
+        let mut m = model_measurement(&p, 1.0, [0.01; 6]);
+        m.se[4] = 1e300;
+        let e = fit(&[m], &FitOptions { weighting: w, ..FitOptions::default() }).unwrap_err().to_string();
+        assert!(e.contains("legs[0].A13.se = 1e300") && e.contains("se <= 1/2"), "{e}");
+    }
+    let m = model_measurement(&p, 1.0, [0.5; 6]);
+    assert!(fit(&[m], &FitOptions::default()).is_ok_and(|r| r.lambda.sd > 0.0 && r.psi.sd > 0.0));
 }
 
 #[test]

@@ -194,6 +194,17 @@ pub(crate) fn validate(ms: &[Measurement], w: Weighting) -> Result<(), ModelErro
                 let lim = if w == Weighting::Frobenius { "se >= 0, finite" } else { "se > 0 (inverse-variance weights)" };
                 return Err(ModelError::invalid(&format!("legs[{i}].{name}.se"), se, lim));
             }
+            // A component of <k⊗k> lies in an interval of length 1 ([0, 1], or [-1/2, 1/2] off the
+            // diagonal), so the standard error of a mean of n >= 2 block values is at most
+            // 1/(2 sqrt(n - 1)) <= 1/2. A larger one is not a standard error: se = 1e300 made the
+            // covariance overflow and the intervals collapse to a point (sd = 0).
+            if se > 0.5 + TOL_ROUND {
+                return Err(ModelError::invalid(
+                    &format!("legs[{i}].{name}.se"),
+                    crate::error::num_text(se),
+                    "se <= 1/2 (a component of <k⊗k> spans an interval of length 1, so the standard error of its mean is at most 1/2)",
+                ));
+            }
         }
         check_orientation_tensor(i, m)?;
     }
