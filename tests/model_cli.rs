@@ -91,6 +91,12 @@ fn run_constant_gradient() {
     // a gradient with negative entries (hyphen values) and a non-zero trace
     let v = json(&["run", "--grad", "-1,0,0,0,0.5,0,0,0,0.5", "--rg", "0.3", "--until", "2", "--json"]);
     assert!(num(&v["zeta"]) > 0.0 && num(&v["zeta"]) < 1.0);
+    // the readable output rounds as its format says (it printed every digit of zeta), and a tiny
+    // --until is not printed as 320 digits
+    let t = out(&["run", "--grad", "0,0,1,0,0,0,0,0,0", "--rg", "0.6", "--until", "200"]).unwrap();
+    assert!(t.contains(&format!("zeta = {:.6}, zeta1 = {:.6}, alpha_deg = {:.4}\n", inv.zeta, inv.zeta1, inv.alpha_deg)), "{t}");
+    let t = out(&["run", "--grad", "0,0,1,0,0,0,0,0,0", "--rg", "0.6", "--until", "1e-320"]).unwrap();
+    assert!(t.starts_with("A at t = 1e-320 from A = I/3:"), "{t}");
 }
 
 #[test]

@@ -280,12 +280,14 @@ fn run_cmd(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64
     if as_json {
         return Ok((format!("{v}\n"), warnings));
     }
-    let mut s = format!("A at t = {until} from A = I/3:\n");
+    let mut s = format!("A at t = {} from A = I/3:\n", num_text(until));
     for row in v["A"].as_array().into_iter().flatten() {
         let r: Vec<String> = row.as_array().into_iter().flatten().map(|x| format!("{:>10.6}", x.as_f64().unwrap_or(0.0))).collect();
         let _ = writeln!(s, "  [{}]", r.join(" "));
     }
-    let _ = writeln!(s, "  zeta = {:.6}, zeta1 = {:.6}, alpha_deg = {:.4}", v["zeta"], v["zeta1"], v["alpha_deg"]);
+    // (a serde_json Value ignores the precision: read the numbers out)
+    let f = |k: &str| v[k].as_f64().unwrap_or(0.0);
+    let _ = writeln!(s, "  zeta = {:.6}, zeta1 = {:.6}, alpha_deg = {:.4}", f("zeta"), f("zeta1"), f("alpha_deg"));
     Ok((s, warnings))
 }
 
