@@ -91,6 +91,12 @@ fn run_constant_gradient() {
     // a gradient with negative entries (hyphen values) and a non-zero trace
     let v = json(&["run", "--grad", "-1,0,0,0,0.5,0,0,0,0.5", "--rg", "0.3", "--until", "2", "--json"]);
     assert!(num(&v["zeta"]) > 0.0 && num(&v["zeta"]) < 1.0);
+    // the readable output rounds as its format says (it printed every digit of zeta), and a tiny
+    // --until is not printed as 320 digits
+    let t = out(&["run", "--grad", "0,0,1,0,0,0,0,0,0", "--rg", "0.6", "--until", "200"]).unwrap();
+    assert!(t.contains(&format!("zeta = {:.6}, zeta1 = {:.6}, alpha_deg = {:.4}\n", inv.zeta, inv.zeta1, inv.alpha_deg)), "{t}");
+    let t = out(&["run", "--grad", "0,0,1,0,0,0,0,0,0", "--rg", "0.6", "--until", "1e-320"]).unwrap();
+    assert!(t.starts_with("A at t = 1e-320 from A = I/3:"), "{t}");
 }
 
 #[test]
@@ -231,4 +237,124 @@ fn fit_checks_the_summary_legs() {
     assert_eq!(v["legs"][1]["steady"], Value::Bool(true));
     assert_eq!(v["warnings"].as_array().unwrap().len(), 1);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A synthetic two-leg summary (model steady states at lambda = 0.8, psi = 0.3, se = 0.003),
+/// written to `name` in a fresh directory; returns (directory, path).
+fn synthetic_summary(name: &str) -> (std::path::PathBuf, String) {
+    let truth = Params::new(0.8, 0.3).unwrap();
+    let legs: Vec<Value> = [1.0, -1.0]
+        .iter()
+        .map(|&d| leg_json(&Measurement { direction: d, mean: steady_shear(d, &truth).unwrap().a.sym6(), se: [0.003; 6] }))
+        .collect();
+    let dir = std::env::temp_dir().join(format!("granalign-model-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("summary.json");
+    std::fs::write(&path, serde_json::json!({"rg": 0.6, "legs": legs}).to_string()).unwrap();
+    let p = path.to_str().unwrap().to_string();
+    (dir, p)
+}
+
+/// `fit --bootstrap N` is bounded on both sides, up front, naming `--bootstrap` and the limits:
+/// usize::MAX panicked (capacity overflow), 1e11 aborted on allocation, 1e7 ran for minutes, and
+/// 0..9 were reported as a failure of "leg 0" after that leg's fit.
+#[test]
+fn bootstrap_count_is_bounded_up_front() {
+    let (dir, p) = synthetic_summary("bootstrap");
+    for n in ["18446744073709551615", "100000000000", "10000000", "2001", "0", "9"] {
+        let e = out(&["fit", &p, "--bootstrap", n]).unwrap_err();
+        assert!(e.contains(&format!("--bootstrap = {n}")) && e.contains("10 <= resamples <= 2000"), "{n}: {e}");
+        assert!(!e.contains("leg 0"), "{n}: {e}");
+    }
+    // checked before the file is read
+    let e = out(&["fit", "/nonexistent/summary.json", "--bootstrap", "0"]).unwrap_err();
+    assert!(e.contains("--bootstrap"), "{e}");
+    let v = json(&["fit", &p, "--json", "--bootstrap", "10"]);
+    assert!(v["joint"]["lambda"]["ci_bootstrap"].as_array().is_some_and(|b| b.len() == 2), "{v}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `fit FILE` names the file in the summary's errors: a leg without standard errors (a shear run
+/// writes none for fewer than two blocks after the steady start) and a plain run's summary.
+#[test]
+fn fit_names_the_file_and_what_is_missing() {
+    let (dir, p) = synthetic_summary("no-se");
+    let mut v: Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+    for k in ["A11", "A22", "A33", "A12", "A13", "A23"] {
+        v["legs"][1][k]["se"] = Value::Null;
+    }
+    std::fs::write(&p, v.to_string()).unwrap();
+    let e = out(&["fit", &p]).unwrap_err();
+    assert!(e.contains(&format!("summary {p}:")) && e.contains("legs[1] (direction -1) has no standard error"), "{e}");
+    assert!(e.contains("observe.block_strain"), "{e}");
+    std::fs::write(&p, r#"{"steps": 1000, "time": 0.001, "spheres": 2, "particles": 2}"#).unwrap();
+    let e = out(&["fit", &p]).unwrap_err();
+    assert!(e.contains(&format!("summary {p}:")) && e.contains("plain run's summary"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `run`: the work is |L| x --until, and the message names both (|L| = 1e10 for one time unit
+/// was reported as "--until = 1e10"); an |L| whose squares overflow (an entry of 1e300 gave
+/// "--until = inf") or underflow (|L| = 1e-300 dropped the relaxation term and answered a
+/// different A) is refused naming --grad. Between, Eq. 3 is rate independent.
+#[test]
+fn run_names_grad_and_until_in_the_work_bound() {
+    let run = |g: &str, until: &str| out(&["run", "--grad", &format!("0,0,{g},0,0,0,0,0,0"), "--rg", "0.6", "--until", until, "--json"]);
+    for (g, until) in [("1e300", "1"), ("1e300", "0"), ("1e-300", "1e300"), ("1e101", "1e-101")] {
+        let e = run(g, until).unwrap_err();
+        assert!(e.contains("--grad") && e.contains(&format!("|L| = {g}")) && e.contains("1e-100 <= |L| <= 1e100"), "{g} {until}: {e}");
+        assert!(!e.contains("inf") && !e.contains("NaN"), "{e}");
+    }
+    let e = run("1e10", "1").unwrap_err();
+    assert!(e.contains("|L| = 1e10 from --grad") && e.contains("--until = 1)") && e.contains("= 1e10 strain units") && e.contains("1e7"), "{e}");
+    let e = run("1e-3", "1e12").unwrap_err();
+    assert!(e.contains("|L| = 0.001 from --grad") && e.contains("--until = 1e12") && e.contains("= 1e9 strain units"), "{e}");
+    let a = |v: &Value| tensor(&v["A"]);
+    let unit: Value = serde_json::from_str(&run("1", "1").unwrap()).unwrap();
+    for (g, until) in [("1e100", "1e-100"), ("1e-100", "1e100")] {
+        let v: Value = serde_json::from_str(&run(g, until).unwrap()).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((a(&v)[i][j] - a(&unit)[i][j]).abs() < 1e-9, "{g} x {until}: {v} vs {unit}");
+            }
+        }
+    }
+}
+
+/// `reversal`: the row count is printed in scientific notation (--every 1e-300 printed a
+/// 301-digit number), bounded at 1e6 rows (1e7 took 26 s and 2.3 GB), and the errors name the
+/// options (`--until`, `--every`), not the library's fields.
+#[test]
+fn reversal_rows_are_bounded_and_named() {
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1", "--every", "1e-300"]).unwrap_err();
+    assert!(e.contains("--until/--every = 1.0000000000009999e300") && e.contains("at most 1e6 output rows"), "{e}");
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1", "--every", "5e-324"]).unwrap_err();
+    assert!(e.contains("--until/--every = inf") && e.contains("1e6"), "{e}");
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1e6", "--every", "0.5"]).unwrap_err();
+    assert!(e.contains("--until/--every = 2e6") && e.contains("1e6"), "{e}");
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1e9", "--every", "1e6"]).unwrap_err();
+    assert!(e.contains("--until = 1e9"), "{e}");
+    let e = out(&["reversal", "--rg", "0.6", "--until", "1", "--every", "-1"]).unwrap_err();
+    assert!(e.contains("--every = -1"), "{e}");
+}
+
+/// `run` of an L with a trace (a compressible flow) is accepted with a warning on stderr: Eq. 3
+/// ignores the volumetric rate exactly (it was accepted silently), so A is that of the deviator.
+#[test]
+fn run_warns_that_the_trace_is_ignored() {
+    let run = |g: &str| execute_with_warnings(&parse_args(["run", "--grad", g, "--rg", "0.6", "--until", "1", "--json"]).unwrap()).unwrap();
+    let (s, w) = run("1,0,0,0,0,0,0,0,0");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("--grad has tr L = 1") && w[0].contains("ignores it") && w[0].contains("L - (tr L/3) I"), "{}", w[0]);
+    let (d, wd) = run("0.6666666666666666,0,0,0,-0.3333333333333333,0,0,0,-0.3333333333333334");
+    assert!(wd.is_empty(), "{wd:?}");
+    let (a, b): (Value, Value) = (serde_json::from_str(&s).unwrap(), serde_json::from_str(&d).unwrap());
+    let (a, b) = (tensor(&a["A"]), tensor(&b["A"]));
+    for i in 0..3 {
+        for j in 0..3 {
+            assert!((a[i][j] - b[i][j]).abs() < 1e-9, "{a:?} vs {b:?}"); // the integrator's rtol 1e-10
+        }
+    }
+    assert!(run("0,0,1,0,0,0,0,0,0").1.is_empty());
+    assert!(run("-1,0,0,0,0.5,0,0,0,0.5").1.is_empty());
 }

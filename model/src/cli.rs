@@ -13,7 +13,7 @@
 //! [`execute`] returns the text that [`run`] prints, so the commands can be tested without a
 //! process. Every bad input is an `Err` naming the field and the limit.
 
-use crate::error::ModelError;
+use crate::error::{num_text, ModelError};
 use crate::fit::{fit, parse_summary, FitOptions, FitResult, Measurement, Weighting};
 use crate::integrate::{check_orientation, check_work, integrate_const, Options};
 use crate::invariants::invariants;
@@ -114,12 +114,13 @@ pub fn execute(cmd: &ModelCommand) -> Result<String, ModelError> {
 }
 
 /// Runs a subcommand and returns what [`run`] prints to stdout and, separately, the warnings it
-/// prints to stderr (e.g. `fit` of a leg the shear run did not find steady).
+/// prints to stderr (e.g. `fit` of a leg the shear run did not find steady, `run` of an L with a
+/// trace).
 pub fn execute_with_warnings(cmd: &ModelCommand) -> Result<(String, Vec<String>), ModelError> {
     match cmd {
         ModelCommand::Steady { rg, lambda, psi, json } => steady_cmd(*rg, *lambda, *psi, *json).map(|s| (s, vec![])),
         ModelCommand::Reversal { rg, until, every, lambda, psi } => reversal_cmd(*rg, *until, *every, *lambda, *psi).map(|s| (s, vec![])),
-        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json).map(|s| (s, vec![])),
+        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json),
         ModelCommand::Fit { summary, json, weighted, bootstrap, seed } => {
             fit_cmd(summary, *json, *weighted, bootstrap.map(|n| (n, *seed)))
         }
@@ -133,12 +134,19 @@ fn mat(a: &Tensor) -> Value {
 /// [`Params::from_rg_with`] with the errors naming the command-line options (`--rg`, `--lambda`,
 /// `--psi`) rather than the library's field names.
 fn cli_params(rg: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Params, ModelError> {
-    Params::from_rg_with(rg, lambda, psi).map_err(|e| match e {
-        ModelError::Invalid { field, value, limit } if ["rg", "lambda", "psi"].contains(&field.as_str()) => {
-            ModelError::Invalid { field: format!("--{field}"), value, limit }
+    Params::from_rg_with(rg, lambda, psi).map_err(|e| cli_names(e, &["rg", "lambda", "psi"]))
+}
+
+/// An error naming one of the library's `fields` renamed to the command-line option (`rg` ->
+/// `--rg`, `until/every` -> `--until/--every`).
+fn cli_names(e: ModelError, fields: &[&str]) -> ModelError {
+    match e {
+        ModelError::Invalid { field, value, limit } if fields.contains(&field.as_str()) => {
+            let field = field.split('/').map(|f| format!("--{f}")).collect::<Vec<_>>().join("/");
+            ModelError::Invalid { field, value, limit }
         }
         e => e,
-    })
+    }
 }
 
 /// The JSON object of `steady`: {"rg","lambda","psi","A","zeta","zeta1","alpha_deg"}.
@@ -176,7 +184,7 @@ fn steady_cmd(rg: f64, lambda: Option<f64>, psi: Option<f64>, as_json: bool) -> 
 /// The rows of `reversal`: (t_hat, A) and their invariants.
 fn reversal_cmd(rg: f64, until: f64, every: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<String, ModelError> {
     let p = cli_params(rg, lambda, psi)?;
-    let rows = shear_reversal(&p, until, every)?;
+    let rows = shear_reversal(&p, until, every).map_err(|e| cli_names(e, &["until", "every", "until/every"]))?;
     let mut s = String::from("t_hat,A11,A22,A33,A12,A13,A23,zeta,zeta1,alpha_deg\n");
     for (t, a) in rows {
         let c = a.sym6();
@@ -209,6 +217,24 @@ pub fn parse_grad(s: &str) -> Result<Tensor, ModelError> {
     Ok(l)
 }
 
+/// The range of a non-zero |L| (Frobenius norm, 1/time) `run` accepts. Eq. 3 is rate independent
+/// (A depends on the strain |L| t only), so nothing is lost by rescaling the time unit, while
+/// Eq. 3 squares entries of L (|D'| = sqrt(2 D':D')): near 1e154 that overflowed, and below
+/// ~1e-154 |D'| underflowed to 0, silently dropping the relaxation term (|L| = 1e-300 for 1e300
+/// time units gave a different A than |L| = 1 for one).
+const GRAD_NORM_MIN: f64 = 1e-100;
+const GRAD_NORM_MAX: f64 = 1e100;
+
+/// |L| without overflow in the squares (an entry of 1e300 gives 1e300, not inf).
+fn grad_norm(l: &Tensor) -> f64 {
+    let m = l.max_abs();
+    if m > 0.0 {
+        m * l.0.iter().flatten().map(|x| (x / m).powi(2)).sum::<f64>().sqrt()
+    } else {
+        0.0
+    }
+}
+
 /// The JSON object of `run`: {"t","A","zeta","zeta1","alpha_deg"}.
 pub fn run_json(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Value, ModelError> {
     let l = parse_grad(grad)?;
@@ -216,25 +242,53 @@ pub fn run_json(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Optio
     if !(until.is_finite() && until >= 0.0) {
         return Err(ModelError::invalid("--until", until, "finite and >= 0"));
     }
-    check_work("--until", until * l.norm(), &p)?;
+    let norm = grad_norm(&l);
+    if !(norm == 0.0 || (GRAD_NORM_MIN..=GRAD_NORM_MAX).contains(&norm)) {
+        return Err(ModelError::invalid(
+            "--grad",
+            format!("{grad:?} (|L| = {norm:e})"),
+            "|L| = 0 or 1e-100 <= |L| <= 1e100 per time unit (Eq. 3 is rate independent: only the strain |L| x --until matters, so rescale the time unit; its products of L overflow near 1e154 and underflow near 1e-154)",
+        ));
+    }
+    // The work is |L| x --until: name both, not only the one that happens to be large.
+    let field = format!("strain |L| x --until (|L| = {} from --grad, --until = {})", num_text(norm), num_text(until));
+    check_work(&field, norm * until, &p)?;
     let (a, _) = integrate_const(Tensor::isotropic(), l, until, &p, &Options::default())?;
     check_orientation(&a, "A(until)")?;
     let inv = invariants(&a);
     Ok(json!({ "t": until, "A": mat(&a), "zeta": inv.zeta, "zeta1": inv.zeta1, "alpha_deg": inv.alpha_deg }))
 }
 
-fn run_cmd(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64>, as_json: bool) -> Result<String, ModelError> {
+/// The warning of `run` for a gradient with a volumetric part: Eq. 3 does not see it. With
+/// D = D' + (tr L/3) I, the lambda term gains (2 tr L/3) (1 - tr A) A = 0 on tr A = 1, |D'| is
+/// deviatoric and W has no trace, so A evolves exactly as under L - (tr L/3) I. Accepted (a
+/// measured L of a dilating or compacting flow has a trace, and dropping it is the model), but
+/// said, since a compressible L typed on purpose might be expected to matter.
+fn trace_warning(l: &Tensor) -> Option<String> {
+    let tr = l.trace();
+    (tr.abs() > 1e-9 * grad_norm(l)).then(|| {
+        format!(
+            "--grad has tr L = {} (a volumetric rate): Eq. 3 ignores it (its isotropic part of D cancels in lambda [D A + A D - 2 (A:D) A] on tr A = 1, and |D'| is deviatoric), so A is that of L - (tr L/3) I",
+            num_text(tr)
+        )
+    })
+}
+
+fn run_cmd(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64>, as_json: bool) -> Result<(String, Vec<String>), ModelError> {
     let v = run_json(grad, rg, until, lambda, psi)?;
+    let warnings: Vec<String> = trace_warning(&parse_grad(grad)?).into_iter().collect();
     if as_json {
-        return Ok(format!("{v}\n"));
+        return Ok((format!("{v}\n"), warnings));
     }
-    let mut s = format!("A at t = {until} from A = I/3:\n");
+    let mut s = format!("A at t = {} from A = I/3:\n", num_text(until));
     for row in v["A"].as_array().into_iter().flatten() {
         let r: Vec<String> = row.as_array().into_iter().flatten().map(|x| format!("{:>10.6}", x.as_f64().unwrap_or(0.0))).collect();
         let _ = writeln!(s, "  [{}]", r.join(" "));
     }
-    let _ = writeln!(s, "  zeta = {:.6}, zeta1 = {:.6}, alpha_deg = {:.4}", v["zeta"], v["zeta1"], v["alpha_deg"]);
-    Ok(s)
+    // (a serde_json Value ignores the precision: read the numbers out)
+    let f = |k: &str| v[k].as_f64().unwrap_or(0.0);
+    let _ = writeln!(s, "  zeta = {:.6}, zeta1 = {:.6}, alpha_deg = {:.4}", f("zeta"), f("zeta1"), f("alpha_deg"));
+    Ok((s, warnings))
 }
 
 fn fit_value(r: &FitResult) -> Value {
@@ -260,6 +314,7 @@ fn fit_value(r: &FitResult) -> Value {
 /// reference) flag legs that are close to their plateau; refusing would leave no way to fit them
 /// short of editing the file, while the warning and the flag keep the caveat in the output.
 pub fn fit_json(summary: &Value, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<Value, ModelError> {
+    cli_bootstrap(bootstrap)?;
     let s = parse_summary(summary)?;
     let opts = FitOptions {
         weighting: if weighted { Weighting::InverseVariance } else { Weighting::Frobenius },
@@ -301,6 +356,18 @@ pub fn fit_json(summary: &Value, weighted: bool, bootstrap: Option<(usize, u64)>
     }))
 }
 
+/// [`crate::fit::check_bootstrap`] naming `--bootstrap`: checked before the summary is read, so a
+/// bad count is refused once, not as a failure of the first leg's fit.
+fn cli_bootstrap(bootstrap: Option<(usize, u64)>) -> Result<(), ModelError> {
+    match bootstrap {
+        Some((n, _)) => crate::fit::check_bootstrap(n).map_err(|e| match e {
+            ModelError::Invalid { value, limit, .. } => ModelError::Invalid { field: "--bootstrap".into(), value, limit },
+            e => e,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Reads and parses a summary file; errors name the file.
 pub fn read_summary(path: &std::path::Path) -> Result<Value, ModelError> {
     let text = std::fs::read_to_string(path).map_err(|e| ModelError::Input(format!("cannot read summary {}: {e}", path.display())))?;
@@ -308,8 +375,16 @@ pub fn read_summary(path: &std::path::Path) -> Result<Value, ModelError> {
 }
 
 fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<(String, Vec<String>), ModelError> {
+    cli_bootstrap(bootstrap)?;
     let summary = read_summary(path)?;
-    let v = fit_json(&summary, weighted, bootstrap)?;
+    // the summary's errors ("summary: ...") name the file
+    let v = fit_json(&summary, weighted, bootstrap).map_err(|e| match e {
+        ModelError::Input(m) => match m.strip_prefix("summary: ") {
+            Some(rest) => ModelError::Input(format!("summary {}: {rest}", path.display())),
+            None => ModelError::Input(m),
+        },
+        e => e,
+    })?;
     let warnings: Vec<String> = v["warnings"].as_array().into_iter().flatten().filter_map(|w| w.as_str().map(String::from)).collect();
     if as_json {
         return Ok((format!("{v}\n"), warnings));

@@ -194,6 +194,17 @@ pub(crate) fn validate(ms: &[Measurement], w: Weighting) -> Result<(), ModelErro
                 let lim = if w == Weighting::Frobenius { "se >= 0, finite" } else { "se > 0 (inverse-variance weights)" };
                 return Err(ModelError::invalid(&format!("legs[{i}].{name}.se"), se, lim));
             }
+            // A component of <k⊗k> lies in an interval of length 1 ([0, 1], or [-1/2, 1/2] off the
+            // diagonal), so the standard error of a mean of n >= 2 block values is at most
+            // 1/(2 sqrt(n - 1)) <= 1/2. A larger one is not a standard error: se = 1e300 made the
+            // covariance overflow and the intervals collapse to a point (sd = 0).
+            if se > 0.5 + TOL_ROUND {
+                return Err(ModelError::invalid(
+                    &format!("legs[{i}].{name}.se"),
+                    crate::error::num_text(se),
+                    "se <= 1/2 (a component of <k⊗k> spans an interval of length 1, so the standard error of its mean is at most 1/2)",
+                ));
+            }
         }
         check_orientation_tensor(i, m)?;
     }
@@ -362,6 +373,10 @@ pub fn fit(ms: &[Measurement], opts: &FitOptions) -> Result<FitResult, ModelErro
     if !(opts.confidence > 0.0 && opts.confidence < 1.0) {
         return Err(ModelError::invalid("confidence", opts.confidence, "0 < confidence < 1"));
     }
+    // before the fit, not after it: a bad count is refused at once
+    if let Some((n, _)) = opts.bootstrap {
+        check_bootstrap(n)?;
+    }
     let w = opts.weighting;
     let (p, ev, iterations) = best_fit(ms, w, opts.start)?;
     // linearised covariance (sandwich)
@@ -422,6 +437,32 @@ pub fn fit(ms: &[Measurement], opts: &FitOptions) -> Result<FitResult, ModelErro
     })
 }
 
+/// The fewest parametric-bootstrap resamples [`fit`] accepts (fewer give no percentile interval).
+pub const BOOTSTRAP_MIN: usize = 10;
+
+/// The most parametric-bootstrap resamples [`fit`] accepts.
+///
+/// Why a bound: each resample is a full Levenberg–Marquardt refit of every measurement, ~0.3 ms
+/// on a DEM summary (the LIGGGHTS reference: 1000 resamples of its two legs and the joint fit in
+/// 0.8 s) but up to ~12 ms on near-isotropic legs, where the refits run toward psi = [`PSI_MAX`]
+/// and each steady state costs milliseconds (300 resamples took 31 s there). At this bound that is
+/// ~2 s and ~70 s; 10^7 ran for minutes and 10^11 or more failed to allocate (or overflowed the
+/// capacity) before the first refit. 1000–2000 resamples is the usual count for percentile intervals.
+pub const BOOTSTRAP_MAX: usize = 2000;
+
+/// Checks a number of bootstrap resamples against [`BOOTSTRAP_MIN`] and [`BOOTSTRAP_MAX`]
+/// (the error names `bootstrap resamples`).
+pub fn check_bootstrap(n: usize) -> Result<(), ModelError> {
+    if !(BOOTSTRAP_MIN..=BOOTSTRAP_MAX).contains(&n) {
+        return Err(ModelError::invalid(
+            "bootstrap resamples",
+            n,
+            "10 <= resamples <= 2000 (each is a full refit, up to ~12 ms per leg on near-isotropic data; 1000-2000 is the usual count for percentile intervals)",
+        ));
+    }
+    Ok(())
+}
+
 /// Parametric bootstrap: percentile intervals of refits to A_M(theta_hat) + N(0, se^2).
 fn bootstrap(
     ms: &[Measurement],
@@ -432,9 +473,7 @@ fn bootstrap(
     seed: u64,
     conf: f64,
 ) -> Result<([f64; 2], [f64; 2]), ModelError> {
-    if n < 10 {
-        return Err(ModelError::invalid("bootstrap resamples", n, ">= 10"));
-    }
+    check_bootstrap(n)?;
     let mut rng = SplitMix64::new(seed);
     let (mut ls, mut ps) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for _ in 0..n {
@@ -474,7 +513,9 @@ pub struct Summary {
 
 /// Parses a shear-cell summary (`{"pressure", "rg"?, "legs": [{"direction", "A11": {"mean",
 /// "se"}, ..., "A23": {...}, "steady"?: bool, ...}], ...}`; other keys are ignored). Errors name
-/// the field; two legs with the same direction are refused. The tensors are checked by [`fit`].
+/// the field; two legs with the same direction are refused, a `mean` or `se` that is null or
+/// left out is named as a leg too short for an estimate, and a plain run's summary (no "legs",
+/// "steps") as such. The tensors are checked by [`fit`].
 pub fn parse_summary(v: &serde_json::Value) -> Result<Summary, ModelError> {
     let obj = v.as_object().ok_or_else(|| ModelError::Input("summary: the top level must be a JSON object".into()))?;
     let num = |x: &serde_json::Value, field: &str| -> Result<f64, ModelError> {
@@ -486,10 +527,16 @@ pub fn parse_summary(v: &serde_json::Value) -> Result<Summary, ModelError> {
     if let Some(r) = rg {
         crate::params::check_rg(r)?;
     }
-    let legs = obj
-        .get("legs")
-        .and_then(|l| l.as_array())
-        .ok_or_else(|| ModelError::Input("summary: missing array \"legs\"".into()))?;
+    let legs = match obj.get("legs") {
+        Some(l) => l.as_array().ok_or_else(|| ModelError::Input("summary: \"legs\" must be an array".into()))?,
+        // a plain scene's summary.json (explicit particles, no [shear]) has "steps" and "spheres"
+        None if obj.contains_key("steps") || obj.contains_key("spheres") => {
+            return Err(ModelError::Input(
+                "summary: this is a plain run's summary (\"steps\", no \"legs\": no shear legs to fit); fit needs the summary.json of a shear run (a scene with [shear])".into(),
+            ))
+        }
+        None => return Err(ModelError::Input("summary: missing array \"legs\"".into())),
+    };
     if legs.is_empty() {
         return Err(ModelError::Input("summary: \"legs\" is empty".into()));
     }
@@ -519,12 +566,23 @@ pub fn parse_summary(v: &serde_json::Value) -> Result<Summary, ModelError> {
         let mut se = [0.0; 6];
         for (k, name) in SYM6_NAMES.iter().enumerate() {
             let c = leg.get(*name).ok_or_else(|| ModelError::Input(format!("summary: legs[{i}].{name} missing")))?;
-            let f = |key: &str| -> Result<f64, ModelError> {
-                let x = c.get(key).ok_or_else(|| ModelError::Input(format!("summary: legs[{i}].{name}.{key} missing")))?;
-                num(x, &format!("legs[{i}].{name}.{key}"))
+            if !c.is_object() {
+                return Err(ModelError::Input(format!("summary: legs[{i}].{name} must be an object {{\"mean\", \"se\"}}")));
+            }
+            // A shear run has no estimate of a leg's mean with no block of observe.block_strain
+            // after its steady start, and no standard error with fewer than two: it writes NaN
+            // (serde_json: null) or, since it stopped writing NaN, leaves the key out.
+            let f = |key: &str, what: &str, why: &str| -> Result<f64, ModelError> {
+                match c.get(key) {
+                    Some(x) if !x.is_null() => num(x, &format!("legs[{i}].{name}.{key}")),
+                    x => Err(ModelError::Input(format!(
+                        "summary: legs[{i}] (direction {direction:+}) has no {what} of {name} (legs[{i}].{name}.{key} is {}): a shear run writes none for a leg with {why} of observe.block_strain after its steady start; run the leg longer or use a shorter observe.block_strain",
+                        if x.is_some() { "null" } else { "missing" }
+                    ))),
+                }
             };
-            mean[k] = f("mean")?;
-            se[k] = f("se")?;
+            mean[k] = f("mean", "mean", "no block")?;
+            se[k] = f("se", "standard error", "fewer than two blocks")?;
             if se[k] < 0.0 {
                 return Err(ModelError::invalid(&format!("legs[{i}].{name}.se"), se[k], ">= 0"));
             }
