@@ -232,3 +232,52 @@ fn malformed_dumps_are_errors_with_line_numbers() {
     let err = read_dump_file(&case("head_on", "no_such_dump")).unwrap_err();
     assert!(matches!(err, DumpError::Io { .. }));
 }
+
+/// A frame's count past what the file holds is an error at the line after the last one that
+/// names the count's line and what the file has (it sized an allocation: 1e17 aborted).
+#[test]
+fn a_count_past_the_file_is_an_error_not_an_abort() {
+    let raw = text("head_on", "dump.every10.liggghts");
+    let lines: Vec<&str> = raw.lines().collect();
+    let mut huge = lines.clone();
+    huge[3] = "99999999999999999";
+    let err = read_dump_custom(&huge.join("\n")).unwrap_err();
+    assert_eq!(err.line(), Some(lines.len() + 1), "{err}");
+    let msg = err.to_string();
+    assert!(msg.contains("line 4 announces 99999999999999999 rows") && msg.contains(&format!("the file has only {} more lines", lines.len() - 9)), "{msg}");
+    // usize::MAX and one past it (not a count)
+    huge[3] = "18446744073709551615";
+    assert_eq!(read_dump_custom(&huge.join("\n")).unwrap_err().line(), Some(lines.len() + 1));
+    huge[3] = "18446744073709551616";
+    assert_eq!(read_dump_custom(&huge.join("\n")).unwrap_err().line(), Some(4));
+}
+
+/// Ids are integers from 1 to 2^53, read strictly: 1e20 became u64::MAX, -1 became 0 and 1.5
+/// became 1 when the f64 was cast.
+#[test]
+fn ids_are_strict_integers_with_the_line() {
+    let raw = text("head_on", "dump.every10.liggghts");
+    let lines: Vec<&str> = raw.lines().collect();
+    assert!(lines[9].starts_with("1 1 "), "{}", lines[9]);
+    for bad in ["99999999999999999999", "-1", "0", "1.5", "1e0", "+1", "9007199254740993", "nan"] {
+        let mut l = lines.clone();
+        let row = format!("{bad}{}", &lines[9][1..]);
+        l[9] = &row;
+        let err = read_dump_custom(&l.join("\n")).unwrap_err();
+        assert_eq!(err.line(), Some(10), "{bad}: {err}");
+        assert!(err.to_string().contains("id") && err.to_string().contains(&format!("{bad:?}")), "{bad}: {err}");
+    }
+    // the largest id passes and is exact
+    let mut l = lines.clone();
+    let row = format!("9007199254740992{}", &lines[9][1..]);
+    l[9] = &row;
+    let f = read_dump_custom(&l.join("\n")).unwrap();
+    assert!(f[0].row_by_id(1 << 53).is_some());
+    // body ids of a dump local (c_bid)
+    let raw = text("two_rods", "dump.bodies.every10.liggghts");
+    let bad = raw.replacen("\n2 2.2641556429192065e-05", "\n2.5 2.2641556429192065e-05", 1);
+    let line = bad.lines().position(|l| l.starts_with("2.5 ")).unwrap() + 1;
+    let err = read_dump_custom(&bad).unwrap_err();
+    assert_eq!(err.line(), Some(line), "{err}");
+    assert!(err.to_string().contains("c_bid"), "{err}");
+}

@@ -3,7 +3,8 @@
 //!
 //! Values are parsed with Rust's correctly rounded `f64` parser, so a double written by
 //! LIGGGHTS with `%.17g` (see `validation/liggghts/*/in.deck`) comes back bit for bit.
-//! Integer columns (`id`, `type`, `%d`) are stored as `f64` too (exact below 2^53).
+//! Integer columns (`id`, `type`, `%d`) are stored as `f64` too (exact below 2^53); the id
+//! columns ([`ID_COLUMNS`]) must hold integers from 1 to 2^53.
 //!
 //! Malformed input never panics: every failure is a [`DumpError`] naming the 1-based line
 //! number and what is wrong.
@@ -126,6 +127,22 @@ fn parse_f64(tok: &str) -> Option<f64> {
     }
 }
 
+/// Columns that hold ids (LIGGGHTS atom ids, and the body ids of `compute multisphere property
+/// id_multisphere` as the decks name it): read strictly as integers from 1 to 2^53 (exact as
+/// `f64`), so that `as u64` on them is exact; "1.5", "-1", "0" or an id past 2^53 is an error.
+pub const ID_COLUMNS: [&str; 2] = ["id", "c_bid"];
+
+/// Largest id: 2^53, the last integer from which every smaller one is exact in an `f64`.
+pub const MAX_ID: u64 = 1 << 53;
+
+/// An id token: decimal digits only, 1 to [`MAX_ID`].
+fn parse_id(tok: &str) -> Option<u64> {
+    if tok.is_empty() || !tok.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    tok.parse::<u64>().ok().filter(|v| (1..=MAX_ID).contains(v))
+}
+
 /// Line cursor with 1-based numbering.
 struct Lines<'a> {
     lines: Vec<&'a str>,
@@ -200,6 +217,7 @@ pub fn read_dump_custom(text: &str) -> Result<Vec<DumpFrame>, DumpError> {
         })?;
 
         let mut count: Option<usize> = None;
+        let mut count_no = 0;
         let mut box_bounds = [[0.0f64; 2]; 3];
         let columns: Vec<String>;
         let header_no;
@@ -212,6 +230,7 @@ pub fn read_dump_custom(text: &str) -> Result<Vec<DumpFrame>, DumpError> {
                 }
                 let (no2, l2) = lines.next("the number of rows")?;
                 count = Some(parse_count(no2, l2, "the number of rows")?);
+                count_no = no2;
             } else if t.starts_with("ITEM: BOX BOUNDS") {
                 for b in box_bounds.iter_mut() {
                     let (no2, l2) = lines.next("a box bounds line")?;
@@ -263,6 +282,18 @@ pub fn read_dump_custom(text: &str) -> Result<Vec<DumpFrame>, DumpError> {
             )
         })?;
 
+        // Every row is a line: a count past the lines left is a truncated file (or a wrong
+        // count), and it must not size the allocation (a count of 1e17 would abort).
+        let left = lines.lines.len() - lines.pos;
+        if n > left {
+            return Err(DumpError::at(
+                lines.lines.len() + 1,
+                format!(
+                    "truncated frame (step {step}): line {count_no} announces {n} rows after the column header of line {header_no}, the file has only {left} more lines"
+                ),
+            ));
+        }
+        let ids: Vec<bool> = columns.iter().map(|c| ID_COLUMNS.contains(&c.as_str())).collect();
         let mut rows = Vec::with_capacity(n);
         for _ in 0..n {
             let (no, l) = lines.next(&format!("{n} rows after the column header of line {header_no}"))
@@ -275,6 +306,19 @@ pub fn read_dump_custom(text: &str) -> Result<Vec<DumpFrame>, DumpError> {
             }
             let mut row = Vec::with_capacity(columns.len());
             for (k, tok) in l.split_whitespace().enumerate() {
+                if ids.get(k) == Some(&true) {
+                    row.push(parse_id(tok).ok_or_else(|| {
+                        DumpError::at(
+                            no,
+                            format!(
+                                "{} {tok:?} in column {} is not an id (an integer from 1 to 2^53)",
+                                columns[k],
+                                k + 1
+                            ),
+                        )
+                    })? as f64);
+                    continue;
+                }
                 let v = parse_f64(tok).ok_or_else(|| {
                     DumpError::at(
                         no,

@@ -828,7 +828,8 @@ pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &
             let (ci, cx, cv, cw, cq) = (c("c_bid")?, c("c_bx[1]")?, c("c_bv[1]")?, c("c_bw[1]")?, c("c_bq[1]")?);
             let t_leg = (s - step0) as f64 * state.dt;
             for r in &fr.rows {
-                let k = r[ci] as usize - 1;
+                let n = base.bodies.len();
+                let k = (r[ci] as usize).checked_sub(1).filter(|k| *k < n).ok_or_else(|| format!("{}: step {s} has body id {}, the state has {n} bodies", dir.join("dump.bodies.liggghts").display(), r[ci]))?;
                 base.bodies[k] = BodyState { x: [r[cx], r[cx + 1], r[cx + 2]], v: [r[cv], r[cv + 1], r[cv + 2]], w: [r[cw], r[cw + 1], r[cw + 2]], q: [r[cq], r[cq + 1], r[cq + 2], r[cq + 3]] };
             }
             for k in 0..2 {
