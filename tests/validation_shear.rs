@@ -168,3 +168,29 @@ fn prepared_start_refuses_what_a_shear_run_refuses() {
     let e = prepared_start(&scene).err().expect("output.every refused").to_string();
     assert!(e.contains("output.every") && e.contains("apply to a [shear] scene"), "{e}");
 }
+
+/// A missing reference file of case (f) names the file (it said only "No such file or directory").
+#[test]
+fn quick_rods_missing_reference_files_are_named() {
+    let val = validate::validation_dir().unwrap();
+    let copy = std::env::temp_dir().join(format!("granalign-val-missing-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&copy);
+    std::fs::create_dir_all(copy.join("liggghts/quick_rods")).unwrap();
+    std::fs::create_dir_all(copy.join("cases")).unwrap();
+    std::fs::copy(val.join("cases/quick_rods_liggghts.toml"), copy.join("cases/quick_rods_liggghts.toml")).unwrap();
+    let d = val.join("liggghts/quick_rods");
+    // Each file of the committed case missing in turn.
+    for missing in ["state.json", "log.liggghts", "liggghts_timeseries.csv", "granalign_timeseries.csv", "seeds.json"] {
+        for f in ["state.json", "log.liggghts", "liggghts_timeseries.csv", "granalign_timeseries.csv", "seeds.json"] {
+            let to = copy.join("liggghts/quick_rods").join(f);
+            let _ = std::fs::remove_file(&to);
+            if f != missing {
+                std::fs::copy(d.join(f), &to).unwrap();
+            }
+        }
+        let e = granalign::scenarios::liggghts::shear_box::case_f_rows(&copy, false, false).err().unwrap_or_else(|| panic!("{missing} missing: no error"));
+        let path = copy.join("liggghts/quick_rods").join(missing).display().to_string();
+        assert!(e.contains(&path), "{missing} missing: {e}");
+    }
+    let _ = std::fs::remove_dir_all(&copy);
+}

@@ -22,7 +22,7 @@
 //! the second half kick instead of the mid-rotation spin in the contacts: about 1e-5; a
 //! restitution off by 1e-4, which the negative-control tests use), and round-off from operation
 //! order (about 1e-14 after 3000 steps) is far below it.
-use crate::liggghts::dump::{read_dump_file, DumpFrame};
+use crate::liggghts::dump::{read_dump_path, DumpFrame};
 use crate::scene::Scene;
 use clap::Args;
 use granalign_engine::glam::{DQuat, DVec3};
@@ -196,7 +196,7 @@ fn col(frame: &DumpFrame, name: &str, file: &Path) -> Result<usize, String> {
 }
 
 fn read(file: &Path) -> Result<Vec<DumpFrame>, String> {
-    read_dump_file(file).map_err(|e| format!("{}: {e}", file.display()))
+    read_dump_path(file)
 }
 
 /// Scales of the sphere quantities (module documentation): max |x|, max |v| and max |omega| over

@@ -366,6 +366,15 @@ pub fn read_dump_file(path: &Path) -> Result<Vec<DumpFrame>, DumpError> {
     read_dump_custom(&text)
 }
 
+/// [`read_dump_file`] with every error as text that starts with the file's path ("PATH: line N:
+/// ..." or "PATH: the I/O error").
+pub fn read_dump_path(path: &Path) -> Result<Vec<DumpFrame>, String> {
+    read_dump_file(path).map_err(|e| match e {
+        DumpError::Io { .. } => e.to_string(),
+        DumpError::Parse { .. } => format!("{}: {e}", path.display()),
+    })
+}
+
 /// One thermo table of a LIGGGHTS log (one `run`): the header (`Step ...`) and its rows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ThermoBlock {

@@ -300,7 +300,7 @@ pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) 
 // Case (e): step-by-step comparison with the LIGGGHTS run of the same state
 // ---------------------------------------------------------------------------------------------
 
-use crate::liggghts::dump::{read_dump_file, read_thermo_log, DumpFrame, ThermoBlock};
+use crate::liggghts::dump::{read_thermo_log, DumpFrame, ThermoBlock};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -339,7 +339,7 @@ impl BoxReference {
             if !p.exists() {
                 return Ok(BTreeMap::new());
             }
-            Ok(read_dump_file(&p).map_err(|e| format!("{}: {e}", p.display()))?.into_iter().map(|fr| (fr.step, fr)).collect())
+            Ok(crate::liggghts::dump::read_dump_path(&p)?.into_iter().map(|fr| (fr.step, fr)).collect())
         };
         Ok(Self { thermo, bodies: frames("dump.bodies.liggghts")?, atoms: frames("dump.atoms.liggghts")? })
     }
@@ -715,10 +715,20 @@ pub fn wall_rigidity_rows(case: &str, state: &BoxState, reference: &BoxReference
     Ok(vec![row("LIGGGHTS wall rigidity: v_z spread", vz_spread, vmax), row("LIGGGHTS wall rigidity: z-shift spread", dz_spread, d)])
 }
 
+/// The text of a reference file; an error names the file.
+fn read_text(p: &Path) -> Result<String, String> {
+    std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))
+}
+
+/// A committed [`BoxState`] (`state.json`); an error names the file.
+pub fn read_state(p: &Path) -> Result<BoxState, String> {
+    serde_json::from_str(&read_text(p)?).map_err(|e| format!("{}: {e}", p.display()))
+}
+
 /// Every row of case (e) against the reference in `ref_dir` (which holds state.json too).
 pub fn case_e_rows(ref_dir: &Path) -> Result<(Vec<crate::validate::Row>, StepComparison), String> {
     let case = "shear_box";
-    let state: BoxState = serde_json::from_str(&std::fs::read_to_string(ref_dir.join("state.json")).map_err(|e| format!("{}: {e}", ref_dir.join("state.json").display()))?).map_err(|e| format!("state.json: {e}"))?;
+    let state = read_state(&ref_dir.join("state.json"))?;
     let reference = BoxReference::read(ref_dir)?;
     let tol = crate::validate::TOLERANCE;
     let cmp = compare_steps(case, &state, &reference, SHEAR_BOX_STEPS, SHEAR_BOX_HORIZON, tol)?;
@@ -805,7 +815,7 @@ pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &
         }
         avg.insert(v[0] as u64, [v[1], v[2], v[3], v[4], v[5], v[6]]);
     }
-    let bodies = read_dump_file(&dir.join("dump.bodies.liggghts")).map_err(|e| e.to_string())?;
+    let bodies = crate::liggghts::dump::read_dump_path(&dir.join("dump.bodies.liggghts"))?;
     let mut base = state.clone();
     let z0 = [0, 1].map(|k| state.walls[k].spheres.iter().map(|x| x[2]).sum::<f64>() / state.walls[k].spheres.len() as f64);
     let lx = state.hi[0] - state.lo[0];
@@ -899,23 +909,21 @@ pub const QUICK_RODS_TITLE: &str = "granalign case (f) quick_rods: validation/ca
 pub fn case_f_rows(val: &Path, rerun: bool, fresh_liggghts: bool) -> Result<Vec<crate::validate::Row>, String> {
     let scene = crate::scene::Scene::from_file(&val.join("cases/quick_rods_liggghts.toml")).map_err(|e| e.to_string())?;
     let dir = val.join("liggghts/quick_rods");
-    let read = |p: &Path| -> Result<Vec<crate::observe_shear::Row>, String> {
-        crate::observe_shear::read_timeseries(&std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?).map_err(|e| format!("{}: {e}", p.display()))
-    };
+    let read = |p: &Path| -> Result<Vec<crate::observe_shear::Row>, String> { crate::observe_shear::read_timeseries(&read_text(p)?).map_err(|e| format!("{}: {e}", p.display())) };
     let l_rows = if fresh_liggghts {
         let run = crate::validate::temp_dir("liggghts-quick_rods")?;
         for f in ["in.deck", "rod.multisphere"] {
-            std::fs::copy(dir.join(f), run.join(f)).map_err(|e| format!("copying {f}: {e}"))?;
+            std::fs::copy(dir.join(f), run.join(f)).map_err(|e| format!("copying {}: {e}", dir.join(f).display()))?;
         }
         crate::validate::run_liggghts(&run)?;
-        let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+        let state = read_state(&dir.join("state.json"))?;
         let (rows, _) = liggghts_shear_rows(&scene, &state, &run, &quick_rods_legs(&scene, QUICK_RODS_LEG_STEPS))?;
         let _ = std::fs::remove_dir_all(&run);
         rows
     } else {
-        let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
-        let log = std::fs::read_to_string(dir.join("log.liggghts")).map_err(|e| format!("log.liggghts: {e}"))?;
-        check_no_atoms_lost(&log, state.n_wall() + state.bodies.len() * state.template.spheres.len())?;
+        let state = read_state(&dir.join("state.json"))?;
+        let log = read_text(&dir.join("log.liggghts"))?;
+        check_no_atoms_lost(&log, state.n_wall() + state.bodies.len() * state.template.spheres.len()).map_err(|e| format!("{}: {e}", dir.join("log.liggghts").display()))?;
         read(&dir.join("liggghts_timeseries.csv"))?
     };
     let g_rows = if rerun {
@@ -927,7 +935,8 @@ pub fn case_f_rows(val: &Path, rerun: bool, fresh_liggghts: bool) -> Result<Vec<
     } else {
         read(&dir.join("granalign_timeseries.csv"))?
     };
-    let seeds: SeedSpread = serde_json::from_str(&std::fs::read_to_string(dir.join("seeds.json")).map_err(|e| format!("seeds.json: {e}"))?).map_err(|e| format!("seeds.json: {e}"))?;
+    let seeds_path = dir.join("seeds.json");
+    let seeds: SeedSpread = serde_json::from_str(&read_text(&seeds_path)?).map_err(|e| format!("{}: {e}", seeds_path.display()))?;
     let mut rows = quick_rods_rows(&scene, &g_rows, &l_rows, &seeds)?;
     rows.extend(seeds.rows()?);
     for r in rows.iter_mut().filter(|r| is_known_difference(&r.quantity)) {
