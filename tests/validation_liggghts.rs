@@ -17,7 +17,7 @@ fn check(name: &str) {
     let r = rows(name);
     assert!(r.len() >= 3);
     for row in &r {
-        assert!(row.pass, "{name}: {} differs by {:e} (tolerance {:e}) at {}", row.quantity, row.diff, row.tol, row.at);
+        assert!(row.pass, "{name}: {} differs by {:?} (tolerance {:e}) at {}", row.quantity, row.diff, row.tol, row.at);
     }
 }
 
@@ -130,7 +130,7 @@ fn deck_export_reproduces_reference() {
         rows.extend(validate::compare_scene(validate::case(name).unwrap(), &scene, &out, true).unwrap());
         print!("{}", validate::format_table(&rows));
         for r in &rows {
-            assert!(r.pass, "{name}: exported deck: {} differs by {:e} at {}", r.quantity, r.diff, r.at);
+            assert!(r.pass, "{name}: exported deck: {} differs by {:?} at {}", r.quantity, r.diff, r.at);
         }
         let _ = std::fs::remove_dir_all(&out);
     }
@@ -151,4 +151,70 @@ fn deck_export_refuses_what_liggghts_lacks() {
     let rods = std::fs::read_to_string(val.join("cases/two_rods.toml")).unwrap().replace("rotation = \"liggghts\"", "rotation = \"no-squish\"");
     let e = deck_text(&Scene::from_toml(&rods).unwrap()).err().expect("no-squish refused");
     assert!(e.0.contains("time.rotation"), "{e}");
+}
+
+/// A NaN in a reference dump fails its row with a message; the table and the JSON show no NaN,
+/// inf or null (they showed `NaN ... inf` and `"diff": null`).
+#[test]
+fn a_nan_in_the_reference_fails_its_row_without_printing_nan() {
+    let val = validate::validation_dir().unwrap();
+    let c = validate::case("head_on").unwrap();
+    let dir = std::env::temp_dir().join(format!("granalign-nan-ref-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(val.join("liggghts/head_on/dump.every10.liggghts")).unwrap();
+    // frame 1 (step 10), atom 1: its vx becomes nan (the dump reader reads LIGGGHTS's nan)
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut toks: Vec<String> = lines[20].split_whitespace().map(str::to_string).collect();
+    assert_eq!(toks[0], "1", "{}", lines[20]);
+    toks[5] = "nan".into();
+    lines[20] = toks.join(" ");
+    std::fs::write(dir.join("dump.every10.liggghts"), lines.join("\n") + "\n").unwrap();
+    let scene = granalign::scenarios::scene::Scene::from_file(&val.join("cases/head_on.toml")).unwrap();
+    let rows = validate::compare_scene(c, &scene, &dir, true).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let v = rows.iter().find(|r| r.quantity == "velocity").unwrap();
+    assert!(!v.pass, "{v:?}");
+    assert!(v.liggghts.is_none() && v.diff.is_none(), "{v:?}");
+    assert!(v.at.contains("not a finite number") && v.at.contains("step 10, id 1, vx"), "{}", v.at);
+    assert!(rows.iter().filter(|r| r.quantity != "velocity").all(|r| r.pass));
+    let table = validate::format_table(&rows);
+    let row_line = table.lines().find(|l| l.contains("velocity")).unwrap();
+    // the value columns (before the pass column) hold no NaN or inf; the message names it
+    let (values, message) = row_line.split_once(" NO ").unwrap_or_else(|| panic!("row passes: {row_line}"));
+    assert!(!values.contains("NaN") && !values.contains("inf"), "{row_line}");
+    assert!(message.contains("LIGGGHTS value is NaN"), "{row_line}");
+    let json = validate::format_json(&rows);
+    assert!(!json.contains("null"), "{json}");
+    let parsed: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let jv = parsed["cases"].as_array().unwrap().iter().find(|r| r["quantity"] == "velocity").unwrap();
+    assert!(jv.get("diff").is_none() && jv.get("liggghts").is_none() && jv["granalign"].is_f64() && jv["pass"] == false, "{jv}");
+}
+
+/// A column that does not apply (a count row's LIGGGHTS value, a check's granalign value) is "-"
+/// in the table and absent from the JSON (it was `NaN` and `null`); a non-finite value that is
+/// set fails the row.
+#[test]
+fn columns_that_do_not_apply_are_dashes_and_absent() {
+    let row = Row { name: "shear_box".into(), quantity: "1e-6 agreement horizon (steps)".into(), granalign: Some(4000.0), liggghts: None, diff: None, tol: 4000.0, pass: true, at: "required >= 4000".into(), scale: 1.0 };
+    let table = validate::format_table(std::slice::from_ref(&row));
+    let line = table.lines().nth(1).unwrap();
+    assert!(!line.contains("NaN") && line.split_whitespace().filter(|w| *w == "-").count() == 2 && line.contains(" yes "), "{line}");
+    let json = validate::format_json(std::slice::from_ref(&row));
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let r = &v["cases"][0];
+    assert!(r.get("liggghts").is_none() && r.get("diff").is_none() && r["granalign"] == 4000.0 && r["pass"] == true, "{json}");
+    // A NaN or infinity set in a value, the tolerance or the scale fails the row with a message.
+    for bad in [
+        Row { granalign: Some(f64::NAN), ..row.clone() },
+        Row { diff: Some(f64::INFINITY), ..row.clone() },
+        Row { scale: f64::NAN, ..row.clone() },
+        Row { tol: f64::NAN, ..row.clone() },
+    ] {
+        let c = bad.clone().checked();
+        assert!(!c.pass && c.at.contains("not a finite number"), "{bad:?} -> {c:?}");
+        let json = validate::format_json(&[bad.clone()]);
+        assert!(!json.contains("null") && json.contains("\"pass\": false"), "{json}");
+        let table = validate::format_table(&[bad]);
+        assert!(table.lines().nth(1).unwrap().contains(" NO "), "{table}");
+    }
 }

@@ -27,7 +27,7 @@ fn shear_box_agrees_step_by_step_then_statistically() {
     print!("{}", validate::format_table(&rows));
     assert!(rows.len() >= 20);
     for r in &rows {
-        assert!(r.pass, "shear_box: {} differs by {:e} (tolerance {:e}) at {}", r.quantity, r.diff, r.tol, r.at);
+        assert!(r.pass, "shear_box: {} differs by {:?} (tolerance {:e}) at {}", r.quantity, r.diff, r.tol, r.at);
     }
     assert!(cmp.horizon >= SHEAR_BOX_HORIZON, "horizon {} below {SHEAR_BOX_HORIZON}", cmp.horizon);
     // Round-off grows through the flow's chaos (measured 1e-13 early, 4e-8 at the end): a per-step
@@ -101,7 +101,7 @@ fn assert_all_pass(rows: &[validate::Row]) {
     print!("{}", validate::format_table(rows));
     assert_eq!(rows.len(), 42, "2 legs x (window + 10 quantities) for seed 1, 2 legs x 10 seed means");
     for r in rows.iter().filter(|r| !is_known_difference(&r.quantity)) {
-        assert!(r.pass, "{}: {} differs by {:e} (tolerance {:e}) at {}", r.name, r.quantity, r.diff, r.tol, r.at);
+        assert!(r.pass, "{}: {} differs by {:?} (tolerance {:e}) at {}", r.name, r.quantity, r.diff, r.tol, r.at);
     }
     let known: Vec<&validate::Row> = rows.iter().filter(|r| is_known_difference(&r.quantity)).collect();
     assert!(known.iter().all(|r| !r.pass), "a recorded difference now passes: update shear_box::QUICK_RODS_KNOWN and docs/validation.md");

@@ -96,21 +96,65 @@ pub fn case(name: &str) -> Option<&'static Case> {
 }
 
 /// One line of the comparison table: the worst component of one quantity over a case.
+///
+/// A value column that does not apply to a row is `None` (printed "-", left out of the JSON);
+/// a value that is not finite (a NaN or an infinity in the data, or a difference from one) fails
+/// the row and is named in `at` ([`Row::checked`]), never printed as a number.
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
     pub name: String,
     pub quantity: String,
     /// granalign's and LIGGGHTS's value of the worst component.
-    pub granalign: f64,
-    pub liggghts: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub granalign: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub liggghts: Option<f64>,
     /// |granalign - liggghts| / scale.
-    pub diff: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diff: Option<f64>,
+    #[serde(serialize_with = "finite_or_text")]
     pub tol: f64,
     pub pass: bool,
     /// Where the worst component is (step, id, component) and how many values were compared.
     pub at: String,
     /// The scale the difference is relative to (see the module documentation).
+    #[serde(serialize_with = "finite_or_text")]
     pub scale: f64,
+}
+
+/// A number as JSON, or (not finite: a failed row's, see [`Row::checked`]) as text, never null.
+fn finite_or_text<S: serde::Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if x.is_finite() {
+        s.serialize_f64(*x)
+    } else {
+        s.serialize_str(&x.to_string())
+    }
+}
+
+impl Row {
+    /// The row with every non-finite value failed: the value column becomes "-" (`None`), the
+    /// row fails, and `at` starts with what was not finite. Idempotent.
+    pub fn checked(mut self) -> Row {
+        let mut bad = Vec::new();
+        for (what, v) in [("granalign value", &mut self.granalign), ("LIGGGHTS value", &mut self.liggghts), ("difference", &mut self.diff)] {
+            if let Some(x) = *v {
+                if !x.is_finite() {
+                    bad.push(format!("the {what} is {x}"));
+                    *v = None;
+                }
+            }
+        }
+        for (what, x) in [("tolerance", self.tol), ("scale", self.scale)] {
+            if !x.is_finite() {
+                bad.push(format!("the {what} is {x}"));
+            }
+        }
+        if !bad.is_empty() {
+            self.pass = false;
+            self.at = format!("FAILED, not a finite number: {}; {}", bad.join(", "), self.at);
+        }
+        self
+    }
 }
 
 /// Find validation/: `$GRANALIGN_VALIDATION`, else ./validation or a parent's, else the one next
@@ -173,18 +217,27 @@ impl Worst {
         }
     }
     fn row(&self, case: &str) -> Row {
-        Row {
-            name: case.to_string(),
-            quantity: self.quantity.to_string(),
-            granalign: self.g,
-            liggghts: self.l,
-            diff: self.diff,
-            tol: TOLERANCE,
-            pass: self.count > 0 && self.diff <= TOLERANCE,
-            at: format!("{} ({} values)", self.at, self.count),
-            scale: self.scale,
-        }
+        worst_row(case, self.quantity, self.g, self.l, self.diff, TOLERANCE, &self.at, self.count, self.scale)
     }
+}
+
+/// The row of a worst difference over `count` compared values (no value compared: the value
+/// columns do not apply and the row fails).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn worst_row(case: &str, quantity: &str, g: f64, l: f64, diff: f64, tol: f64, at: &str, count: usize, scale: f64) -> Row {
+    let compared = count > 0;
+    Row {
+        name: case.to_string(),
+        quantity: quantity.to_string(),
+        granalign: compared.then_some(g),
+        liggghts: compared.then_some(l),
+        diff: compared.then_some(diff),
+        tol,
+        pass: compared && diff <= tol,
+        at: if compared { format!("{at} ({count} values)") } else { "no values compared".into() },
+        scale,
+    }
+    .checked()
 }
 
 fn v3(r: &[f64], k: [usize; 3]) -> [f64; 3] {
@@ -441,9 +494,9 @@ pub fn run_cases(args: &ValidateArgs) -> Result<Vec<Row>, String> {
             rows.push(Row {
                 name: c.name.to_string(),
                 quantity: "fresh LIGGGHTS dumps == committed".into(),
-                granalign: f64::NAN,
-                liggghts: same as f64,
-                diff: (files.len() - same) as f64,
+                granalign: None,
+                liggghts: Some(same as f64),
+                diff: Some((files.len() - same) as f64),
                 tol: 0.0,
                 pass: same == files.len(),
                 at: format!("{same} of {} files byte-identical ({})", files.len(), files.join(", ")),
@@ -459,7 +512,7 @@ pub fn run_cases(args: &ValidateArgs) -> Result<Vec<Row>, String> {
     // (about 2.5 minutes); --quick uses its committed timeseries; --liggghts re-runs LIGGGHTS too
     // (about 8 minutes).
     rows.extend(crate::liggghts::shear_box::case_f_rows(&val, !args.quick, args.liggghts)?);
-    Ok(rows)
+    Ok(rows.into_iter().map(Row::checked).collect())
 }
 
 /// Case (e), `shear_box` (scenarios/src/liggghts/shear_box.rs): the same dense sheared box of rods
@@ -480,9 +533,9 @@ pub fn shear_box_rows(val: &Path, liggghts: bool) -> Result<Vec<Row>, String> {
         rows.push(Row {
             name: "shear_box".into(),
             quantity: "fresh LIGGGHTS thermo == committed".into(),
-            granalign: f64::NAN,
-            liggghts: same as u8 as f64,
-            diff: (!same) as u8 as f64,
+            granalign: None,
+            liggghts: Some(same as u8 as f64),
+            diff: Some((!same) as u8 as f64),
             tol: 0.0,
             pass: same,
             at: "every step's wall forces, mean z and v_z (%.17g)".into(),
@@ -493,32 +546,34 @@ pub fn shear_box_rows(val: &Path, liggghts: bool) -> Result<Vec<Row>, String> {
     Ok(rows)
 }
 
-/// The table printed by `granalign validate`.
+/// The table printed by `granalign validate`: "-" where a column does not apply.
 pub fn format_table(rows: &[Row]) -> String {
     let mut s = format!(
         "{:<18} {:<34} {:>24} {:>24} {:>9} {:>7} {:<4}  {}\n",
         "case", "quantity", "granalign", "liggghts", "diff", "tol", "pass", "worst at (scale)"
     );
-    for r in rows {
+    let or_dash = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("-".to_string(), f);
+    for r in rows.iter().cloned().map(Row::checked) {
         s += &format!(
-            "{:<18} {:<34} {:>24.16e} {:>24.16e} {:>9.2e} {:>7.0e} {:<4}  {} (scale {:.4e})\n",
+            "{:<18} {:<34} {:>24} {:>24} {:>9} {:>7} {:<4}  {} (scale {})\n",
             r.name,
             r.quantity,
-            r.granalign,
-            r.liggghts,
-            r.diff,
-            r.tol,
+            or_dash(r.granalign, &|x| format!("{x:.16e}")),
+            or_dash(r.liggghts, &|x| format!("{x:.16e}")),
+            or_dash(r.diff, &|x| format!("{x:.2e}")),
+            if r.tol.is_finite() { format!("{:.0e}", r.tol) } else { "-".into() },
             if r.pass { "yes" } else { "NO" },
             r.at,
-            r.scale
+            if r.scale.is_finite() { format!("{:.4e}", r.scale) } else { "-".into() }
         );
     }
     s
 }
 
-/// The JSON printed by `granalign validate --json`.
+/// The JSON printed by `granalign validate --json`: a column that does not apply is left out of
+/// its row (never null); see [`Row`].
 pub fn format_json(rows: &[Row]) -> String {
-    // NaN and infinities are not JSON numbers: serde_json writes them as null.
+    let rows: Vec<Row> = rows.iter().cloned().map(Row::checked).collect();
     serde_json::to_string_pretty(&serde_json::json!({ "cases": rows })).expect("rows serialise")
 }
 

@@ -375,17 +375,7 @@ impl Worst {
         r
     }
     pub fn row(&self, case: &str, tol: f64) -> crate::validate::Row {
-        crate::validate::Row {
-            name: case.into(),
-            quantity: self.quantity.clone(),
-            granalign: self.g,
-            liggghts: self.l,
-            diff: self.diff,
-            tol,
-            pass: self.count > 0 && self.diff <= tol,
-            at: format!("{} ({} values)", self.at, self.count),
-            scale: self.scale,
-        }
+        crate::validate::worst_row(case, &self.quantity, self.g, self.l, self.diff, tol, &self.at, self.count, self.scale)
     }
 }
 
@@ -621,14 +611,15 @@ fn stat_row(case: &str, quantity: &str, g: crate::steady::Stat, l: crate::steady
     crate::validate::Row {
         name: case.into(),
         quantity: quantity.into(),
-        granalign: g.mean,
-        liggghts: l.mean,
-        diff,
+        granalign: Some(g.mean),
+        liggghts: Some(l.mean),
+        diff: Some(diff),
         tol,
         pass: diff <= tol,
         at: format!("s.e. {:.2e} (granalign), {:.2e} (liggghts); tol = max({k_se} combined s.e., {rel_floor:e}) relative", g.se, l.se),
         scale,
     }
+    .checked()
 }
 
 /// The statistics rows of a shear-box run: mean wall normal stress sigma = (F_z,top -
@@ -704,14 +695,15 @@ pub fn wall_rigidity_rows(case: &str, state: &BoxState, reference: &BoxReference
     let row = |q: &str, spread: f64, scale: f64| crate::validate::Row {
         name: case.into(),
         quantity: q.into(),
-        granalign: f64::NAN,
-        liggghts: spread,
-        diff: spread / scale,
+        granalign: None,
+        liggghts: Some(spread),
+        diff: Some(spread / scale),
         tol: 1e-12,
         pass: frames > 0 && spread / scale <= 1e-12,
         at: format!("largest spread over a wall's spheres in {frames} LIGGGHTS atom frames"),
         scale,
-    };
+    }
+    .checked();
     Ok(vec![row("LIGGGHTS wall rigidity: v_z spread", vz_spread, vmax), row("LIGGGHTS wall rigidity: z-shift spread", dz_spread, d)])
 }
 
@@ -740,9 +732,9 @@ pub fn case_e_rows(ref_dir: &Path) -> Result<(Vec<crate::validate::Row>, StepCom
     rows.push(crate::validate::Row {
         name: case.into(),
         quantity: "1e-6 agreement horizon (steps)".into(),
-        granalign: cmp.horizon as f64,
-        liggghts: f64::NAN,
-        diff: 0.0,
+        granalign: Some(cmp.horizon as f64),
+        liggghts: None,
+        diff: None,
         tol: SHEAR_BOX_HORIZON as f64,
         pass: cmp.horizon >= SHEAR_BOX_HORIZON,
         at: format!("required >= {SHEAR_BOX_HORIZON}; largest difference {}", growth.join(", ")),
@@ -750,7 +742,7 @@ pub fn case_e_rows(ref_dir: &Path) -> Result<(Vec<crate::validate::Row>, StepCom
     });
     rows.extend(wall_rigidity_rows(case, &state, &reference)?);
     rows.extend(statistics_rows(case, &state, &reference, &cmp, SHEAR_BOX_STEPS)?);
-    Ok((rows, cmp))
+    Ok((rows.into_iter().map(crate::validate::Row::checked).collect(), cmp))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1046,9 +1038,9 @@ impl SeedSpread {
                 out.push(crate::validate::Row {
                     name: "quick_rods".into(),
                     quantity: format!("seed mean, leg {leg}: {q}"),
-                    granalign: mg,
-                    liggghts: ml,
-                    diff,
+                    granalign: Some(mg),
+                    liggghts: Some(ml),
+                    diff: Some(diff),
                     tol,
                     pass: diff <= tol,
                     at: format!("absolute; seeds {:?} / {:?}, pooled run-to-run s.d. {sd:.1e}; tol = max(2% of |liggghts|, 2 s.e. of the difference)", self.granalign.seeds, self.liggghts.seeds),
@@ -1056,7 +1048,7 @@ impl SeedSpread {
                 });
             }
         }
-        Ok(out)
+        Ok(out.into_iter().map(crate::validate::Row::checked).collect())
     }
 }
 
@@ -1090,9 +1082,9 @@ pub fn quick_rods_rows(scene: &crate::scene::Scene, g_rows: &[crate::observe_she
         out.push(crate::validate::Row {
             name: "quick_rods".into(),
             quantity: format!("leg {leg}: window from strain (blocks)"),
-            granalign: gc.blocks as f64,
-            liggghts: lc.blocks as f64,
-            diff: 0.0,
+            granalign: Some(gc.blocks as f64),
+            liggghts: Some(lc.blocks as f64),
+            diff: None,
             tol: 4.0,
             pass: gc.blocks >= 4 && lc.blocks >= 4 && l[0].direction == dir,
             at: format!(
@@ -1115,9 +1107,9 @@ pub fn quick_rods_rows(scene: &crate::scene::Scene, g_rows: &[crate::observe_she
             out.push(crate::validate::Row {
                 name: "quick_rods".into(),
                 quantity: format!("leg {leg}: {q}"),
-                granalign: a.mean,
-                liggghts: b.mean,
-                diff,
+                granalign: Some(a.mean),
+                liggghts: Some(b.mean),
+                diff: Some(diff),
                 tol: tol_abs,
                 pass: diff <= tol_abs,
                 at: format!("absolute; block s.e. {:.1e} / {:.1e}, run-to-run s.d. {:.1e}; tol = max(2% of |liggghts|, 2 combined s.e., 2 sqrt2 s.d.)", a.se, b.se, sd),
@@ -1125,5 +1117,5 @@ pub fn quick_rods_rows(scene: &crate::scene::Scene, g_rows: &[crate::observe_she
             });
         }
     }
-    Ok(out)
+    Ok(out.into_iter().map(crate::validate::Row::checked).collect())
 }
