@@ -17,14 +17,34 @@
 //! Runs alternate (granalign 1, LIGGGHTS 1, granalign 2, LIGGGHTS 2, repeated), so a change of
 //! load on the machine hits both; the ratios are of the medians. LIGGGHTS's screen output goes to
 //! /dev/null (`-screen none` makes `fix particletemplate/multisphere` crash in 3.8.0).
+//!
+//! Checks before any work: `--steps` and `--repeats` within [`MAX_STEPS`] and [`MAX_REPEATS`], the
+//! scene's step as a granalign run checks it (`scene::step_for_grains`), and with `--vs-liggghts`
+//! the law and `time.rotation` LIGGGHTS can run and the `--liggghts` executable itself
+//! ([`check_liggghts`]). The working directory (`$TMPDIR/granalign-bench-PID`) is removed
+//! whether the bench succeeds or fails.
 use crate::liggghts::shear_box::{deck_text, BoxState, DeckOutput, Leg};
 use crate::scene::{Scene, SceneError};
+use granalign_engine::integrate::RotationScheme;
 use granalign_engine::step::StepProfile;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 const SETTLE_STEPS: u64 = 3000;
+
+/// Most `--steps`: 1e7, 2500 times the default. A run of the quick cell (1912 spheres, a few
+/// 1e6 sphere-steps/s) then takes about an hour and one of the paper scene most of a day: still a
+/// measurement that ends, and within LIGGGHTS's `run N` (a 32-bit int). More is a slip (the
+/// u64 maximum ran for ever).
+pub const MAX_STEPS: u64 = 10_000_000;
+
+/// Most `--repeats`: 100. Each repeat is 2 granalign runs (and 2 LIGGGHTS runs); the ratios are
+/// of medians, which 100 runs a kind pin down far below the machine's own drift.
+pub const MAX_REPEATS: usize = 100;
+
+/// How long [`check_liggghts`] waits for the executable to run its one-line input.
+const PROBE_TIMEOUT_S: u64 = 60;
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchArgs {
@@ -37,17 +57,17 @@ pub struct BenchArgs {
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Steps per run (default 4000, 500 with --quick).
+    /// Steps per run (default 4000, 500 with --quick; at most 1e7).
     #[arg(long)]
     pub steps: Option<u64>,
-    /// Alternating repeats (default 3, 1 with --quick).
+    /// Alternating repeats (default 3, 1 with --quick; at most 100).
     #[arg(long)]
     pub repeats: Option<usize>,
-    /// The LIGGGHTS executable.
+    /// The LIGGGHTS executable (with --vs-liggghts).
     #[arg(long, default_value = "liggghts")]
     pub liggghts: String,
-    /// The shear scene (a LIGGGHTS law and a set time.dt); default
-    /// validation/cases/quick_rods_liggghts.toml.
+    /// The shear scene, with a set time.dt (and, with --vs-liggghts, a LIGGGHTS law and
+    /// time.rotation = "liggghts"); default validation/cases/quick_rods_liggghts.toml.
     #[arg(long)]
     pub scene: Option<PathBuf>,
     /// Also time each phase of granalign's step (drift, list rebuild, kernel, kick, waiting at barriers, ...) and print
@@ -76,12 +96,16 @@ pub struct BenchRun {
 pub struct BenchReport {
     pub scene: String,
     pub runs: Vec<BenchRun>,
-    /// granalign / LIGGGHTS, medians of sphere-steps/s, at 1 thread vs 1 rank and 2 vs 2.
+    /// granalign / LIGGGHTS, medians of sphere-steps/s, at 1 thread vs 1 rank and 2 vs 2 (absent
+    /// from the JSON without --vs-liggghts).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub ratio_1: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub ratio_2: Option<f64>,
     /// granalign 2 threads over 1 thread (medians).
     pub speedup_2: f64,
-    /// LIGGGHTS 2 ranks over 1 rank (medians).
+    /// LIGGGHTS 2 ranks over 1 rank (medians; absent without --vs-liggghts).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub liggghts_speedup_2: Option<f64>,
     /// What the machine itself gave a second thread just before each 2-thread run (median):
     /// see [`machine_speedup_2`]. On a quiet host with two free cores it is about 2; on a
@@ -160,16 +184,55 @@ pub fn default_scene() -> Result<PathBuf, SceneError> {
     Ok(crate::validate::validation_dir().map_err(SceneError)?.join("cases/quick_rods_liggghts.toml"))
 }
 
-/// The prepared, settled start of the shear scene at `path` with the walls moving at +-V/2,
-/// its description, and the scene's `neighbor.sort_every` (granalign's runs sort as `run` does).
-pub fn start_state(path: &Path) -> Result<(BoxState, String, u64), SceneError> {
+/// What LIGGGHTS can run of a shear scene (before any preparation): its law (as the deck
+/// writes it, [`crate::liggghts::shear_box::check_deck_contact`]) and fix multisphere's own
+/// (Richardson) rotation step.
+pub fn check_vs_liggghts(scene: &Scene) -> Result<(), SceneError> {
+    crate::liggghts::shear_box::check_deck_contact(&scene.contact)?;
+    if scene.time.rotation != crate::scene::RotationName::Liggghts {
+        return Err(SceneError(
+            "time.rotation = \"no-squish\": LIGGGHTS's fix multisphere has only its own (Richardson) rotation step, so --vs-liggghts would time two different integrators; use rotation = \"liggghts\" (or leave out --vs-liggghts)".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The shear scene at `path`, checked as `granalign run` checks it (`Scene::shear_checked`, and
+/// its step by `scene::step_for_grains`: t_c/10 at most, t_c/1e4 at least), and with
+/// `vs_liggghts` by [`check_vs_liggghts`]; with the step (s). No preparation yet.
+pub fn checked_scene(path: &Path, vs_liggghts: bool) -> Result<(Scene, f64), SceneError> {
     let scene = Scene::from_file(path)?;
     let file = path.display();
-    let spec = scene.shear_checked().map_err(|e| SceneError(format!("{file}: {e}")))?.clone();
+    let in_file = |e: SceneError| SceneError(format!("{file}: {e}"));
+    let spec = scene.shear_checked().map_err(in_file)?;
+    let law = scene.law().map_err(in_file)?;
+    let rho = scene.density().map_err(in_file)?;
+    if scene.time.dt.is_none() {
+        return Err(SceneError(format!("{file}: time.dt: the bench needs an explicit step (both engines run it)")));
+    }
+    // The step a granalign run of the scene would take, checked as that run checks it.
+    let v_ref = scene.shear_v_ref(spec).map_err(in_file)?;
+    let dt = crate::scene::step_for_grains(&law, spec.sphere_diameter, rho, v_ref, scene.time.dt, scene.time.steps_per_contact).map_err(in_file)?.dt;
+    if vs_liggghts {
+        check_vs_liggghts(&scene).map_err(in_file)?;
+    }
+    Ok((scene, dt))
+}
+
+/// The prepared, settled start of the shear scene at `path` ([`checked_scene`]) with the walls
+/// moving at +-V/2, its description, the scene's `neighbor.sort_every` (granalign's runs sort as
+/// `run` does) and its rotation scheme.
+pub fn start_state(path: &Path, vs_liggghts: bool) -> Result<(BoxState, String, u64, RotationScheme), SceneError> {
+    let (scene, dt) = checked_scene(path, vs_liggghts)?;
+    start_state_of(&scene, dt, path)
+}
+
+fn start_state_of(scene: &Scene, dt: f64, path: &Path) -> Result<(BoxState, String, u64, RotationScheme), SceneError> {
+    let file = path.display();
+    let spec = scene.shear_checked()?.clone();
     let law = scene.law()?;
     let (rho, skin) = (scene.density()?, scene.skin()?);
     let tpl = granalign_engine::shape::ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, rho).map_err(|e| SceneError(e.to_string()))?;
-    let dt = scene.time.dt.ok_or_else(|| SceneError(format!("{file}: time.dt: the bench needs an explicit step (both engines run it)")))?;
     let (mut sim, _) = crate::shear::prepare(&spec, law, scene.rotation(), skin, &tpl, dt, |_| {}).map_err(SceneError)?;
     let (bottom, top) = crate::shear::add_walls(&mut sim, &spec, rho);
     sim.set_law(law);
@@ -199,18 +262,20 @@ pub fn start_state(path: &Path) -> Result<(BoxState, String, u64), SceneError> {
         state.skin,
         sim.step - SETTLE_STEPS
     );
-    Ok((state, name, scene.sort_every()))
+    Ok((state, name, scene.sort_every(), scene.rotation()))
 }
 
 fn spheres_of(state: &BoxState) -> usize {
     state.n_wall() + state.bodies.len() * state.template.spheres.len()
 }
 
-fn run_granalign(state: &BoxState, sort_every: u64, threads: usize, steps: u64, phases: bool) -> Result<BenchRun, SceneError> {
+fn run_granalign(state: &BoxState, sort_every: u64, rotation: RotationScheme, threads: usize, steps: u64, phases: bool) -> Result<BenchRun, SceneError> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SceneError(format!("thread pool: {e}")))?;
     pool.install(|| {
         let mut sim = state.build()?;
         sim.sort_every = sort_every;
+        // The scene's scheme (the state builds with LIGGGHTS's, which --vs-liggghts requires).
+        sim.rotation = rotation;
         if phases {
             sim.profile = Some(StepProfile::default());
         }
@@ -222,8 +287,72 @@ fn run_granalign(state: &BoxState, sort_every: u64, threads: usize, steps: u64, 
     })
 }
 
+/// The last lines of a text, for an error message ("(empty)" if there are none).
+fn tail(text: &str, n: usize) -> String {
+    let t: Vec<&str> = text.lines().rev().take(n).collect();
+    if t.is_empty() {
+        "(empty)".into()
+    } else {
+        t.into_iter().rev().collect::<Vec<_>>().join("\n")
+    }
+}
+
+/// `--liggghts EXE` runs and is LIGGGHTS: in `dir`, `EXE -echo none -log none -in probe.in`
+/// with a one-line input (`print`) must exit 0 within [`PROBE_TIMEOUT_S`] and print LIGGGHTS's
+/// banner and the line. Checked before the preparation, so that a wrong path (or /bin/true,
+/// which exits 0 and prints nothing) fails at once and names the option.
+pub fn check_liggghts(exe: &str, dir: &Path) -> Result<(), SceneError> {
+    const TOKEN: &str = "granalign-bench-probe-ok";
+    let e = |m: String| SceneError(format!("--liggghts {exe}: {m}"));
+    let io = |what: &str, p: &Path, err: std::io::Error| e(format!("{what} {}: {err}", p.display()));
+    let input = dir.join("probe.in");
+    std::fs::write(&input, format!("print \"{TOKEN}\"\n")).map_err(|err| io("writing", &input, err))?;
+    let (out_p, err_p) = (dir.join("probe.out"), dir.join("probe.err"));
+    let out_f = std::fs::File::create(&out_p).map_err(|err| io("creating", &out_p, err))?;
+    let err_f = std::fs::File::create(&err_p).map_err(|err| io("creating", &err_p, err))?;
+    let mut child = std::process::Command::new(exe)
+        .args(["-echo", "none", "-log", "none", "-in", "probe.in"])
+        .current_dir(dir)
+        .stdin(std::process::Stdio::null())
+        .stdout(out_f)
+        .stderr(err_f)
+        .spawn()
+        .map_err(|err| e(format!("cannot run it: {err} (LIGGGHTS 3.8: apt-get install -y liggghts)")))?;
+    let start = Instant::now();
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(st)) => break st,
+            Ok(None) if start.elapsed().as_secs() < PROBE_TIMEOUT_S => std::thread::sleep(std::time::Duration::from_millis(20)),
+            Ok(None) => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err(e(format!("did not finish a one-line input (`{exe} -echo none -log none -in probe.in`) within {PROBE_TIMEOUT_S} s; is it LIGGGHTS?")));
+            }
+            Err(err) => return Err(e(format!("waiting for it: {err}"))),
+        }
+    };
+    let out = std::fs::read_to_string(&out_p).unwrap_or_default();
+    let err_text = std::fs::read_to_string(&err_p).unwrap_or_default();
+    let printed = || {
+        let both = format!("{out}{err_text}");
+        if both.trim().is_empty() {
+            "it printed nothing".to_string()
+        } else {
+            format!("its last lines:\n{}", tail(&both, 8))
+        }
+    };
+    if !status.success() {
+        return Err(e(format!("a one-line input (`{exe} -echo none -log none -in probe.in`) failed ({status}); {}", printed())));
+    }
+    if !out.contains("LIGGGHTS") || !out.lines().any(|l| l.trim() == TOKEN) {
+        return Err(e(format!("is not LIGGGHTS: a one-line input (`{exe} -echo none -log none -in probe.in`) did not print LIGGGHTS's banner and its line; {}", printed())));
+    }
+    Ok(())
+}
+
 fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<BenchRun, SceneError> {
     let d = dir.join(format!("np{ranks}"));
+    let what = format!("LIGGGHTS (--liggghts {exe}, {ranks} rank{})", if ranks == 1 { "" } else { "s" });
     let mut cmd = if ranks == 1 {
         std::process::Command::new(exe)
     } else {
@@ -237,18 +366,38 @@ fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<Bench
         .current_dir(&d)
         .env("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
         .output()
-        .map_err(|e| SceneError(format!("cannot run {exe}: {e} (apt-get install -y liggghts)")))?;
-    let log = std::fs::read_to_string(d.join("log.liggghts")).unwrap_or_default();
+        .map_err(|e| SceneError(if ranks == 1 { format!("{what}: cannot run it: {e}") } else { format!("{what}: cannot run mpirun: {e} (apt-get install -y openmpi-bin)") }))?;
+    let log_p = d.join("log.liggghts");
+    let log = std::fs::read_to_string(&log_p).unwrap_or_default();
     if !out.status.success() {
-        let tail: Vec<&str> = log.lines().rev().take(8).collect();
-        return Err(SceneError(format!("LIGGGHTS ({ranks} ranks) failed: {}\n{}", out.status, tail.into_iter().rev().collect::<Vec<_>>().join("\n"))));
+        return Err(SceneError(format!("{what} failed: {}\nlast lines of {}:\n{}\nstderr:\n{}", out.status, log_p.display(), tail(&log, 8), tail(&String::from_utf8_lossy(&out.stderr), 8))));
     }
-    let last = crate::liggghts::dump::read_loop_runs(&log).map_err(SceneError)?.last().copied();
-    let crate::liggghts::dump::LoopRun { wall_s, steps: n, atoms } = last.ok_or_else(|| SceneError(format!("no loop time in {}", d.join("log.liggghts").display())))?;
+    let last = crate::liggghts::dump::read_loop_runs(&log).map_err(|e| SceneError(format!("{what}: {}: {e}", log_p.display())))?.last().copied();
+    let crate::liggghts::dump::LoopRun { wall_s, steps: n, atoms } = last.ok_or_else(|| SceneError(format!("{what}: no \"Loop time\" line in {} (the run did not finish); its last lines:\n{}", log_p.display(), tail(&log, 8))))?;
     if n != steps {
-        return Err(SceneError(format!("LIGGGHTS ran {n} steps, not {steps}")));
+        return Err(SceneError(format!("{what} ran {n} steps, not {steps}")));
+    }
+    if !(wall_s > 0.0) {
+        return Err(SceneError(format!("{what}: loop time {wall_s} s in {}: no rate to measure (raise --steps)", log_p.display())));
     }
     Ok(BenchRun { engine: "liggghts".into(), threads: ranks, spheres: atoms, steps, wall_s, sphere_steps_per_s: atoms as f64 * steps as f64 / wall_s, phases: None, machine_speedup_2: None })
+}
+
+/// The bench's working directory, removed when dropped (a failed bench too).
+struct WorkDir(PathBuf);
+
+impl WorkDir {
+    fn new() -> Result<Self, SceneError> {
+        let d = std::env::temp_dir().join(format!("granalign-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&d).map_err(|e| SceneError(format!("cannot create the bench's working directory {}: {e}", d.display())))?;
+        Ok(Self(d))
+    }
+}
+
+impl Drop for WorkDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
 
 /// Prepare the start, write the decks, run everything alternating.
@@ -258,15 +407,26 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
     if steps == 0 {
         return Err(SceneError("--steps: a run needs at least 1 step (0 given: no rate to measure)".into()));
     }
+    if steps > MAX_STEPS {
+        return Err(SceneError(format!("--steps {steps}: at most {MAX_STEPS:e} steps per run (already hours for the quick cell)")));
+    }
     if repeats == 0 {
         return Err(SceneError("--repeats: at least 1 repeat (0 given: no run to take a median of)".into()));
+    }
+    if repeats > MAX_REPEATS {
+        return Err(SceneError(format!("--repeats {repeats}: at most {MAX_REPEATS} repeats (each one runs every engine at 1 and 2 threads)")));
     }
     let path = match &args.scene {
         Some(p) => p.clone(),
         None => default_scene()?,
     };
-    let (state, scene, sort_every) = start_state(&path)?;
-    let dir: PathBuf = std::env::temp_dir().join(format!("granalign-bench-{}", std::process::id()));
+    let (checked, dt) = checked_scene(&path, args.vs_liggghts)?;
+    let work = WorkDir::new()?;
+    let dir = work.0.clone();
+    if args.vs_liggghts {
+        check_liggghts(&args.liggghts, &dir)?;
+    }
+    let (state, scene, sort_every, rotation) = start_state_of(&checked, dt, &path)?;
     if args.vs_liggghts {
         let legs = [Leg { steps, vx: [state.walls[0].v[0], state.walls[1].v[0]] }];
         let outp = DeckOutput { thermo_every: steps, body_every: steps, atom_every: 0, wall_avg_every: 0 };
@@ -275,8 +435,9 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
             let d = dir.join(format!("np{ranks}"));
             std::fs::create_dir_all(&d).map_err(|e| SceneError(format!("{}: {e}", d.display())))?;
             let deck = if ranks == 1 { deck.clone() } else { deck.replace("processors      1 1 1", &format!("processors      1 1 {ranks}")) };
-            std::fs::write(d.join("in.deck"), deck).map_err(|e| SceneError(e.to_string()))?;
-            std::fs::write(d.join("rod.multisphere"), &tplf).map_err(|e| SceneError(e.to_string()))?;
+            for (name, text) in [("in.deck", deck.as_str()), ("rod.multisphere", tplf.as_str())] {
+                std::fs::write(d.join(name), text).map_err(|e| SceneError(format!("writing {}: {e}", d.join(name).display())))?;
+            }
         }
     }
     let mut runs = Vec::new();
@@ -284,7 +445,7 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
     for _ in 0..repeats {
         for threads in [1, 2] {
             let m = (threads == 2).then(machine_speedup_2);
-            let mut r = run_granalign(&state, sort_every, threads, steps, args.phases)?;
+            let mut r = run_granalign(&state, sort_every, rotation, threads, steps, args.phases)?;
             r.machine_speedup_2 = m;
             machine.extend(m);
             if r.spheres != spheres_of(&state) {
@@ -302,7 +463,7 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
             }
         }
     }
-    let _ = std::fs::remove_dir_all(&dir);
+    drop(work);
     let mut rep = BenchReport { scene, runs, ratio_1: None, ratio_2: None, speedup_2: f64::NAN, liggghts_speedup_2: None, machine_speedup_2: median(machine) };
     let g1 = rep.median("granalign", 1).unwrap_or(f64::NAN);
     let g2 = rep.median("granalign", 2).unwrap_or(f64::NAN);

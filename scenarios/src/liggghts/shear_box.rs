@@ -187,13 +187,27 @@ fn fmt_all(n: usize) -> String {
     fmt_line(0, n)
 }
 
+/// The contact law a shear-box deck can write: `contact.law = "liggghts-hertz"` with
+/// `tangential = "project"` and `tensile = "allow"` (LIGGGHTS's `hertz tangential history`).
+pub fn check_deck_contact(c: &ContactSpec) -> Result<(), SceneError> {
+    use crate::scene::{LawName, TangentialName, TensileName};
+    let need = |field: &str, value: &str| Err(SceneError(format!("contact.{field}: a LIGGGHTS shear box deck (`model hertz tangential history`) needs {field} = \"{value}\"")));
+    if c.law != LawName::LiggghtsHertz {
+        return need("law", "liggghts-hertz");
+    }
+    if matches!(c.tangential, Some(TangentialName::Rotate | TangentialName::ProjectReset)) {
+        return need("tangential", "project");
+    }
+    if c.tensile == Some(TensileName::Clip) {
+        return need("tensile", "allow");
+    }
+    Ok(())
+}
+
 /// The LIGGGHTS deck and its template file (`rod.multisphere`) for `state`, run in `legs`.
 pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) -> Result<(String, String), SceneError> {
     let c = &state.contact;
-    use crate::scene::{LawName, TangentialName, TensileName};
-    if c.law != LawName::LiggghtsHertz || matches!(c.tangential, Some(TangentialName::Rotate | TangentialName::ProjectReset)) || c.tensile == Some(TensileName::Clip) {
-        return Err(SceneError("shear box decks need law = \"liggghts-hertz\", tangential = \"project\", tensile = \"allow\"".into()));
-    }
+    check_deck_contact(c)?;
     let (y, nu, e) = (c.youngs_modulus.unwrap_or(5e6), c.poisson_ratio.unwrap_or(0.45), c.restitution.unwrap_or(0.82));
     let mut d = String::new();
     let w = &mut d;
