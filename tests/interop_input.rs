@@ -1,6 +1,8 @@
 //! Bad input to the LIGGGHTS interop commands (`bench`, `liggghts-deck`): each gets an error
 //! naming the option or field and the limit, before any long work, and leaves no partial output
 //! or working directory behind.
+use granalign::scenarios::liggghts::deck::{deck_text, write_deck};
+use granalign::scenarios::scene::Scene;
 use granalign::scenarios::validate;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -140,4 +142,133 @@ fn bench_json_without_liggghts_omits_its_keys() {
     }
     no_work_dir_left(&tmp);
     let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// Two rods in a closed 2 cm box (validation/cases/two_rods.toml's kind), template named `rod`.
+const RODS: &str = r#"
+[domain]
+lo = [-0.01, -0.01, -0.01]
+hi = [0.01, 0.01, 0.01]
+[contact]
+law = "liggghts-hertz"
+tangential = "project"
+tensile = "allow"
+[time]
+steps = 100
+dt = 1e-6
+rotation = "liggghts"
+[[template]]
+name = "rod"
+shape_ratio = 0.6
+[[particle]]
+template = "rod"
+x = [0.0, 0.0, 0.004]
+[[particle]]
+template = "rod"
+x = [0.0, 0.0, -0.004]
+v = [0.0, 0.0, 0.1]
+"#;
+
+/// A template name becomes a file name in --out and a LIGGGHTS word: one that would write outside
+/// --out ("../escape"), into a subfolder ("sub/dir", which failed after in.deck was written), give
+/// a deck LIGGGHTS rejects ("my rod", "a#b") or a hidden file ("") is refused naming
+/// template[0].name, and nothing is written. (The scene may refuse such names itself; the deck
+/// writer checks again, so the names are set here past the scene file.)
+#[test]
+fn deck_refuses_template_names_that_are_not_plain_words() {
+    let base = Scene::from_toml(RODS).unwrap();
+    let root = scratch("deck-names");
+    for bad in ["../escape", "sub/dir", "my rod", "a#b", "", "rod.x", "r\u{e9}"] {
+        let mut scene = base.clone();
+        scene.templates[0].name = bad.to_string();
+        scene.particles.iter_mut().for_each(|p| p.template = Some(bad.to_string()));
+        let out = root.join("out");
+        let e = write_deck(&scene, &out).err().unwrap_or_else(|| panic!("{bad:?}: no error")).to_string();
+        assert!(e.contains("template[0].name"), "{bad:?}: {e}");
+        let written: Vec<_> = if out.exists() { std::fs::read_dir(&out).unwrap().collect() } else { Vec::new() };
+        assert!(written.is_empty(), "{bad:?}: wrote {written:?}");
+        assert!(!root.join("escape.multisphere").exists(), "{bad:?}: wrote outside --out");
+        assert!(deck_text(&scene).is_err());
+    }
+    // The plain names pass.
+    for good in ["rod", "rod_x", "Rod-2"] {
+        let mut scene = base.clone();
+        scene.templates[0].name = good.to_string();
+        scene.particles.iter_mut().for_each(|p| p.template = Some(good.to_string()));
+        let out = root.join(good);
+        write_deck(&scene, &out).unwrap();
+        assert!(out.join("in.deck").exists() && out.join(format!("{good}.multisphere")).exists());
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// `--out` naming a regular file: "exists and is not a directory" (it said "cannot create afile:
+/// File exists").
+#[test]
+fn deck_out_that_is_a_file_is_named() {
+    let root = scratch("deck-out");
+    let f = root.join("afile");
+    std::fs::write(&f, "keep").unwrap();
+    let scene = root.join("rods.toml");
+    std::fs::write(&scene, RODS).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_granalign")).arg("liggghts-deck").arg(&scene).arg("--out").arg(&f).output().unwrap();
+    let e = failed(&o);
+    assert!(e.contains(&format!("--out {}", f.display())) && e.contains("not a directory"), "{e}");
+    assert_eq!(std::fs::read_to_string(&f).unwrap(), "keep");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+const ON_HI: &str = r#"
+[domain]
+lo = [-0.01, -0.01, -0.01]
+hi = [0.01, 0.01, 0.01]
+periodic = [PERIODIC]
+[contact]
+law = "liggghts-hertz"
+[time]
+steps = 100
+dt = 1e-6
+[output]
+every = 50
+[[particle]]
+radius = 7.5e-4
+x = [0.0, 0.0015, 0.0]
+[[particle]]
+radius = 7.5e-4
+x = [0.01, 0.0, 0.0]
+v = [0.1, 0, 0]
+"#;
+
+/// A sphere exactly on domain.hi: inside for granalign, outside LIGGGHTS's [lo, hi) box (the deck
+/// created 0 atoms there). Along a periodic axis the deck writes its image at domain.lo (and
+/// LIGGGHTS, when installed, creates both atoms); along a non-periodic one it is refused, naming
+/// particle[1].x and the axis.
+#[test]
+fn deck_wraps_a_sphere_on_hi_or_refuses_it() {
+    let periodic = Scene::from_toml(&ON_HI.replace("PERIODIC", "true, true, true")).unwrap();
+    periodic.build().expect("granalign accepts a centre on hi");
+    let deck = deck_text(&periodic).unwrap().deck;
+    assert!(deck.contains("create_atoms    1 single -1e-2 0e0 0e0 units box"), "{deck}");
+    assert!(!deck.contains("single 1e-2"), "{deck}");
+    if validate::find_liggghts().is_some() {
+        let out = scratch("deck-onhi");
+        write_deck(&periodic, &out).unwrap();
+        validate::run_liggghts(&out).unwrap();
+        let log = std::fs::read_to_string(out.join("log.liggghts")).unwrap();
+        assert_eq!(log.lines().filter(|l| l.trim() == "Created 1 atoms").count(), 2, "{log}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    // Only the x axis periodic: the sphere on hi along x is wrapped, fine.
+    let x_only = Scene::from_toml(&ON_HI.replace("PERIODIC", "true, false, false")).unwrap();
+    assert!(deck_text(&x_only).unwrap().deck.contains("single -1e-2 0e0 0e0"));
+    let closed = Scene::from_toml(&ON_HI.replace("PERIODIC", "false, false, false")).unwrap();
+    closed.build().expect("granalign accepts a centre on hi");
+    let e = deck_text(&closed).err().expect("refused").to_string();
+    assert!(e.contains("particle[1].x") && e.contains("non-periodic axis x") && e.contains("domain.hi[0]"), "{e}");
+    // A clump's centre of mass on hi along a non-periodic axis (z: the rod lies along x, so its
+    // spheres' centres are on hi too, which granalign accepts): refused the same way.
+    let rods = Scene::from_toml(&RODS.replace("x = [0.0, 0.0, 0.004]", "x = [0.0, 0.0, 0.01]")).unwrap();
+    rods.build().expect("granalign accepts a centre of mass on hi");
+    let e = deck_text(&rods).err().expect("refused").to_string();
+    assert!(e.contains("particle[0].x") && e.contains("non-periodic axis z"), "{e}");
 }

@@ -28,10 +28,22 @@
 //! depending on its random numbers (validation/liggghts/two_rods/case.md). That is a relative
 //! change of about 1e-16 in the initial position, far below the validation tolerance.
 //!
+//! Start positions: LIGGGHTS's box holds [lo, hi) per axis (`create_atoms single` at hi creates
+//! no atom), granalign's scene [lo, hi]. A centre on `domain.hi` along a periodic axis is written
+//! at its periodic image `domain.lo`; along a non-periodic axis it is refused (naming the
+//! particle and the axis) rather than nudged: the axis has a fixed boundary there, where
+//! LIGGGHTS drops atoms that reach it, so the scene should place it inside; a silent one-ulp
+//! move would hide that.
+//!
+//! Files: `in.deck` and one `<name>.multisphere` per template used, the names checked (ASCII
+//! letters, digits, `_` and `-`, as LIGGGHTS takes them for a file name token) so nothing is
+//! written outside `--out`; the files are written only after every check passed.
+//!
 //! Atom ids: single spheres are created first, then the clumps' spheres are inserted, so the
 //! LIGGGHTS id of a sphere is its granalign sphere index + 1 if the scene lists its single
 //! spheres before its clumps; a scene that does not is refused.
 use crate::scene::{LawName, MotionName, RotationName, Scene, SceneError, TangentialName, TensileName};
+use granalign_engine::domain::Domain;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -93,16 +105,61 @@ pub(crate) fn fmt_line(ints: usize, doubles: usize) -> String {
     v.join(" ")
 }
 
-/// Write `in.deck` (and one `<template>.multisphere` file per clump template used) into `out`.
+/// Write `in.deck` (and one `<template>.multisphere` file per clump template used) into `out`,
+/// only once the whole deck is built; a failed write removes what this call wrote.
 pub fn write_deck(scene: &Scene, out: &Path) -> Result<(), SceneError> {
     let text = deck_text(scene)?;
-    std::fs::create_dir_all(out).map_err(|e| SceneError(format!("cannot create {}: {e}", out.display())))?;
-    let w = |name: &str, body: &str| std::fs::write(out.join(name), body).map_err(|e| SceneError(format!("writing {}: {e}", out.join(name).display())));
-    w("in.deck", &text.deck)?;
-    for (name, body) in &text.files {
-        w(name, body)?;
+    if out.exists() && !out.is_dir() {
+        return err(format!("--out {}: exists and is not a directory", out.display()));
+    }
+    std::fs::create_dir_all(out).map_err(|e| SceneError(format!("--out {}: cannot create the directory: {e}", out.display())))?;
+    // The side files first and in.deck last, so a deck that is there is complete.
+    let files: Vec<(&str, &str)> = text.files.iter().map(|(n, b)| (n.as_str(), b.as_str())).chain(std::iter::once(("in.deck", text.deck.as_str()))).collect();
+    for (k, (name, body)) in files.iter().enumerate() {
+        if let Err(e) = std::fs::write(out.join(name), body) {
+            for (done, _) in &files[..k] {
+                let _ = std::fs::remove_file(out.join(done));
+            }
+            return err(format!("writing {}: {e}", out.join(name).display()));
+        }
     }
     Ok(())
+}
+
+/// A template name that can be a file name in `--out` and one LIGGGHTS token: non-empty, ASCII
+/// letters, digits, `_` and `-` (the scene's own rule; checked here again so that the deck can
+/// never write outside `--out`).
+fn check_template_name(k: usize, name: &str) -> Result<(), SceneError> {
+    if name.is_empty() || !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-') {
+        return err(format!(
+            "template[{k}].name = {name:?}: the deck writes it as a file name and a LIGGGHTS word, so it must be non-empty ASCII letters, digits, '_' and '-'"
+        ));
+    }
+    Ok(())
+}
+
+/// A start position `x` (of `what`, e.g. "particle[3].x") as LIGGGHTS's box holds it, [lo, hi)
+/// per axis: on `domain.hi` along a periodic axis, its image `domain.lo`; along a non-periodic
+/// one, refused (see the module documentation).
+fn in_liggghts_box(domain: &Domain, x: [f64; 3], what: &str) -> Result<[f64; 3], SceneError> {
+    let mut y = x;
+    for k in 0..3 {
+        let (lo, hi) = (domain.lo[k], domain.hi[k]);
+        if y[k] >= lo && y[k] < hi {
+            continue;
+        }
+        let axis = ["x", "y", "z"][k];
+        if !domain.periodic[k] {
+            return err(format!(
+                "{what} = {:?}: on or past domain.hi[{k}] = {hi} along the non-periodic axis {axis}; LIGGGHTS's box holds [lo, hi) and would create no atom there (its boundary is fixed); move it inside, below {hi}",
+                x
+            ));
+        }
+        let w = domain.wrap(granalign_engine::glam::DVec3::from_array(y))[k];
+        // The periodic image; lo itself if round-off leaves the image a hair outside.
+        y[k] = if w >= lo && w < hi { w } else { lo };
+    }
+    Ok(y)
 }
 
 /// The deck and its side files (name, content).
@@ -158,6 +215,9 @@ pub fn deck_text(scene: &Scene) -> Result<DeckText, SceneError> {
     }
     let domain = scene.domain()?;
     let (sim, _) = scene.build()?;
+    for (k, t) in scene.templates.iter().enumerate() {
+        check_template_name(k, &t.name)?;
+    }
     let templates = scene.templates()?;
     let has_clumps = scene.particles.iter().any(|p| p.template.is_some());
     if has_clumps && scene.time.rotation != RotationName::Liggghts {
@@ -223,10 +283,11 @@ pub fn deck_text(scene: &Scene) -> Result<DeckText, SceneError> {
     let mut frozen = Vec::new();
     let mut moving: Vec<([f64; 3], Vec<usize>)> = Vec::new();
     let mut id = 0usize;
-    for p in scene.particles.iter().filter(|p| p.template.is_none()) {
+    for (k, p) in scene.particles.iter().enumerate().filter(|(_, p)| p.template.is_none()) {
         id += 1;
         let r = p.radius.unwrap_or(0.0);
-        let _ = writeln!(d, "create_atoms    1 single {} {} {} units box", num(p.x[0]), num(p.x[1]), num(p.x[2]));
+        let x = in_liggghts_box(&domain, p.x, &format!("particle[{k}].x"))?;
+        let _ = writeln!(d, "create_atoms    1 single {} {} {} units box", num(x[0]), num(x[1]), num(x[2]));
         let v = if p.motion == MotionName::Frozen { [0.0; 3] } else { p.v };
         let _ = writeln!(
             d,
@@ -288,11 +349,25 @@ pub fn deck_text(scene: &Scene) -> Result<DeckText, SceneError> {
         }
         let _ = writeln!(d, "\n# one insertion per clump into a one-ulp box at its centre of mass (see deck.rs: exact to one ulp)");
         let bodies = &sim.bodies;
+        let sp = &sim.spheres;
+        let clump_index: Vec<usize> = scene.particles.iter().enumerate().filter(|(_, p)| p.template.is_some()).map(|(k, _)| k).collect();
         for (b, p) in clumps.iter().enumerate() {
             let k = used.iter().position(|n| Some(*n) == p.template.as_deref()).unwrap();
-            let x = bodies.x[b];
+            let what = format!("particle[{}].x", clump_index[b]);
+            let x = in_liggghts_box(&domain, bodies.x[b].to_array(), &format!("{what} (the centre of mass)"))?;
+            // Along a non-periodic axis the member spheres must be inside too (LIGGGHTS creates them).
+            for s in bodies.first[b] as usize..(bodies.first[b] + bodies.count[b]) as usize {
+                let m = s - bodies.first[b] as usize;
+                let mut c = sp.x[s].to_array();
+                for (a, periodic) in domain.periodic.iter().enumerate() {
+                    if *periodic {
+                        c[a] = domain.lo[a];
+                    }
+                }
+                in_liggghts_box(&domain, c, &format!("{what}: the centre of its sphere {m}"))?;
+            }
             let q = bodies.q[b];
-            exact_insertion(&mut d, b, &format!("pdd{k}"), seeds.next().unwrap(), x.to_array(), p.v, p.w, [q.w, q.x, q.y, q.z]);
+            exact_insertion(&mut d, b, &format!("pdd{k}"), seeds.next().unwrap(), x, p.v, p.w, [q.w, q.x, q.y, q.z]);
         }
         let _ = writeln!(d, "\nthermo_style    custom step atoms\nthermo          1000\nthermo_modify   norm no");
         let _ = writeln!(d, "# insertion run: bodies are created in step 1 (after that step's drift), then the clock is reset");
