@@ -218,3 +218,38 @@ fn columns_that_do_not_apply_are_dashes_and_absent() {
         assert!(table.lines().nth(1).unwrap().contains(" NO "), "{table}");
     }
 }
+
+/// A reference dump whose vector columns are not `x y z` in a row (here `x` moved to the end) is
+/// an error naming the columns; the comparison indexed `x + 1`, `x + 2` and panicked.
+#[test]
+fn a_reference_without_its_vector_columns_in_order_is_an_error() {
+    let val = validate::validation_dir().unwrap();
+    let c = validate::case("head_on").unwrap();
+    let dir = std::env::temp_dir().join(format!("granalign-cols-ref-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(val.join("liggghts/head_on/dump.every10.liggghts")).unwrap();
+    let moved: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let is_row = l.split_whitespace().count() == 19 && !l.starts_with("ITEM");
+            if let Some(cols) = l.strip_prefix("ITEM: ATOMS ") {
+                let mut c: Vec<&str> = cols.split_whitespace().collect();
+                let x = c.remove(2);
+                c.push(x);
+                format!("ITEM: ATOMS {}", c.join(" "))
+            } else if is_row {
+                let mut c: Vec<&str> = l.split_whitespace().collect();
+                let x = c.remove(2);
+                c.push(x);
+                c.join(" ")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(dir.join("dump.every10.liggghts"), moved.join("\n") + "\n").unwrap();
+    let scene = granalign::scenarios::scene::Scene::from_file(&val.join("cases/head_on.toml")).unwrap();
+    let e = validate::compare_scene(c, &scene, &dir, true).err().expect("refused");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(e.contains("no columns x y z"), "{e}");
+}

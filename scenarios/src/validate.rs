@@ -248,6 +248,15 @@ fn col(frame: &DumpFrame, name: &str, file: &Path) -> Result<usize, String> {
     frame.column_index(name).ok_or_else(|| format!("{}: step {} has no column {name}", file.display(), frame.step))
 }
 
+/// The first of the `n` columns of a vector (`x y z`, `c_bq[1] .. c_bq[4]`), which must follow
+/// each other in that order.
+fn vcol(frame: &DumpFrame, first: &str, n: usize, file: &Path) -> Result<usize, String> {
+    frame.vector_index(first, n).ok_or_else(|| {
+        let names = crate::liggghts::dump::vector_names(first, n).map(|v| v.join(" ")).unwrap_or_else(|| first.to_string());
+        format!("{}: step {} has no columns {names} (in this order)", file.display(), frame.step)
+    })
+}
+
 fn read(file: &Path) -> Result<Vec<DumpFrame>, String> {
     read_dump_path(file)
 }
@@ -257,7 +266,7 @@ fn read(file: &Path) -> Result<Vec<DumpFrame>, String> {
 fn atom_scales<'a>(frames: impl Iterator<Item = (&'a Path, &'a DumpFrame)>) -> Result<[f64; 3], String> {
     let (mut xmax, mut vmax, mut wmax, mut rmin) = (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
     for (p, fr) in frames {
-        let (x, v, w, r) = (col(fr, "x", p)?, col(fr, "vx", p)?, col(fr, "omegax", p)?, col(fr, "radius", p)?);
+        let (x, v, w, r) = (vcol(fr, "x", 3, p)?, vcol(fr, "vx", 3, p)?, vcol(fr, "omegax", 3, p)?, col(fr, "radius", p)?);
         for row in &fr.rows {
             xmax = xmax.max(DVec3::from_array(v3(row, [x, x + 1, x + 2])).length());
             vmax = vmax.max(DVec3::from_array(v3(row, [v, v + 1, v + 2])).length());
@@ -296,7 +305,7 @@ pub fn compare_scene(case: &Case, scene: &Scene, ref_dir: &Path, quick: bool) ->
     let bcols = ["c_bx[1]", "c_bv[1]", "c_bw[1]", "c_bL[1]"];
     for (p, fr) in bodies.values() {
         for (k, c) in bcols.iter().enumerate() {
-            let i = col(fr, c, p)?;
+            let i = vcol(fr, c, 3, p)?;
             for row in &fr.rows {
                 bscale[k] = bscale[k].max(DVec3::from_array(v3(row, [i, i + 1, i + 2])).length());
             }
@@ -325,7 +334,7 @@ pub fn compare_scene(case: &Case, scene: &Scene, ref_dir: &Path, quick: bool) ->
     loop {
         if let Some(frames) = atoms.get(&sim.step) {
             for (p, fr) in frames {
-                let (ci, cx, cv, cw) = (col(fr, "id", p)?, col(fr, "x", p)?, col(fr, "vx", p)?, col(fr, "omegax", p)?);
+                let (ci, cx, cv, cw) = (col(fr, "id", p)?, vcol(fr, "x", 3, p)?, vcol(fr, "vx", 3, p)?, vcol(fr, "omegax", 3, p)?);
                 for row in &fr.rows {
                     let id = row[ci] as u64;
                     let s = (id as usize).checked_sub(1).filter(|s| *s < sim.spheres.len()).ok_or_else(|| {
@@ -363,7 +372,7 @@ pub fn compare_scene(case: &Case, scene: &Scene, ref_dir: &Path, quick: bool) ->
 fn compare_bodies(sim: &Simulation, p: &Path, fr: &DumpFrame, w: [&mut Worst; 5]) -> Result<(), String> {
     let [b_x, b_v, b_w, b_l, b_q] = w;
     let (ci, cx, cv, cw, cl, cq) =
-        (col(fr, "c_bid", p)?, col(fr, "c_bx[1]", p)?, col(fr, "c_bv[1]", p)?, col(fr, "c_bw[1]", p)?, col(fr, "c_bL[1]", p)?, col(fr, "c_bq[1]", p)?);
+        (col(fr, "c_bid", p)?, vcol(fr, "c_bx[1]", 3, p)?, vcol(fr, "c_bv[1]", 3, p)?, vcol(fr, "c_bw[1]", 3, p)?, vcol(fr, "c_bL[1]", 3, p)?, vcol(fr, "c_bq[1]", 4, p)?);
     let bd = &sim.bodies;
     for row in &fr.rows {
         let id = row[ci] as u64;
@@ -406,7 +415,7 @@ pub fn compare_dump_files(label: &str, run: &Path, reference: &Path) -> Result<V
         let Some(fa) = a.iter().find(|f| f.step == fb.step) else { continue };
         steps += 1;
         for (k, w) in ws.iter_mut().enumerate() {
-            let (ia, ib) = (col(fa, names[k][0], run)?, col(fb, names[k][0], reference)?);
+            let (ia, ib) = (vcol(fa, names[k][0], 3, run)?, vcol(fb, names[k][0], 3, reference)?);
             for rb in fb.by_id().ok_or_else(|| format!("{}: no id column", reference.display()))? {
                 let id = rb[col(fb, "id", reference)?] as u64;
                 let ra = fa.row_by_id(id).ok_or_else(|| format!("{}: step {} has no atom {id}", run.display(), fa.step))?;

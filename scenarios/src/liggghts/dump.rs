@@ -33,6 +33,16 @@ impl DumpFrame {
         self.columns.iter().position(|c| c == name)
     }
 
+    /// Index of the first of `n` consecutive columns that make one vector, named from `first`:
+    /// `x` / `vx` / `omegax` ... (the last letter x, then y, z) or `c_bx[1]` ... (`[1]`, then
+    /// `[2]`, ...). `None` unless all `n` are there in that order (so `k + 1`, ..., `k + n - 1`
+    /// can be indexed).
+    pub fn vector_index(&self, first: &str, n: usize) -> Option<usize> {
+        let k = self.column_index(first)?;
+        let names = vector_names(first, n)?;
+        (self.columns.get(k..k + n)? == names.as_slice()).then_some(k)
+    }
+
     /// All values of one column, in row order.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let k = self.column_index(name)?;
@@ -71,6 +81,15 @@ impl DumpFrame {
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty()
     }
+}
+
+/// The names of an `n`-vector's columns from its first (see [`DumpFrame::vector_index`]).
+pub fn vector_names(first: &str, n: usize) -> Option<Vec<String>> {
+    if let Some(base) = first.strip_suffix("[1]") {
+        return Some((1..=n).map(|i| format!("{base}[{i}]")).collect());
+    }
+    let base = first.strip_suffix('x')?;
+    (n <= 3).then(|| ["x", "y", "z"][..n].iter().map(|c| format!("{base}{c}")).collect())
 }
 
 /// The frame with the given step, if any.

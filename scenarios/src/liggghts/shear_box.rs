@@ -407,11 +407,29 @@ pub struct StepComparison {
     pub g_ke: Vec<(u64, f64)>,
 }
 
+/// The column `n` of a reference dump (`what` names the dump in the error); the first of a
+/// vector's (`x`, `vx`, `fx`, `c_b?[1]`: 3 columns, `c_bq[1]`: 4), which must follow each other
+/// in order (the rows are indexed at `k + 1`, `k + 2`, ...).
+fn dump_col(fr: &DumpFrame, n: &str, what: &str) -> Result<usize, String> {
+    let len = if n == "c_bq[1]" { 4 } else if n.ends_with("[1]") || ["x", "vx", "fx"].contains(&n) { 3 } else { 1 };
+    let k = if len == 1 { fr.column_index(n) } else { fr.vector_index(n, len) };
+    k.ok_or_else(|| {
+        let names = if len == 1 { n.to_string() } else { crate::liggghts::dump::vector_names(n, len).map(|v| v.join(" ")).unwrap_or_default() };
+        format!("{what} has no column{} {names} at step {}", if len == 1 { "" } else { "s (in this order)" }, fr.step)
+    })
+}
+
+/// The first of the 3 thermo columns `n` = `name[1]`, `name[2]`, `name[3]` (in this order).
+fn thermo_vec(th: &ThermoBlock, n: &str) -> Result<usize, String> {
+    let names = crate::liggghts::dump::vector_names(n, 3).unwrap_or_default();
+    th.columns.windows(3).position(|w| w == names.as_slice()).ok_or_else(|| format!("thermo (line {}) has no columns {} (in this order)", th.header_line, names.join(" ")))
+}
+
 /// Largest |f| of a wall sphere over the reference atom frames.
 fn wall_f_scale(reference: &BoxReference, n_wall: usize) -> Result<f64, String> {
     let mut m = 0.0f64;
     for fr in reference.atoms.values() {
-        let (ci, cf) = (fr.column_index("id").ok_or("atom dump has no id")?, fr.column_index("fx").ok_or("atom dump has no fx")?);
+        let (ci, cf) = (dump_col(fr, "id", "atom dump")?, dump_col(fr, "fx", "atom dump")?);
         for r in fr.rows.iter().filter(|r| (r[ci] as usize) <= n_wall) {
             m = m.max(DVec3::new(r[cf], r[cf + 1], r[cf + 2]).length());
         }
@@ -428,10 +446,10 @@ fn max_abs(it: impl Iterator<Item = f64>) -> f64 {
 }
 
 /// Kinetic energy of a LIGGGHTS body frame (J): sum of M v^2/2 + w.L/2.
-pub fn frame_kinetic_energy(fr: &DumpFrame, mass: f64) -> f64 {
-    let c = |n: &str| fr.column_index(n).expect("body dump column");
-    let (cv, cw, cl) = (c("c_bv[1]"), c("c_bw[1]"), c("c_bL[1]"));
-    fr.rows.iter().map(|r| 0.5 * mass * (r[cv] * r[cv] + r[cv + 1] * r[cv + 1] + r[cv + 2] * r[cv + 2]) + 0.5 * (r[cw] * r[cl] + r[cw + 1] * r[cl + 1] + r[cw + 2] * r[cl + 2])).sum()
+pub fn frame_kinetic_energy(fr: &DumpFrame, mass: f64) -> Result<f64, String> {
+    let c = |n: &str| dump_col(fr, n, "body dump");
+    let (cv, cw, cl) = (c("c_bv[1]")?, c("c_bw[1]")?, c("c_bL[1]")?);
+    Ok(fr.rows.iter().map(|r| 0.5 * mass * (r[cv] * r[cv] + r[cv + 1] * r[cv + 1] + r[cv + 2] * r[cv + 2]) + 0.5 * (r[cw] * r[cl] + r[cw + 1] * r[cl + 1] + r[cw + 2] * r[cl + 2])).sum())
 }
 
 /// Run `state` in granalign for `steps` steps and compare with `reference` at every step it
@@ -445,14 +463,14 @@ pub fn compare_steps(case: &str, state: &BoxState, reference: &BoxReference, ste
     let mut sim = state.build().map_err(|e| e.to_string())?;
     let th = &reference.thermo;
     let tcol = |n: &str| th.columns.iter().position(|c| c == n).ok_or_else(|| format!("thermo has no column {n}"));
-    let (cs, cfb, cft, czb, czt, cvb, cvt) = (tcol("Step")?, tcol("awb[1]")?, tcol("awt[1]")?, tcol("zb")?, tcol("zt")?, tcol("vzb")?, tcol("vzt")?);
+    let (cs, cfb, cft, czb, czt, cvb, cvt) = (tcol("Step")?, thermo_vec(th, "awb[1]")?, thermo_vec(th, "awt[1]")?, tcol("zb")?, tcol("zt")?, tcol("vzb")?, tcol("vzt")?);
     let thermo: BTreeMap<u64, &Vec<f64>> = th.rows.iter().map(|r| (r[cs] as u64, r)).collect();
     // Scales from the reference.
     let f_scale = max_abs(th.rows.iter().flat_map(|r| (0..3).flat_map(move |k| [r[cfb + k], r[cft + k]])));
     let z_scale = max_abs(th.rows.iter().flat_map(|r| [r[czb], r[czt]]));
     let vz_scale = max_abs(th.rows.iter().flat_map(|r| [r[cvb], r[cvt]]));
-    let bcol = |fr: &DumpFrame, n: &str| fr.column_index(n).ok_or_else(|| format!("body dump has no column {n}"));
-    let acol = |fr: &DumpFrame, n: &str| fr.column_index(n).ok_or_else(|| format!("atom dump has no column {n}"));
+    let bcol = |fr: &DumpFrame, n: &str| dump_col(fr, n, "body dump");
+    let acol = |fr: &DumpFrame, n: &str| dump_col(fr, n, "atom dump");
     // Largest length of the 3-vector starting at column `n` over every frame of a dump.
     let vec_scale = |frames: &BTreeMap<u64, DumpFrame>, n: &str, col: &dyn Fn(&DumpFrame, &str) -> Result<usize, String>| -> Result<f64, String> {
         let mut m = 0.0f64;
@@ -646,7 +664,7 @@ pub fn statistics_rows(case: &str, state: &BoxState, reference: &BoxReference, c
     let area = (state.hi[0] - state.lo[0]) * (state.hi[1] - state.lo[1]);
     let th = &reference.thermo;
     let tcol = |n: &str| th.columns.iter().position(|c| c == n).ok_or_else(|| format!("thermo has no column {n}"));
-    let (cs, cfb, cft) = (tcol("Step")?, tcol("awb[1]")?, tcol("awt[1]")?);
+    let (cs, cfb, cft) = (tcol("Step")?, thermo_vec(th, "awb[1]")?, thermo_vec(th, "awt[1]")?);
     let l_rows: Vec<&Vec<f64>> = th.rows.iter().filter(|r| r[cs] >= 1.0 && r[cs] <= steps as f64).collect();
     if l_rows.len() != steps as usize || cmp.g_walls.len() != steps as usize + 1 {
         return Err(format!("{case}: {} thermo rows and {} granalign steps for {steps} steps", l_rows.len(), cmp.g_walls.len() - 1));
@@ -668,7 +686,7 @@ pub fn statistics_rows(case: &str, state: &BoxState, reference: &BoxReference, c
     let mut g_ke = Vec::new();
     for s in &ke_steps {
         let fr = reference.bodies.get(s).ok_or_else(|| format!("{case}: no body frame at step {s}"))?;
-        l_ke.push(frame_kinetic_energy(fr, mass));
+        l_ke.push(frame_kinetic_energy(fr, mass)?);
         g_ke.push(cmp.g_ke.iter().find(|(t, _)| t == s).ok_or_else(|| format!("{case}: granalign kinetic energy missing at step {s}"))?.1);
     }
     // 2 combined standard errors; no relative floor (the runs are long enough for the s.e.).
@@ -688,7 +706,7 @@ pub fn wall_rigidity_rows(case: &str, state: &BoxState, reference: &BoxReference
     let nb = state.walls[0].spheres.len();
     let (mut vz_spread, mut dz_spread, mut vmax, mut frames) = (0.0f64, 0.0f64, 0.0f64, 0usize);
     for fr in reference.atoms.values() {
-        let (ci, cz, cv) = (fr.column_index("id").ok_or("no id")?, fr.column_index("z").ok_or("no z")?, fr.column_index("vz").ok_or("no vz")?);
+        let (ci, cz, cv) = (dump_col(fr, "id", "atom dump")?, dump_col(fr, "z", "atom dump")?, dump_col(fr, "vz", "atom dump")?);
         for (k, range) in [(0usize, 1..=nb), (1, nb + 1..=state.n_wall())].into_iter() {
             let mut vz = Vec::new();
             let mut dz = Vec::new();
@@ -840,7 +858,7 @@ pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &
             let fr = bodies.iter().find(|f| f.step == s).ok_or_else(|| format!("no body frame at step {s}"))?;
             let zm = zmean.get(&s).ok_or_else(|| format!("no thermo row at step {s}"))?;
             let fa = avg.get(&s).ok_or_else(|| format!("no walls.avg row at step {s}"))?;
-            let c = |n: &str| fr.column_index(n).ok_or_else(|| format!("body dump has no {n}"));
+            let c = |n: &str| dump_col(fr, n, "body dump");
             let (ci, cx, cv, cw, cq) = (c("c_bid")?, c("c_bx[1]")?, c("c_bv[1]")?, c("c_bw[1]")?, c("c_bq[1]")?);
             let t_leg = (s - step0) as f64 * state.dt;
             for r in &fr.rows {
