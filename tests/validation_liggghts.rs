@@ -212,7 +212,7 @@ fn columns_that_do_not_apply_are_dashes_and_absent() {
     ] {
         let c = bad.clone().checked();
         assert!(!c.pass && c.at.contains("not a finite number"), "{bad:?} -> {c:?}");
-        let json = validate::format_json(&[bad.clone()]);
+        let json = validate::format_json(std::slice::from_ref(&bad));
         assert!(!json.contains("null") && json.contains("\"pass\": false"), "{json}");
         let table = validate::format_table(&[bad]);
         assert!(table.lines().nth(1).unwrap().contains(" NO "), "{table}");
@@ -249,7 +249,7 @@ fn a_reference_without_its_vector_columns_in_order_is_an_error() {
         .collect();
     std::fs::write(dir.join("dump.every10.liggghts"), moved.join("\n") + "\n").unwrap();
     let scene = granalign::scenarios::scene::Scene::from_file(&val.join("cases/head_on.toml")).unwrap();
-    let e = validate::compare_scene(c, &scene, &dir, true).err().expect("refused");
+    let e = validate::compare_scene(c, &scene, &dir, true).expect_err("refused");
     let _ = std::fs::remove_dir_all(&dir);
     assert!(e.contains("no columns x y z"), "{e}");
 }
