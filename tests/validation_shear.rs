@@ -27,7 +27,7 @@ fn shear_box_agrees_step_by_step_then_statistically() {
     print!("{}", validate::format_table(&rows));
     assert!(rows.len() >= 20);
     for r in &rows {
-        assert!(r.pass, "shear_box: {} differs by {:e} (tolerance {:e}) at {}", r.quantity, r.diff, r.tol, r.at);
+        assert!(r.pass, "shear_box: {} differs by {:?} (tolerance {:e}) at {}", r.quantity, r.diff, r.tol, r.at);
     }
     assert!(cmp.horizon >= SHEAR_BOX_HORIZON, "horizon {} below {SHEAR_BOX_HORIZON}", cmp.horizon);
     // Round-off grows through the flow's chaos (measured 1e-13 early, 4e-8 at the end): a per-step
@@ -101,7 +101,7 @@ fn assert_all_pass(rows: &[validate::Row]) {
     print!("{}", validate::format_table(rows));
     assert_eq!(rows.len(), 42, "2 legs x (window + 10 quantities) for seed 1, 2 legs x 10 seed means");
     for r in rows.iter().filter(|r| !is_known_difference(&r.quantity)) {
-        assert!(r.pass, "{}: {} differs by {:e} (tolerance {:e}) at {}", r.name, r.quantity, r.diff, r.tol, r.at);
+        assert!(r.pass, "{}: {} differs by {:?} (tolerance {:e}) at {}", r.name, r.quantity, r.diff, r.tol, r.at);
     }
     let known: Vec<&validate::Row> = rows.iter().filter(|r| is_known_difference(&r.quantity)).collect();
     assert!(known.iter().all(|r| !r.pass), "a recorded difference now passes: update shear_box::QUICK_RODS_KNOWN and docs/validation.md");
@@ -167,4 +167,30 @@ fn prepared_start_refuses_what_a_shear_run_refuses() {
     let scene = granalign::scenarios::scene::Scene::from_toml(&format!("{text}\n[output]\nevery = 10\n")).unwrap();
     let e = prepared_start(&scene).err().expect("output.every refused").to_string();
     assert!(e.contains("output.every") && e.contains("apply to a [shear] scene"), "{e}");
+}
+
+/// A missing reference file of case (f) names the file (it said only "No such file or directory").
+#[test]
+fn quick_rods_missing_reference_files_are_named() {
+    let val = validate::validation_dir().unwrap();
+    let copy = std::env::temp_dir().join(format!("granalign-val-missing-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&copy);
+    std::fs::create_dir_all(copy.join("liggghts/quick_rods")).unwrap();
+    std::fs::create_dir_all(copy.join("cases")).unwrap();
+    std::fs::copy(val.join("cases/quick_rods_liggghts.toml"), copy.join("cases/quick_rods_liggghts.toml")).unwrap();
+    let d = val.join("liggghts/quick_rods");
+    // Each file of the committed case missing in turn.
+    for missing in ["state.json", "log.liggghts", "liggghts_timeseries.csv", "granalign_timeseries.csv", "seeds.json"] {
+        for f in ["state.json", "log.liggghts", "liggghts_timeseries.csv", "granalign_timeseries.csv", "seeds.json"] {
+            let to = copy.join("liggghts/quick_rods").join(f);
+            let _ = std::fs::remove_file(&to);
+            if f != missing {
+                std::fs::copy(d.join(f), &to).unwrap();
+            }
+        }
+        let e = granalign::scenarios::liggghts::shear_box::case_f_rows(&copy, false, false).err().unwrap_or_else(|| panic!("{missing} missing: no error"));
+        let path = copy.join("liggghts/quick_rods").join(missing).display().to_string();
+        assert!(e.contains(&path), "{missing} missing: {e}");
+    }
+    let _ = std::fs::remove_dir_all(&copy);
 }

@@ -22,7 +22,7 @@
 //! the second half kick instead of the mid-rotation spin in the contacts: about 1e-5; a
 //! restitution off by 1e-4, which the negative-control tests use), and round-off from operation
 //! order (about 1e-14 after 3000 steps) is far below it.
-use crate::liggghts::dump::{read_dump_file, DumpFrame};
+use crate::liggghts::dump::{read_dump_path, DumpFrame};
 use crate::scene::Scene;
 use clap::Args;
 use granalign_engine::glam::{DQuat, DVec3};
@@ -96,21 +96,65 @@ pub fn case(name: &str) -> Option<&'static Case> {
 }
 
 /// One line of the comparison table: the worst component of one quantity over a case.
+///
+/// A value column that does not apply to a row is `None` (printed "-", left out of the JSON);
+/// a value that is not finite (a NaN or an infinity in the data, or a difference from one) fails
+/// the row and is named in `at` ([`Row::checked`]), never printed as a number.
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
     pub name: String,
     pub quantity: String,
     /// granalign's and LIGGGHTS's value of the worst component.
-    pub granalign: f64,
-    pub liggghts: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub granalign: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub liggghts: Option<f64>,
     /// |granalign - liggghts| / scale.
-    pub diff: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diff: Option<f64>,
+    #[serde(serialize_with = "finite_or_text")]
     pub tol: f64,
     pub pass: bool,
     /// Where the worst component is (step, id, component) and how many values were compared.
     pub at: String,
     /// The scale the difference is relative to (see the module documentation).
+    #[serde(serialize_with = "finite_or_text")]
     pub scale: f64,
+}
+
+/// A number as JSON, or (not finite: a failed row's, see [`Row::checked`]) as text, never null.
+fn finite_or_text<S: serde::Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if x.is_finite() {
+        s.serialize_f64(*x)
+    } else {
+        s.serialize_str(&x.to_string())
+    }
+}
+
+impl Row {
+    /// The row with every non-finite value failed: the value column becomes "-" (`None`), the
+    /// row fails, and `at` starts with what was not finite. Idempotent.
+    pub fn checked(mut self) -> Row {
+        let mut bad = Vec::new();
+        for (what, v) in [("granalign value", &mut self.granalign), ("LIGGGHTS value", &mut self.liggghts), ("difference", &mut self.diff)] {
+            if let Some(x) = *v {
+                if !x.is_finite() {
+                    bad.push(format!("the {what} is {x}"));
+                    *v = None;
+                }
+            }
+        }
+        for (what, x) in [("tolerance", self.tol), ("scale", self.scale)] {
+            if !x.is_finite() {
+                bad.push(format!("the {what} is {x}"));
+            }
+        }
+        if !bad.is_empty() {
+            self.pass = false;
+            self.at = format!("FAILED, not a finite number: {}; {}", bad.join(", "), self.at);
+        }
+        self
+    }
 }
 
 /// Find validation/: `$GRANALIGN_VALIDATION`, else ./validation or a parent's, else the one next
@@ -173,18 +217,27 @@ impl Worst {
         }
     }
     fn row(&self, case: &str) -> Row {
-        Row {
-            name: case.to_string(),
-            quantity: self.quantity.to_string(),
-            granalign: self.g,
-            liggghts: self.l,
-            diff: self.diff,
-            tol: TOLERANCE,
-            pass: self.count > 0 && self.diff <= TOLERANCE,
-            at: format!("{} ({} values)", self.at, self.count),
-            scale: self.scale,
-        }
+        worst_row(case, self.quantity, self.g, self.l, self.diff, TOLERANCE, &self.at, self.count, self.scale)
     }
+}
+
+/// The row of a worst difference over `count` compared values (no value compared: the value
+/// columns do not apply and the row fails).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn worst_row(case: &str, quantity: &str, g: f64, l: f64, diff: f64, tol: f64, at: &str, count: usize, scale: f64) -> Row {
+    let compared = count > 0;
+    Row {
+        name: case.to_string(),
+        quantity: quantity.to_string(),
+        granalign: compared.then_some(g),
+        liggghts: compared.then_some(l),
+        diff: compared.then_some(diff),
+        tol,
+        pass: compared && diff <= tol,
+        at: if compared { format!("{at} ({count} values)") } else { "no values compared".into() },
+        scale,
+    }
+    .checked()
 }
 
 fn v3(r: &[f64], k: [usize; 3]) -> [f64; 3] {
@@ -195,8 +248,17 @@ fn col(frame: &DumpFrame, name: &str, file: &Path) -> Result<usize, String> {
     frame.column_index(name).ok_or_else(|| format!("{}: step {} has no column {name}", file.display(), frame.step))
 }
 
+/// The first of the `n` columns of a vector (`x y z`, `c_bq[1] .. c_bq[4]`), which must follow
+/// each other in that order.
+fn vcol(frame: &DumpFrame, first: &str, n: usize, file: &Path) -> Result<usize, String> {
+    frame.vector_index(first, n).ok_or_else(|| {
+        let names = crate::liggghts::dump::vector_names(first, n).map(|v| v.join(" ")).unwrap_or_else(|| first.to_string());
+        format!("{}: step {} has no columns {names} (in this order)", file.display(), frame.step)
+    })
+}
+
 fn read(file: &Path) -> Result<Vec<DumpFrame>, String> {
-    read_dump_file(file).map_err(|e| format!("{}: {e}", file.display()))
+    read_dump_path(file)
 }
 
 /// Scales of the sphere quantities (module documentation): max |x|, max |v| and max |omega| over
@@ -204,7 +266,7 @@ fn read(file: &Path) -> Result<Vec<DumpFrame>, String> {
 fn atom_scales<'a>(frames: impl Iterator<Item = (&'a Path, &'a DumpFrame)>) -> Result<[f64; 3], String> {
     let (mut xmax, mut vmax, mut wmax, mut rmin) = (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
     for (p, fr) in frames {
-        let (x, v, w, r) = (col(fr, "x", p)?, col(fr, "vx", p)?, col(fr, "omegax", p)?, col(fr, "radius", p)?);
+        let (x, v, w, r) = (vcol(fr, "x", 3, p)?, vcol(fr, "vx", 3, p)?, vcol(fr, "omegax", 3, p)?, col(fr, "radius", p)?);
         for row in &fr.rows {
             xmax = xmax.max(DVec3::from_array(v3(row, [x, x + 1, x + 2])).length());
             vmax = vmax.max(DVec3::from_array(v3(row, [v, v + 1, v + 2])).length());
@@ -243,7 +305,7 @@ pub fn compare_scene(case: &Case, scene: &Scene, ref_dir: &Path, quick: bool) ->
     let bcols = ["c_bx[1]", "c_bv[1]", "c_bw[1]", "c_bL[1]"];
     for (p, fr) in bodies.values() {
         for (k, c) in bcols.iter().enumerate() {
-            let i = col(fr, c, p)?;
+            let i = vcol(fr, c, 3, p)?;
             for row in &fr.rows {
                 bscale[k] = bscale[k].max(DVec3::from_array(v3(row, [i, i + 1, i + 2])).length());
             }
@@ -272,7 +334,7 @@ pub fn compare_scene(case: &Case, scene: &Scene, ref_dir: &Path, quick: bool) ->
     loop {
         if let Some(frames) = atoms.get(&sim.step) {
             for (p, fr) in frames {
-                let (ci, cx, cv, cw) = (col(fr, "id", p)?, col(fr, "x", p)?, col(fr, "vx", p)?, col(fr, "omegax", p)?);
+                let (ci, cx, cv, cw) = (col(fr, "id", p)?, vcol(fr, "x", 3, p)?, vcol(fr, "vx", 3, p)?, vcol(fr, "omegax", 3, p)?);
                 for row in &fr.rows {
                     let id = row[ci] as u64;
                     let s = (id as usize).checked_sub(1).filter(|s| *s < sim.spheres.len()).ok_or_else(|| {
@@ -310,7 +372,7 @@ pub fn compare_scene(case: &Case, scene: &Scene, ref_dir: &Path, quick: bool) ->
 fn compare_bodies(sim: &Simulation, p: &Path, fr: &DumpFrame, w: [&mut Worst; 5]) -> Result<(), String> {
     let [b_x, b_v, b_w, b_l, b_q] = w;
     let (ci, cx, cv, cw, cl, cq) =
-        (col(fr, "c_bid", p)?, col(fr, "c_bx[1]", p)?, col(fr, "c_bv[1]", p)?, col(fr, "c_bw[1]", p)?, col(fr, "c_bL[1]", p)?, col(fr, "c_bq[1]", p)?);
+        (col(fr, "c_bid", p)?, vcol(fr, "c_bx[1]", 3, p)?, vcol(fr, "c_bv[1]", 3, p)?, vcol(fr, "c_bw[1]", 3, p)?, vcol(fr, "c_bL[1]", 3, p)?, vcol(fr, "c_bq[1]", 4, p)?);
     let bd = &sim.bodies;
     for row in &fr.rows {
         let id = row[ci] as u64;
@@ -353,7 +415,7 @@ pub fn compare_dump_files(label: &str, run: &Path, reference: &Path) -> Result<V
         let Some(fa) = a.iter().find(|f| f.step == fb.step) else { continue };
         steps += 1;
         for (k, w) in ws.iter_mut().enumerate() {
-            let (ia, ib) = (col(fa, names[k][0], run)?, col(fb, names[k][0], reference)?);
+            let (ia, ib) = (vcol(fa, names[k][0], 3, run)?, vcol(fb, names[k][0], 3, reference)?);
             for rb in fb.by_id().ok_or_else(|| format!("{}: no id column", reference.display()))? {
                 let id = rb[col(fb, "id", reference)?] as u64;
                 let ra = fa.row_by_id(id).ok_or_else(|| format!("{}: step {} has no atom {id}", run.display(), fa.step))?;
@@ -441,9 +503,9 @@ pub fn run_cases(args: &ValidateArgs) -> Result<Vec<Row>, String> {
             rows.push(Row {
                 name: c.name.to_string(),
                 quantity: "fresh LIGGGHTS dumps == committed".into(),
-                granalign: f64::NAN,
-                liggghts: same as f64,
-                diff: (files.len() - same) as f64,
+                granalign: None,
+                liggghts: Some(same as f64),
+                diff: Some((files.len() - same) as f64),
                 tol: 0.0,
                 pass: same == files.len(),
                 at: format!("{same} of {} files byte-identical ({})", files.len(), files.join(", ")),
@@ -459,7 +521,7 @@ pub fn run_cases(args: &ValidateArgs) -> Result<Vec<Row>, String> {
     // (about 2.5 minutes); --quick uses its committed timeseries; --liggghts re-runs LIGGGHTS too
     // (about 8 minutes).
     rows.extend(crate::liggghts::shear_box::case_f_rows(&val, !args.quick, args.liggghts)?);
-    Ok(rows)
+    Ok(rows.into_iter().map(Row::checked).collect())
 }
 
 /// Case (e), `shear_box` (scenarios/src/liggghts/shear_box.rs): the same dense sheared box of rods
@@ -480,9 +542,9 @@ pub fn shear_box_rows(val: &Path, liggghts: bool) -> Result<Vec<Row>, String> {
         rows.push(Row {
             name: "shear_box".into(),
             quantity: "fresh LIGGGHTS thermo == committed".into(),
-            granalign: f64::NAN,
-            liggghts: same as u8 as f64,
-            diff: (!same) as u8 as f64,
+            granalign: None,
+            liggghts: Some(same as u8 as f64),
+            diff: Some((!same) as u8 as f64),
             tol: 0.0,
             pass: same,
             at: "every step's wall forces, mean z and v_z (%.17g)".into(),
@@ -493,32 +555,34 @@ pub fn shear_box_rows(val: &Path, liggghts: bool) -> Result<Vec<Row>, String> {
     Ok(rows)
 }
 
-/// The table printed by `granalign validate`.
+/// The table printed by `granalign validate`: "-" where a column does not apply.
 pub fn format_table(rows: &[Row]) -> String {
     let mut s = format!(
         "{:<18} {:<34} {:>24} {:>24} {:>9} {:>7} {:<4}  {}\n",
         "case", "quantity", "granalign", "liggghts", "diff", "tol", "pass", "worst at (scale)"
     );
-    for r in rows {
+    let or_dash = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("-".to_string(), f);
+    for r in rows.iter().cloned().map(Row::checked) {
         s += &format!(
-            "{:<18} {:<34} {:>24.16e} {:>24.16e} {:>9.2e} {:>7.0e} {:<4}  {} (scale {:.4e})\n",
+            "{:<18} {:<34} {:>24} {:>24} {:>9} {:>7} {:<4}  {} (scale {})\n",
             r.name,
             r.quantity,
-            r.granalign,
-            r.liggghts,
-            r.diff,
-            r.tol,
+            or_dash(r.granalign, &|x| format!("{x:.16e}")),
+            or_dash(r.liggghts, &|x| format!("{x:.16e}")),
+            or_dash(r.diff, &|x| format!("{x:.2e}")),
+            if r.tol.is_finite() { format!("{:.0e}", r.tol) } else { "-".into() },
             if r.pass { "yes" } else { "NO" },
             r.at,
-            r.scale
+            if r.scale.is_finite() { format!("{:.4e}", r.scale) } else { "-".into() }
         );
     }
     s
 }
 
-/// The JSON printed by `granalign validate --json`.
+/// The JSON printed by `granalign validate --json`: a column that does not apply is left out of
+/// its row (never null); see [`Row`].
 pub fn format_json(rows: &[Row]) -> String {
-    // NaN and infinities are not JSON numbers: serde_json writes them as null.
+    let rows: Vec<Row> = rows.iter().cloned().map(Row::checked).collect();
     serde_json::to_string_pretty(&serde_json::json!({ "cases": rows })).expect("rows serialise")
 }
 

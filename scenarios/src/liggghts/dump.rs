@@ -3,7 +3,8 @@
 //!
 //! Values are parsed with Rust's correctly rounded `f64` parser, so a double written by
 //! LIGGGHTS with `%.17g` (see `validation/liggghts/*/in.deck`) comes back bit for bit.
-//! Integer columns (`id`, `type`, `%d`) are stored as `f64` too (exact below 2^53).
+//! Integer columns (`id`, `type`, `%d`) are stored as `f64` too (exact below 2^53); the id
+//! columns ([`ID_COLUMNS`]) must hold integers from 1 to 2^53.
 //!
 //! Malformed input never panics: every failure is a [`DumpError`] naming the 1-based line
 //! number and what is wrong.
@@ -30,6 +31,16 @@ impl DumpFrame {
     /// Index of a column by exact name.
     pub fn column_index(&self, name: &str) -> Option<usize> {
         self.columns.iter().position(|c| c == name)
+    }
+
+    /// Index of the first of `n` consecutive columns that make one vector, named from `first`:
+    /// `x` / `vx` / `omegax` ... (the last letter x, then y, z) or `c_bx[1]` ... (`[1]`, then
+    /// `[2]`, ...). `None` unless all `n` are there in that order (so `k + 1`, ..., `k + n - 1`
+    /// can be indexed).
+    pub fn vector_index(&self, first: &str, n: usize) -> Option<usize> {
+        let k = self.column_index(first)?;
+        let names = vector_names(first, n)?;
+        (self.columns.get(k..k + n)? == names.as_slice()).then_some(k)
     }
 
     /// All values of one column, in row order.
@@ -70,6 +81,15 @@ impl DumpFrame {
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty()
     }
+}
+
+/// The names of an `n`-vector's columns from its first (see [`DumpFrame::vector_index`]).
+pub fn vector_names(first: &str, n: usize) -> Option<Vec<String>> {
+    if let Some(base) = first.strip_suffix("[1]") {
+        return Some((1..=n).map(|i| format!("{base}[{i}]")).collect());
+    }
+    let base = first.strip_suffix('x')?;
+    (n <= 3).then(|| ["x", "y", "z"][..n].iter().map(|c| format!("{base}{c}")).collect())
 }
 
 /// The frame with the given step, if any.
@@ -124,6 +144,22 @@ fn parse_f64(tok: &str) -> Option<f64> {
         "-nan" | "+nan" => Some(f64::NAN),
         _ => None,
     }
+}
+
+/// Columns that hold ids (LIGGGHTS atom ids, and the body ids of `compute multisphere property
+/// id_multisphere` as the decks name it): read strictly as integers from 1 to 2^53 (exact as
+/// `f64`), so that `as u64` on them is exact; "1.5", "-1", "0" or an id past 2^53 is an error.
+pub const ID_COLUMNS: [&str; 2] = ["id", "c_bid"];
+
+/// Largest id: 2^53, the last integer from which every smaller one is exact in an `f64`.
+pub const MAX_ID: u64 = 1 << 53;
+
+/// An id token: decimal digits only, 1 to [`MAX_ID`].
+fn parse_id(tok: &str) -> Option<u64> {
+    if tok.is_empty() || !tok.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    tok.parse::<u64>().ok().filter(|v| (1..=MAX_ID).contains(v))
 }
 
 /// Line cursor with 1-based numbering.
@@ -200,6 +236,7 @@ pub fn read_dump_custom(text: &str) -> Result<Vec<DumpFrame>, DumpError> {
         })?;
 
         let mut count: Option<usize> = None;
+        let mut count_no = 0;
         let mut box_bounds = [[0.0f64; 2]; 3];
         let columns: Vec<String>;
         let header_no;
@@ -212,6 +249,7 @@ pub fn read_dump_custom(text: &str) -> Result<Vec<DumpFrame>, DumpError> {
                 }
                 let (no2, l2) = lines.next("the number of rows")?;
                 count = Some(parse_count(no2, l2, "the number of rows")?);
+                count_no = no2;
             } else if t.starts_with("ITEM: BOX BOUNDS") {
                 for b in box_bounds.iter_mut() {
                     let (no2, l2) = lines.next("a box bounds line")?;
@@ -263,6 +301,18 @@ pub fn read_dump_custom(text: &str) -> Result<Vec<DumpFrame>, DumpError> {
             )
         })?;
 
+        // Every row is a line: a count past the lines left is a truncated file (or a wrong
+        // count), and it must not size the allocation (a count of 1e17 would abort).
+        let left = lines.lines.len() - lines.pos;
+        if n > left {
+            return Err(DumpError::at(
+                lines.lines.len() + 1,
+                format!(
+                    "truncated frame (step {step}): line {count_no} announces {n} rows after the column header of line {header_no}, the file has only {left} more lines"
+                ),
+            ));
+        }
+        let ids: Vec<bool> = columns.iter().map(|c| ID_COLUMNS.contains(&c.as_str())).collect();
         let mut rows = Vec::with_capacity(n);
         for _ in 0..n {
             let (no, l) = lines.next(&format!("{n} rows after the column header of line {header_no}"))
@@ -275,6 +325,19 @@ pub fn read_dump_custom(text: &str) -> Result<Vec<DumpFrame>, DumpError> {
             }
             let mut row = Vec::with_capacity(columns.len());
             for (k, tok) in l.split_whitespace().enumerate() {
+                if ids.get(k) == Some(&true) {
+                    row.push(parse_id(tok).ok_or_else(|| {
+                        DumpError::at(
+                            no,
+                            format!(
+                                "{} {tok:?} in column {} is not an id (an integer from 1 to 2^53)",
+                                columns[k],
+                                k + 1
+                            ),
+                        )
+                    })? as f64);
+                    continue;
+                }
                 let v = parse_f64(tok).ok_or_else(|| {
                     DumpError::at(
                         no,
@@ -320,6 +383,15 @@ pub fn read_dump_file(path: &Path) -> Result<Vec<DumpFrame>, DumpError> {
         message: e.to_string(),
     })?;
     read_dump_custom(&text)
+}
+
+/// [`read_dump_file`] with every error as text that starts with the file's path ("PATH: line N:
+/// ..." or "PATH: the I/O error").
+pub fn read_dump_path(path: &Path) -> Result<Vec<DumpFrame>, String> {
+    read_dump_file(path).map_err(|e| match e {
+        DumpError::Io { .. } => e.to_string(),
+        DumpError::Parse { .. } => format!("{}: {e}", path.display()),
+    })
 }
 
 /// One thermo table of a LIGGGHTS log (one `run`): the header (`Step ...`) and its rows.

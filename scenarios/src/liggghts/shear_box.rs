@@ -187,13 +187,27 @@ fn fmt_all(n: usize) -> String {
     fmt_line(0, n)
 }
 
+/// The contact law a shear-box deck can write: `contact.law = "liggghts-hertz"` with
+/// `tangential = "project"` and `tensile = "allow"` (LIGGGHTS's `hertz tangential history`).
+pub fn check_deck_contact(c: &ContactSpec) -> Result<(), SceneError> {
+    use crate::scene::{LawName, TangentialName, TensileName};
+    let need = |field: &str, value: &str| Err(SceneError(format!("contact.{field}: a LIGGGHTS shear box deck (`model hertz tangential history`) needs {field} = \"{value}\"")));
+    if c.law != LawName::LiggghtsHertz {
+        return need("law", "liggghts-hertz");
+    }
+    if matches!(c.tangential, Some(TangentialName::Rotate | TangentialName::ProjectReset)) {
+        return need("tangential", "project");
+    }
+    if c.tensile == Some(TensileName::Clip) {
+        return need("tensile", "allow");
+    }
+    Ok(())
+}
+
 /// The LIGGGHTS deck and its template file (`rod.multisphere`) for `state`, run in `legs`.
 pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) -> Result<(String, String), SceneError> {
     let c = &state.contact;
-    use crate::scene::{LawName, TangentialName, TensileName};
-    if c.law != LawName::LiggghtsHertz || matches!(c.tangential, Some(TangentialName::Rotate | TangentialName::ProjectReset)) || c.tensile == Some(TensileName::Clip) {
-        return Err(SceneError("shear box decks need law = \"liggghts-hertz\", tangential = \"project\", tensile = \"allow\"".into()));
-    }
+    check_deck_contact(c)?;
     let (y, nu, e) = (c.youngs_modulus.unwrap_or(5e6), c.poisson_ratio.unwrap_or(0.45), c.restitution.unwrap_or(0.82));
     let mut d = String::new();
     let w = &mut d;
@@ -300,7 +314,7 @@ pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) 
 // Case (e): step-by-step comparison with the LIGGGHTS run of the same state
 // ---------------------------------------------------------------------------------------------
 
-use crate::liggghts::dump::{read_dump_file, read_thermo_log, DumpFrame, ThermoBlock};
+use crate::liggghts::dump::{read_thermo_log, DumpFrame, ThermoBlock};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -339,7 +353,7 @@ impl BoxReference {
             if !p.exists() {
                 return Ok(BTreeMap::new());
             }
-            Ok(read_dump_file(&p).map_err(|e| format!("{}: {e}", p.display()))?.into_iter().map(|fr| (fr.step, fr)).collect())
+            Ok(crate::liggghts::dump::read_dump_path(&p)?.into_iter().map(|fr| (fr.step, fr)).collect())
         };
         Ok(Self { thermo, bodies: frames("dump.bodies.liggghts")?, atoms: frames("dump.atoms.liggghts")? })
     }
@@ -375,17 +389,7 @@ impl Worst {
         r
     }
     pub fn row(&self, case: &str, tol: f64) -> crate::validate::Row {
-        crate::validate::Row {
-            name: case.into(),
-            quantity: self.quantity.clone(),
-            granalign: self.g,
-            liggghts: self.l,
-            diff: self.diff,
-            tol,
-            pass: self.count > 0 && self.diff <= tol,
-            at: format!("{} ({} values)", self.at, self.count),
-            scale: self.scale,
-        }
+        crate::validate::worst_row(case, &self.quantity, self.g, self.l, self.diff, tol, &self.at, self.count, self.scale)
     }
 }
 
@@ -403,11 +407,29 @@ pub struct StepComparison {
     pub g_ke: Vec<(u64, f64)>,
 }
 
+/// The column `n` of a reference dump (`what` names the dump in the error); the first of a
+/// vector's (`x`, `vx`, `fx`, `c_b?[1]`: 3 columns, `c_bq[1]`: 4), which must follow each other
+/// in order (the rows are indexed at `k + 1`, `k + 2`, ...).
+fn dump_col(fr: &DumpFrame, n: &str, what: &str) -> Result<usize, String> {
+    let len = if n == "c_bq[1]" { 4 } else if n.ends_with("[1]") || ["x", "vx", "fx"].contains(&n) { 3 } else { 1 };
+    let k = if len == 1 { fr.column_index(n) } else { fr.vector_index(n, len) };
+    k.ok_or_else(|| {
+        let names = if len == 1 { n.to_string() } else { crate::liggghts::dump::vector_names(n, len).map(|v| v.join(" ")).unwrap_or_default() };
+        format!("{what} has no column{} {names} at step {}", if len == 1 { "" } else { "s (in this order)" }, fr.step)
+    })
+}
+
+/// The first of the 3 thermo columns `n` = `name[1]`, `name[2]`, `name[3]` (in this order).
+fn thermo_vec(th: &ThermoBlock, n: &str) -> Result<usize, String> {
+    let names = crate::liggghts::dump::vector_names(n, 3).unwrap_or_default();
+    th.columns.windows(3).position(|w| w == names.as_slice()).ok_or_else(|| format!("thermo (line {}) has no columns {} (in this order)", th.header_line, names.join(" ")))
+}
+
 /// Largest |f| of a wall sphere over the reference atom frames.
 fn wall_f_scale(reference: &BoxReference, n_wall: usize) -> Result<f64, String> {
     let mut m = 0.0f64;
     for fr in reference.atoms.values() {
-        let (ci, cf) = (fr.column_index("id").ok_or("atom dump has no id")?, fr.column_index("fx").ok_or("atom dump has no fx")?);
+        let (ci, cf) = (dump_col(fr, "id", "atom dump")?, dump_col(fr, "fx", "atom dump")?);
         for r in fr.rows.iter().filter(|r| (r[ci] as usize) <= n_wall) {
             m = m.max(DVec3::new(r[cf], r[cf + 1], r[cf + 2]).length());
         }
@@ -424,10 +446,10 @@ fn max_abs(it: impl Iterator<Item = f64>) -> f64 {
 }
 
 /// Kinetic energy of a LIGGGHTS body frame (J): sum of M v^2/2 + w.L/2.
-pub fn frame_kinetic_energy(fr: &DumpFrame, mass: f64) -> f64 {
-    let c = |n: &str| fr.column_index(n).expect("body dump column");
-    let (cv, cw, cl) = (c("c_bv[1]"), c("c_bw[1]"), c("c_bL[1]"));
-    fr.rows.iter().map(|r| 0.5 * mass * (r[cv] * r[cv] + r[cv + 1] * r[cv + 1] + r[cv + 2] * r[cv + 2]) + 0.5 * (r[cw] * r[cl] + r[cw + 1] * r[cl + 1] + r[cw + 2] * r[cl + 2])).sum()
+pub fn frame_kinetic_energy(fr: &DumpFrame, mass: f64) -> Result<f64, String> {
+    let c = |n: &str| dump_col(fr, n, "body dump");
+    let (cv, cw, cl) = (c("c_bv[1]")?, c("c_bw[1]")?, c("c_bL[1]")?);
+    Ok(fr.rows.iter().map(|r| 0.5 * mass * (r[cv] * r[cv] + r[cv + 1] * r[cv + 1] + r[cv + 2] * r[cv + 2]) + 0.5 * (r[cw] * r[cl] + r[cw + 1] * r[cl + 1] + r[cw + 2] * r[cl + 2])).sum())
 }
 
 /// Run `state` in granalign for `steps` steps and compare with `reference` at every step it
@@ -441,14 +463,14 @@ pub fn compare_steps(case: &str, state: &BoxState, reference: &BoxReference, ste
     let mut sim = state.build().map_err(|e| e.to_string())?;
     let th = &reference.thermo;
     let tcol = |n: &str| th.columns.iter().position(|c| c == n).ok_or_else(|| format!("thermo has no column {n}"));
-    let (cs, cfb, cft, czb, czt, cvb, cvt) = (tcol("Step")?, tcol("awb[1]")?, tcol("awt[1]")?, tcol("zb")?, tcol("zt")?, tcol("vzb")?, tcol("vzt")?);
+    let (cs, cfb, cft, czb, czt, cvb, cvt) = (tcol("Step")?, thermo_vec(th, "awb[1]")?, thermo_vec(th, "awt[1]")?, tcol("zb")?, tcol("zt")?, tcol("vzb")?, tcol("vzt")?);
     let thermo: BTreeMap<u64, &Vec<f64>> = th.rows.iter().map(|r| (r[cs] as u64, r)).collect();
     // Scales from the reference.
     let f_scale = max_abs(th.rows.iter().flat_map(|r| (0..3).flat_map(move |k| [r[cfb + k], r[cft + k]])));
     let z_scale = max_abs(th.rows.iter().flat_map(|r| [r[czb], r[czt]]));
     let vz_scale = max_abs(th.rows.iter().flat_map(|r| [r[cvb], r[cvt]]));
-    let bcol = |fr: &DumpFrame, n: &str| fr.column_index(n).ok_or_else(|| format!("body dump has no column {n}"));
-    let acol = |fr: &DumpFrame, n: &str| fr.column_index(n).ok_or_else(|| format!("atom dump has no column {n}"));
+    let bcol = |fr: &DumpFrame, n: &str| dump_col(fr, n, "body dump");
+    let acol = |fr: &DumpFrame, n: &str| dump_col(fr, n, "atom dump");
     // Largest length of the 3-vector starting at column `n` over every frame of a dump.
     let vec_scale = |frames: &BTreeMap<u64, DumpFrame>, n: &str, col: &dyn Fn(&DumpFrame, &str) -> Result<usize, String>| -> Result<f64, String> {
         let mut m = 0.0f64;
@@ -621,14 +643,15 @@ fn stat_row(case: &str, quantity: &str, g: crate::steady::Stat, l: crate::steady
     crate::validate::Row {
         name: case.into(),
         quantity: quantity.into(),
-        granalign: g.mean,
-        liggghts: l.mean,
-        diff,
+        granalign: Some(g.mean),
+        liggghts: Some(l.mean),
+        diff: Some(diff),
         tol,
         pass: diff <= tol,
         at: format!("s.e. {:.2e} (granalign), {:.2e} (liggghts); tol = max({k_se} combined s.e., {rel_floor:e}) relative", g.se, l.se),
         scale,
     }
+    .checked()
 }
 
 /// The statistics rows of a shear-box run: mean wall normal stress sigma = (F_z,top -
@@ -641,7 +664,7 @@ pub fn statistics_rows(case: &str, state: &BoxState, reference: &BoxReference, c
     let area = (state.hi[0] - state.lo[0]) * (state.hi[1] - state.lo[1]);
     let th = &reference.thermo;
     let tcol = |n: &str| th.columns.iter().position(|c| c == n).ok_or_else(|| format!("thermo has no column {n}"));
-    let (cs, cfb, cft) = (tcol("Step")?, tcol("awb[1]")?, tcol("awt[1]")?);
+    let (cs, cfb, cft) = (tcol("Step")?, thermo_vec(th, "awb[1]")?, thermo_vec(th, "awt[1]")?);
     let l_rows: Vec<&Vec<f64>> = th.rows.iter().filter(|r| r[cs] >= 1.0 && r[cs] <= steps as f64).collect();
     if l_rows.len() != steps as usize || cmp.g_walls.len() != steps as usize + 1 {
         return Err(format!("{case}: {} thermo rows and {} granalign steps for {steps} steps", l_rows.len(), cmp.g_walls.len() - 1));
@@ -663,7 +686,7 @@ pub fn statistics_rows(case: &str, state: &BoxState, reference: &BoxReference, c
     let mut g_ke = Vec::new();
     for s in &ke_steps {
         let fr = reference.bodies.get(s).ok_or_else(|| format!("{case}: no body frame at step {s}"))?;
-        l_ke.push(frame_kinetic_energy(fr, mass));
+        l_ke.push(frame_kinetic_energy(fr, mass)?);
         g_ke.push(cmp.g_ke.iter().find(|(t, _)| t == s).ok_or_else(|| format!("{case}: granalign kinetic energy missing at step {s}"))?.1);
     }
     // 2 combined standard errors; no relative floor (the runs are long enough for the s.e.).
@@ -683,7 +706,7 @@ pub fn wall_rigidity_rows(case: &str, state: &BoxState, reference: &BoxReference
     let nb = state.walls[0].spheres.len();
     let (mut vz_spread, mut dz_spread, mut vmax, mut frames) = (0.0f64, 0.0f64, 0.0f64, 0usize);
     for fr in reference.atoms.values() {
-        let (ci, cz, cv) = (fr.column_index("id").ok_or("no id")?, fr.column_index("z").ok_or("no z")?, fr.column_index("vz").ok_or("no vz")?);
+        let (ci, cz, cv) = (dump_col(fr, "id", "atom dump")?, dump_col(fr, "z", "atom dump")?, dump_col(fr, "vz", "atom dump")?);
         for (k, range) in [(0usize, 1..=nb), (1, nb + 1..=state.n_wall())].into_iter() {
             let mut vz = Vec::new();
             let mut dz = Vec::new();
@@ -704,21 +727,32 @@ pub fn wall_rigidity_rows(case: &str, state: &BoxState, reference: &BoxReference
     let row = |q: &str, spread: f64, scale: f64| crate::validate::Row {
         name: case.into(),
         quantity: q.into(),
-        granalign: f64::NAN,
-        liggghts: spread,
-        diff: spread / scale,
+        granalign: None,
+        liggghts: Some(spread),
+        diff: Some(spread / scale),
         tol: 1e-12,
         pass: frames > 0 && spread / scale <= 1e-12,
         at: format!("largest spread over a wall's spheres in {frames} LIGGGHTS atom frames"),
         scale,
-    };
+    }
+    .checked();
     Ok(vec![row("LIGGGHTS wall rigidity: v_z spread", vz_spread, vmax), row("LIGGGHTS wall rigidity: z-shift spread", dz_spread, d)])
+}
+
+/// The text of a reference file; an error names the file.
+fn read_text(p: &Path) -> Result<String, String> {
+    std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))
+}
+
+/// A committed [`BoxState`] (`state.json`); an error names the file.
+pub fn read_state(p: &Path) -> Result<BoxState, String> {
+    serde_json::from_str(&read_text(p)?).map_err(|e| format!("{}: {e}", p.display()))
 }
 
 /// Every row of case (e) against the reference in `ref_dir` (which holds state.json too).
 pub fn case_e_rows(ref_dir: &Path) -> Result<(Vec<crate::validate::Row>, StepComparison), String> {
     let case = "shear_box";
-    let state: BoxState = serde_json::from_str(&std::fs::read_to_string(ref_dir.join("state.json")).map_err(|e| format!("{}: {e}", ref_dir.join("state.json").display()))?).map_err(|e| format!("state.json: {e}"))?;
+    let state = read_state(&ref_dir.join("state.json"))?;
     let reference = BoxReference::read(ref_dir)?;
     let tol = crate::validate::TOLERANCE;
     let cmp = compare_steps(case, &state, &reference, SHEAR_BOX_STEPS, SHEAR_BOX_HORIZON, tol)?;
@@ -730,9 +764,9 @@ pub fn case_e_rows(ref_dir: &Path) -> Result<(Vec<crate::validate::Row>, StepCom
     rows.push(crate::validate::Row {
         name: case.into(),
         quantity: "1e-6 agreement horizon (steps)".into(),
-        granalign: cmp.horizon as f64,
-        liggghts: f64::NAN,
-        diff: 0.0,
+        granalign: Some(cmp.horizon as f64),
+        liggghts: None,
+        diff: None,
         tol: SHEAR_BOX_HORIZON as f64,
         pass: cmp.horizon >= SHEAR_BOX_HORIZON,
         at: format!("required >= {SHEAR_BOX_HORIZON}; largest difference {}", growth.join(", ")),
@@ -740,7 +774,7 @@ pub fn case_e_rows(ref_dir: &Path) -> Result<(Vec<crate::validate::Row>, StepCom
     });
     rows.extend(wall_rigidity_rows(case, &state, &reference)?);
     rows.extend(statistics_rows(case, &state, &reference, &cmp, SHEAR_BOX_STEPS)?);
-    Ok((rows, cmp))
+    Ok((rows.into_iter().map(crate::validate::Row::checked).collect(), cmp))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -805,7 +839,7 @@ pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &
         }
         avg.insert(v[0] as u64, [v[1], v[2], v[3], v[4], v[5], v[6]]);
     }
-    let bodies = read_dump_file(&dir.join("dump.bodies.liggghts")).map_err(|e| e.to_string())?;
+    let bodies = crate::liggghts::dump::read_dump_path(&dir.join("dump.bodies.liggghts"))?;
     let mut base = state.clone();
     let z0 = [0, 1].map(|k| state.walls[k].spheres.iter().map(|x| x[2]).sum::<f64>() / state.walls[k].spheres.len() as f64);
     let lx = state.hi[0] - state.lo[0];
@@ -824,11 +858,12 @@ pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &
             let fr = bodies.iter().find(|f| f.step == s).ok_or_else(|| format!("no body frame at step {s}"))?;
             let zm = zmean.get(&s).ok_or_else(|| format!("no thermo row at step {s}"))?;
             let fa = avg.get(&s).ok_or_else(|| format!("no walls.avg row at step {s}"))?;
-            let c = |n: &str| fr.column_index(n).ok_or_else(|| format!("body dump has no {n}"));
+            let c = |n: &str| dump_col(fr, n, "body dump");
             let (ci, cx, cv, cw, cq) = (c("c_bid")?, c("c_bx[1]")?, c("c_bv[1]")?, c("c_bw[1]")?, c("c_bq[1]")?);
             let t_leg = (s - step0) as f64 * state.dt;
             for r in &fr.rows {
-                let k = r[ci] as usize - 1;
+                let n = base.bodies.len();
+                let k = (r[ci] as usize).checked_sub(1).filter(|k| *k < n).ok_or_else(|| format!("{}: step {s} has body id {}, the state has {n} bodies", dir.join("dump.bodies.liggghts").display(), r[ci]))?;
                 base.bodies[k] = BodyState { x: [r[cx], r[cx + 1], r[cx + 2]], v: [r[cv], r[cv + 1], r[cv + 2]], w: [r[cw], r[cw + 1], r[cw + 2]], q: [r[cq], r[cq + 1], r[cq + 2], r[cq + 3]] };
             }
             for k in 0..2 {
@@ -898,23 +933,21 @@ pub const QUICK_RODS_TITLE: &str = "granalign case (f) quick_rods: validation/ca
 pub fn case_f_rows(val: &Path, rerun: bool, fresh_liggghts: bool) -> Result<Vec<crate::validate::Row>, String> {
     let scene = crate::scene::Scene::from_file(&val.join("cases/quick_rods_liggghts.toml")).map_err(|e| e.to_string())?;
     let dir = val.join("liggghts/quick_rods");
-    let read = |p: &Path| -> Result<Vec<crate::observe_shear::Row>, String> {
-        crate::observe_shear::read_timeseries(&std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?).map_err(|e| format!("{}: {e}", p.display()))
-    };
+    let read = |p: &Path| -> Result<Vec<crate::observe_shear::Row>, String> { crate::observe_shear::read_timeseries(&read_text(p)?).map_err(|e| format!("{}: {e}", p.display())) };
     let l_rows = if fresh_liggghts {
         let run = crate::validate::temp_dir("liggghts-quick_rods")?;
         for f in ["in.deck", "rod.multisphere"] {
-            std::fs::copy(dir.join(f), run.join(f)).map_err(|e| format!("copying {f}: {e}"))?;
+            std::fs::copy(dir.join(f), run.join(f)).map_err(|e| format!("copying {}: {e}", dir.join(f).display()))?;
         }
         crate::validate::run_liggghts(&run)?;
-        let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+        let state = read_state(&dir.join("state.json"))?;
         let (rows, _) = liggghts_shear_rows(&scene, &state, &run, &quick_rods_legs(&scene, QUICK_RODS_LEG_STEPS))?;
         let _ = std::fs::remove_dir_all(&run);
         rows
     } else {
-        let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
-        let log = std::fs::read_to_string(dir.join("log.liggghts")).map_err(|e| format!("log.liggghts: {e}"))?;
-        check_no_atoms_lost(&log, state.n_wall() + state.bodies.len() * state.template.spheres.len())?;
+        let state = read_state(&dir.join("state.json"))?;
+        let log = read_text(&dir.join("log.liggghts"))?;
+        check_no_atoms_lost(&log, state.n_wall() + state.bodies.len() * state.template.spheres.len()).map_err(|e| format!("{}: {e}", dir.join("log.liggghts").display()))?;
         read(&dir.join("liggghts_timeseries.csv"))?
     };
     let g_rows = if rerun {
@@ -926,7 +959,8 @@ pub fn case_f_rows(val: &Path, rerun: bool, fresh_liggghts: bool) -> Result<Vec<
     } else {
         read(&dir.join("granalign_timeseries.csv"))?
     };
-    let seeds: SeedSpread = serde_json::from_str(&std::fs::read_to_string(dir.join("seeds.json")).map_err(|e| format!("seeds.json: {e}"))?).map_err(|e| format!("seeds.json: {e}"))?;
+    let seeds_path = dir.join("seeds.json");
+    let seeds: SeedSpread = serde_json::from_str(&read_text(&seeds_path)?).map_err(|e| format!("{}: {e}", seeds_path.display()))?;
     let mut rows = quick_rods_rows(&scene, &g_rows, &l_rows, &seeds)?;
     rows.extend(seeds.rows()?);
     for r in rows.iter_mut().filter(|r| is_known_difference(&r.quantity)) {
@@ -1036,9 +1070,9 @@ impl SeedSpread {
                 out.push(crate::validate::Row {
                     name: "quick_rods".into(),
                     quantity: format!("seed mean, leg {leg}: {q}"),
-                    granalign: mg,
-                    liggghts: ml,
-                    diff,
+                    granalign: Some(mg),
+                    liggghts: Some(ml),
+                    diff: Some(diff),
                     tol,
                     pass: diff <= tol,
                     at: format!("absolute; seeds {:?} / {:?}, pooled run-to-run s.d. {sd:.1e}; tol = max(2% of |liggghts|, 2 s.e. of the difference)", self.granalign.seeds, self.liggghts.seeds),
@@ -1046,7 +1080,7 @@ impl SeedSpread {
                 });
             }
         }
-        Ok(out)
+        Ok(out.into_iter().map(crate::validate::Row::checked).collect())
     }
 }
 
@@ -1080,9 +1114,9 @@ pub fn quick_rods_rows(scene: &crate::scene::Scene, g_rows: &[crate::observe_she
         out.push(crate::validate::Row {
             name: "quick_rods".into(),
             quantity: format!("leg {leg}: window from strain (blocks)"),
-            granalign: gc.blocks as f64,
-            liggghts: lc.blocks as f64,
-            diff: 0.0,
+            granalign: Some(gc.blocks as f64),
+            liggghts: Some(lc.blocks as f64),
+            diff: None,
             tol: 4.0,
             pass: gc.blocks >= 4 && lc.blocks >= 4 && l[0].direction == dir,
             at: format!(
@@ -1105,9 +1139,9 @@ pub fn quick_rods_rows(scene: &crate::scene::Scene, g_rows: &[crate::observe_she
             out.push(crate::validate::Row {
                 name: "quick_rods".into(),
                 quantity: format!("leg {leg}: {q}"),
-                granalign: a.mean,
-                liggghts: b.mean,
-                diff,
+                granalign: Some(a.mean),
+                liggghts: Some(b.mean),
+                diff: Some(diff),
                 tol: tol_abs,
                 pass: diff <= tol_abs,
                 at: format!("absolute; block s.e. {:.1e} / {:.1e}, run-to-run s.d. {:.1e}; tol = max(2% of |liggghts|, 2 combined s.e., 2 sqrt2 s.d.)", a.se, b.se, sd),
@@ -1115,5 +1149,5 @@ pub fn quick_rods_rows(scene: &crate::scene::Scene, g_rows: &[crate::observe_she
             });
         }
     }
-    Ok(out)
+    Ok(out.into_iter().map(crate::validate::Row::checked).collect())
 }
