@@ -479,10 +479,7 @@ impl Scene {
         let rho = self.density()?;
         let mut out: Vec<ClumpTemplate> = Vec::new();
         for (k, t) in self.templates.iter().enumerate() {
-            // The name becomes a file name and a LIGGGHTS token in the exported deck.
-            if t.name.is_empty() || !t.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-                return err(format!("template[{k}].name = {:?} must be a non-empty word of ASCII letters, digits, '_' and '-' (it names the template's file and fix in a LIGGGHTS deck)", t.name));
-            }
+            check_template_name(k, &t.name)?;
             let f = format!("template[{k}] (\"{}\")", t.name);
             if out.iter().any(|o| o.name == t.name) {
                 return err(format!("{f}: the name is used twice"));
@@ -728,6 +725,16 @@ impl Scene {
         let choice = sim.choose_dt(v_ref, self.time.dt, self.time.steps_per_contact).map_err(SceneError)?;
         Ok((sim, choice))
     }
+}
+
+/// A template name is a plain word: non-empty ASCII letters, digits, `_` and `-`. It becomes a
+/// file name and a LIGGGHTS token in the exported deck ("../x" would be written outside the
+/// deck's directory, "my rod" splits into two words).
+pub fn check_template_name(k: usize, name: &str) -> Result<(), SceneError> {
+    if name.is_empty() || !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-') {
+        return err(format!("template[{k}].name = {name:?} must be a non-empty word of ASCII letters, digits, '_' and '-' (it names the template's file and fix in a LIGGGHTS deck)"));
+    }
+    Ok(())
 }
 
 /// The symmetry axis implied by principal moments in a given order: the axis of the smallest

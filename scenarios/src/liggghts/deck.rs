@@ -126,18 +126,6 @@ pub fn write_deck(scene: &Scene, out: &Path) -> Result<(), SceneError> {
     Ok(())
 }
 
-/// A template name that can be a file name in `--out` and one LIGGGHTS token: non-empty, ASCII
-/// letters, digits, `_` and `-` (the scene's own rule; checked here again so that the deck can
-/// never write outside `--out`).
-fn check_template_name(k: usize, name: &str) -> Result<(), SceneError> {
-    if name.is_empty() || !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-') {
-        return err(format!(
-            "template[{k}].name = {name:?}: the deck writes it as a file name and a LIGGGHTS word, so it must be non-empty ASCII letters, digits, '_' and '-'"
-        ));
-    }
-    Ok(())
-}
-
 /// A start position `x` (of `what`, e.g. "particle[3].x") as LIGGGHTS's box holds it, [lo, hi)
 /// per axis: on `domain.hi` along a periodic axis, its image `domain.lo`; along a non-periodic
 /// one, refused (see the module documentation).
@@ -216,7 +204,7 @@ pub fn deck_text(scene: &Scene) -> Result<DeckText, SceneError> {
     let domain = scene.domain()?;
     let (sim, _) = scene.build()?;
     for (k, t) in scene.templates.iter().enumerate() {
-        check_template_name(k, &t.name)?;
+        crate::scene::check_template_name(k, &t.name)?; // again here: the deck must never write outside --out
     }
     let templates = scene.templates()?;
     let has_clumps = scene.particles.iter().any(|p| p.template.is_some());
