@@ -122,4 +122,7 @@ fn no_steady_state_is_an_error() {
     // an attractor; the solver says so instead of returning it
     let e = steady_shear(1.0, &Params::new(0.5, 0.0).unwrap()).unwrap_err();
     assert!(e.to_string().contains("not attracting"), "{e}");
+    // A tiny psi is named with its relaxation strain (it read as if psi were 0).
+    let e = steady_shear(1.0, &Params::new(0.5, 1e-6).unwrap()).unwrap_err();
+    assert!(e.to_string().contains("psi = 1e-6") && e.to_string().contains("1/psi = 1e6"), "{e}");
 }

@@ -228,7 +228,8 @@ fn check_attracting(s: Steady, f: &Flow, p: &Params) -> Result<Steady, ModelErro
             residual: s.residual,
             iterations: s.iterations,
             reason: format!(
-                "the root of Eq. 3 is not attracting (perturbations do not decay within {STABILITY_STRAIN} strain units; e.g. psi = 0 in shear)"
+                "the root of Eq. 3 is not attracting (perturbations do not decay within {STABILITY_STRAIN} strain units; e.g. psi = 0 in shear){}",
+                if p.psi > 0.0 && p.psi < 10.0 / STABILITY_STRAIN { format!("; psi = {:e} relaxes A towards its steady state only over ~1/psi = {:.0e} strain units", p.psi, 1.0 / p.psi) } else { String::new() }
             ),
         })
     }
