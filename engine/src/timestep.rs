@@ -43,6 +43,32 @@ pub fn hertz_contact_time(mstar: f64, k: f64, v0: f64) -> f64 {
     HERTZ_TC * (mstar / k).powf(0.4) * v0.powf(-0.2)
 }
 
+/// The overlap (m) at which a Hertz pair, F = K delta^(3/2) (K in N m^-3/2), of mass m* (kg)
+/// stops a head-on impact at v (m/s): (1/2) m* v^2 = (2/5) K delta^(5/2).
+pub fn hertz_max_overlap(mstar: f64, k: f64, v: f64) -> f64 {
+    (1.25 * mstar * v * v / k).powf(0.4)
+}
+
+/// The damping limit of the step. The explicit update of a damped pair, v <- v - (gamma/m*) v dt,
+/// grows instead of decaying once gamma dt / m* > 2, whatever the stiffness: so
+/// dt <= 2 m* / gamma_eff, with gamma_eff (kg/s) the law's normal and tangential damping at the
+/// overlap of an impact at v_ref ([`hertz_max_overlap`]), for the binding pair (m*, K, R*).
+/// The paper's gamma = 0.06 kg s^-1 m^-1/4 sits far inside it; gamma_n = 20 at dt = t_c/11 made
+/// a collision at 0.25 m/s leave at 2.3 m/s.
+pub fn check_damping(law: &crate::contact::LawSpec, mstar: f64, k: f64, rstar: f64, v_ref: f64, dt: f64) -> Result<(), String> {
+    let delta = hertz_max_overlap(mstar, k, v_ref);
+    let c = law.coefficients(delta, rstar, mstar);
+    for (name, g) in [("gamma_n", c.gn), ("gamma_t", c.gt)] {
+        let limit = 2.0 * mstar / g;
+        if g > 0.0 && !(dt <= limit) {
+            return Err(format!(
+                "contact.{name}: its damping at an impact overlap of {delta:.3e} m (v_ref = {v_ref} m/s), {g:.4e} kg/s on a pair of m* = {mstar:.4e} kg, makes the step unstable past 2 m*/gamma = {limit:.4e} s, and time.dt = {dt:e} s; give a smaller contact.{name} (or time.dt)"
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// How a scene's step was chosen, for printing and the summary.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct StepChoice {

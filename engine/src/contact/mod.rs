@@ -73,6 +73,16 @@ impl LawSpec {
         }
     }
 
+    /// The effective coefficients (k_n,eff, gamma_n,eff, k_t,eff, gamma_t,eff) of a pair of reduced
+    /// radius R* (m) and mass m* (kg) at overlap delta (m), for step checks.
+    pub fn coefficients(&self, delta: f64, rstar: f64, mstar: f64) -> Coefficients {
+        match self.stiffness {
+            StiffnessSpec::Paper(s) => s.coefficients(delta, rstar, mstar),
+            StiffnessSpec::LiggghtsHertz(s) => s.coefficients(delta, rstar, mstar),
+            StiffnessSpec::LiggghtsHertzStiffness(s) => s.coefficients(delta, rstar, mstar),
+        }
+    }
+
     /// The one `match` that picks the specialised kernel for this law and boundary; the paper law
     /// with gamma_n = gamma_t = 0 gets the undamped stiffness ([`PaperHertzUndamped`]).
     pub fn kernel(&self, boundary: BoundaryKind) -> Box<dyn ForceKernel> {
