@@ -304,6 +304,24 @@ impl Simulation {
         found
     }
 
+    /// The listed pair that overlaps deepest relative to its smaller sphere: (i, j, delta /
+    /// min(r_i, r_j)), `None` when no listed pair overlaps. Read after a list build (`setup`).
+    pub fn deepest_overlap(&self) -> Option<(usize, usize, f64)> {
+        let l = self.domain.length();
+        let mut worst: Option<(usize, usize, f64)> = None;
+        self.list.for_each_pair(|_, i, j| {
+            let d = self.spheres.x[i] - self.spheres.x[j];
+            let n = crate::domain::image_counts(&self.domain, d);
+            let d = d - DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64) * l;
+            let (ri, rj) = (self.spheres.radius[i], self.spheres.radius[j]);
+            let depth = (ri + rj - d.length()) / ri.min(rj);
+            if depth > 0.0 && worst.is_none_or(|w| depth > w.2) {
+                worst = Some((i, j, depth));
+            }
+        });
+        worst
+    }
+
     /// The scene particle each sphere belongs to (`None` for wall spheres, which are none).
     pub fn particle_of_spheres(&self) -> Vec<Option<usize>> {
         let mut of = vec![None; self.spheres.len()];

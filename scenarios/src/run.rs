@@ -61,6 +61,17 @@ pub fn ensure_out_dir(out_dir: &Path) -> Result<(), SceneError> {
     std::fs::create_dir_all(out_dir).map_err(|e| SceneError(format!("--out {}: cannot create the output directory: {e}", out_dir.display())))
 }
 
+/// With VTK frames asked for (`output.vtk_every` > 0), their directory `out_dir/vtk` must be
+/// one or not exist yet: checked before anything is cleared (a file there failed the run at its
+/// first frame, after the earlier run's outputs were gone).
+pub fn ensure_vtk_dir(out_dir: &Path, vtk_every: u64) -> Result<(), SceneError> {
+    let dir = out_dir.join("vtk");
+    if vtk_every > 0 && dir.exists() && !dir.is_dir() {
+        return Err(SceneError(format!("output.vtk_every = {vtk_every}: {} exists and is not a directory (the VTK frames go there)", dir.display())));
+    }
+    Ok(())
+}
+
 /// Create `out_dir` and remove what an earlier run wrote there ([`OUTPUT_FILES`] and the VTK
 /// frames `vtk/spheres_*.vtk`, `vtk/grains_*.vtk`); nothing else is touched. Called when the
 /// run starts, once every check of the scene has passed.
@@ -84,6 +95,11 @@ pub fn clear_outputs(out_dir: &Path) -> Result<(), SceneError> {
     Ok(())
 }
 
+/// The deepest overlap a plain scene may start with, as a fraction of the smaller radius
+/// ([`granalign_engine::Simulation::deepest_overlap`]): far past the small overlaps the contact
+/// laws model (93% flung two spheres apart at 84 times their speed).
+pub const MAX_START_OVERLAP: f64 = 0.5;
+
 /// Run a plain scene into `out_dir` (trajectory.csv, summary.json).
 pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummary, SceneError> {
     let (mut sim, choice) = scene.build()?;
@@ -91,11 +107,21 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
         eprintln!("granalign: {choice}");
     }
     ensure_out_dir(out_dir)?;
+    ensure_vtk_dir(out_dir, scene.output.vtk_every)?;
     sim.setup().map_err(|e| SceneError(e.to_string()))?;
     if let Some((i, j)) = sim.coincident_spheres() {
         let of = sim.particle_of_spheres();
         let name = |s: usize| of[s].map(|p| format!("particle[{p}]")).unwrap_or(format!("sphere {s}"));
         return Err(SceneError(format!("{} and {} have spheres at the same point: their contact has no normal direction; move them apart", name(i), name(j))));
+    }
+    if let Some((i, j, depth)) = sim.deepest_overlap().filter(|o| o.2 > MAX_START_OVERLAP) {
+        let of = sim.particle_of_spheres();
+        let name = |s: usize| of[s].map(|p| format!("particle[{p}]")).unwrap_or(format!("sphere {s}"));
+        return Err(SceneError(format!(
+            "{} and {} start overlapping by {depth:.3} of the smaller sphere's radius, more than {MAX_START_OVERLAP}: the contact law is meant for small overlaps, and this one would fling them apart far faster than the time step was chosen for; move them apart",
+            name(i),
+            name(j)
+        )));
     }
     clear_outputs(out_dir)?;
     let traj_path = out_dir.join("trajectory.csv");
