@@ -218,7 +218,7 @@ mod tests {
 
     #[test]
     fn floor_exact_is_floor() {
-        let special = [0.0, -0.0, 0.3, -0.3, 1.0, -1.0, 0.99999999999999989, -0.99999999999999989, -1e-300, 1e-300, 2.5, -2.5, 4503599627370495.5, -4503599627370495.5, 4503599627370496.0, -4503599627370497.0, 1e300, -1e300, f64::INFINITY, f64::NEG_INFINITY, f64::MIN_POSITIVE, -f64::MIN_POSITIVE];
+        let special = [0.0, -0.0, 0.3, -0.3, 1.0, -1.0, 1.0 - f64::EPSILON / 2.0, -(1.0 - f64::EPSILON / 2.0), -1e-300, 1e-300, 2.5, -2.5, 4503599627370495.5, -4503599627370495.5, 4503599627370496.0, -4503599627370497.0, 1e300, -1e300, f64::INFINITY, f64::NEG_INFINITY, f64::MIN_POSITIVE, -f64::MIN_POSITIVE];
         agrees_bitwise("floor_exact", floor_exact, f64::floor, &special, -10.0, 200000);
     }
 
