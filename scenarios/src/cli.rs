@@ -37,8 +37,30 @@ enum Command {
     Bench(crate::bench::BenchArgs),
 }
 
+/// The most threads a run may ask for through `RAYON_NUM_THREADS`, per hardware thread: the
+/// steps run on a team whose threads spin at every phase barrier, so threads beyond the cores
+/// only wait for each other (10000 threads on 2 cores did not finish a 0-step run in a minute).
+pub const MAX_THREADS_PER_CORE: usize = 4;
+
+/// `RAYON_NUM_THREADS`, which rayon reads itself (ignoring what it cannot parse): a whole number,
+/// 0 for one thread a core (rayon's rule), at most [`MAX_THREADS_PER_CORE`] a hardware thread.
+pub fn check_thread_count(value: Option<&str>, cores: usize) -> Result<(), String> {
+    let Some(v) = value else { return Ok(()) };
+    let max = MAX_THREADS_PER_CORE * cores.max(1);
+    match v.trim().parse::<usize>() {
+        Ok(n) if n <= max => Ok(()),
+        Ok(n) => Err(format!("RAYON_NUM_THREADS = {n} is more than {max} ({MAX_THREADS_PER_CORE} per hardware thread of this machine's {cores}): threads beyond the cores only wait for each other at every step's barriers")),
+        Err(_) => Err(format!("RAYON_NUM_THREADS = {v:?} is not a whole number of threads (0 for one a core, at most {max})")),
+    }
+}
+
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    if let Err(e) = check_thread_count(std::env::var("RAYON_NUM_THREADS").ok().as_deref(), cores) {
+        eprintln!("granalign: error: {e}");
+        return ExitCode::FAILURE;
+    }
     let result: Result<(), String> = match cli.command {
         // A run executes on a worker of its own rayon pool (RAYON_NUM_THREADS or one thread a
         // core): the few rayon loops of a step (the list rebuild) then fork from a worker rather
