@@ -36,7 +36,7 @@ fn bad_scenes_are_refused_with_the_field_and_the_limit() {
     let shear: String = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/presets/quick-rods-0.6.toml")).unwrap().lines().filter(|l| !l.starts_with("wall_")).map(|l| format!("{l}\n")).collect();
     let scene = Scene::from_toml(&shear.replace("shape_ratio = 0.6", "shape_ratio = 1.3")).unwrap();
     let e = granalign::scenarios::shear_run::run_shear(&scene, &std::env::temp_dir().join("granalign-never"), true).err().unwrap().to_string();
-    assert!(e.contains("shear.shape_ratio") && e.contains("(-1, 1)"), "{e}");
+    assert!(e.contains("shear.shape_ratio") && e.contains("[-0.8, 0.8]"), "{e}");
     // Wall grids: too wide a pitch lets grain spheres through (limit sqrt 2 for d_w = d).
     for (key, bad, limit) in [("wall_spacing", "1.5", "1.4142"), ("wall_spacing", "0.9", "[1,"), ("wall_jitter", "0.6", "[0, 0.5]")] {
         let scene = Scene::from_toml(&shear.replace("seed = 1", &format!("seed = 1\n{key} = {bad}"))).unwrap();

@@ -262,7 +262,7 @@ fn cells_too_small_for_the_neighbour_list_name_the_shear_fields() {
     assert!(e.contains("shear.grains = 40 grains") && e.contains("give at least"), "{e}");
     let few = edit(&q, "grains = 375", "grains = 100");
     Scene::from_toml(&few).unwrap().shear_checked().unwrap();
-    for rg in ["0.0", "1e-9", "0.05"] {
+    for rg in ["1e-9", "0.05"] {
         let e = shear_err(&edit(&few, "shape_ratio = 0.6", &format!("shape_ratio = {rg}")));
         assert!(e.contains("shear.grains = 100 grains of shear.shape_ratio") && e.contains("shear.cell of [12, 8]") && e.contains("at least 3.4000e-3 m") && e.contains("give at least"), "{rg}: {e}");
     }

@@ -75,7 +75,16 @@ impl Row {
     pub fn write(&self, w: &mut impl Write) -> std::io::Result<()> {
         let mut s = format!(
             "{},{},{},{},{},{},{},{},{},{}",
-            self.step, self.time, self.strain, self.gap, self.solid_fraction, self.inertial_number, self.mu_eff, self.coordination, self.kinetic_energy, self.max_overlap
+            self.step,
+            self.time,
+            self.strain,
+            self.gap,
+            self.solid_fraction,
+            self.inertial_number,
+            defined(self.mu_eff),
+            self.coordination,
+            self.kinetic_energy,
+            self.max_overlap
         );
         for v in sym6(&self.a) {
             s += &format!(",{v}");
@@ -96,6 +105,15 @@ impl Row {
     }
 }
 
+/// A value for the CSV: empty where it is undefined (not finite), never "NaN".
+fn defined(v: f64) -> String {
+    if v.is_finite() {
+        v.to_string()
+    } else {
+        String::new()
+    }
+}
+
 /// Read back a timeseries written by [`Row::write`] (header [`TIMESERIES_HEADER`]); the leg
 /// index (not a column) counts the changes of `direction`.
 pub fn read_timeseries(text: &str) -> Result<Vec<Row>, String> {
@@ -105,7 +123,13 @@ pub fn read_timeseries(text: &str) -> Result<Vec<Row>, String> {
     }
     let mut rows: Vec<Row> = Vec::new();
     for (n, l) in lines.enumerate() {
-        let v: Vec<f64> = l.split(',').map(|t| t.parse::<f64>()).collect::<Result<_, _>>().map_err(|e| format!("timeseries line {}: {e}", n + 2))?;
+        // An empty mu_eff (column 7) is an undefined one ([`Row::write`]).
+        let v: Vec<f64> = l
+            .split(',')
+            .enumerate()
+            .map(|(k, t)| if k == 6 && t.is_empty() { Ok(f64::NAN) } else { t.parse::<f64>() })
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("timeseries line {}: {e}", n + 2))?;
         if v.len() != 41 {
             return Err(format!("timeseries line {}: {} values, the header names 41", n + 2, v.len()));
         }
@@ -301,7 +325,9 @@ impl Observer {
             gap,
             solid_fraction: n * self.vgrain / (self.area * core_h),
             inertial_number: slope.abs() * self.d * (self.rho / self.pressure).sqrt(),
-            mu_eff: direction * tau / sigma,
+            // Undefined (NaN here, an empty field in timeseries.csv) when the walls carried no
+            // compressive load over the row: they had lost contact with the grains.
+            mu_eff: if sigma > 0.0 { direction * tau / sigma } else { f64::NAN },
             coordination: (2 * gg + gw) as f64 / sim.bodies.len() as f64,
             kinetic_energy: sim.kinetic_energy(),
             max_overlap,

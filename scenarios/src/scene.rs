@@ -562,6 +562,12 @@ impl Scene {
         spec.validate().map_err(SceneError)?;
         let tpl = ClumpTemplate::from_shape_ratio(spec.shape_ratio, spec.sphere_diameter, self.density()?).map_err(|e| SceneError(format!("shear.shape_ratio: {e}")))?;
         spec.check_filled(&tpl, self.skin()?).map_err(SceneError)?;
+        if let Some(m) = spec.wall_mass {
+            let min = spec.min_wall_mass(self.density()?);
+            if m < min {
+                return err(format!("shear.wall_mass = {m:e} kg is less than {min:.3e} kg, a tenth of the default (one layer of the wall's spheres): a lighter wall oscillates on its contacts faster than time.dt resolves"));
+            }
+        }
         self.check_time()?;
         self.check_shear_fields()?;
         self.shear_v_ref(spec)?;
@@ -756,7 +762,9 @@ pub fn step_for_grains(law: &LawSpec, d: f64, rho: f64, v_ref: f64, dt: Option<f
     }
     let m = rho * std::f64::consts::PI / 6.0 * d.powi(3);
     let k = law.hertz_prefactor(0.25 * d);
-    granalign_engine::timestep::choose(0.5 * m, k, v_ref, dt, steps_per_contact).map_err(SceneError)
+    let c = granalign_engine::timestep::choose(0.5 * m, k, v_ref, dt, steps_per_contact).map_err(SceneError)?;
+    granalign_engine::timestep::check_damping(law, 0.5 * m, k, 0.25 * d, v_ref, c.dt).map_err(SceneError)?;
+    Ok(c)
 }
 
 /// The engine's view of a template.

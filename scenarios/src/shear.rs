@@ -159,6 +159,11 @@ fn default_block() -> f64 {
 }
 /// The longest leg a scene may ask for (strain units).
 pub const MAX_LEG_STRAIN: f64 = 1e4;
+/// The most grains a shear cell may hold (checked before the shape is built).
+pub const MAX_GRAINS: usize = 10_000_000;
+/// The most spheres a shear cell may hold, grains and walls' grids aside: ~440 bytes per sphere
+/// at the peak of a list rebuild (BENCHMARKS.md, scaling) make 2e7 spheres ~9 GB.
+pub const MAX_SPHERES: usize = 20_000_000;
 
 impl Default for ObserveSpec {
     fn default() -> Self {
@@ -170,12 +175,19 @@ impl ShearSpec {
     /// Check every field against its limits.
     pub fn validate(&self) -> Result<(), String> {
         let pos = |f: &str, x: f64| if x > 0.0 && x.is_finite() { Ok(()) } else { Err(format!("shear.{f} = {x} must be positive and finite")) };
-        if !(self.shape_ratio.is_finite() && self.shape_ratio.abs() < 1.0) {
-            return Err(format!("shear.shape_ratio = {} must lie in (-1, 1)", self.shape_ratio));
+        let rg_max = granalign_engine::shape::RG_LIMIT;
+        if !(self.shape_ratio.is_finite() && self.shape_ratio.abs() <= rg_max) {
+            return Err(format!("shear.shape_ratio = {} must lie in [-{rg_max}, {rg_max}] (the shapes granalign's clump rule builds)", self.shape_ratio));
+        }
+        if self.shape_ratio == 0.0 {
+            return Err("shear.shape_ratio = 0 makes grains of one sphere, which have no axis: a shear run measures the alignment of the grains' axes and fits the model to it, which would be noise here; give rods (r_g > 0) or discs (r_g < 0)".to_string());
         }
         pos("sphere_diameter", self.sphere_diameter)?;
         if self.grains < 2 {
             return Err(format!("shear.grains = {} must be at least 2", self.grains));
+        }
+        if self.grains > MAX_GRAINS {
+            return Err(format!("shear.grains = {} is more than {MAX_GRAINS}: at ~440 bytes per sphere at a list rebuild even one-sphere-thin grains would need gigabytes; the paper's cells hold 2000 grains", self.grains));
         }
         pos("cell[0]", self.cell[0])?;
         pos("cell[1]", self.cell[1])?;
@@ -238,11 +250,33 @@ impl ShearSpec {
     }
 }
 
+impl ShearSpec {
+    /// The lightest wall a scene may give (`shear.wall_mass`, kg): a tenth of the default, one
+    /// layer of the wall's own spheres (counted here on the cell compacted to
+    /// [`MAX_PREP_SOLID_FRACTION`], so at most the built wall's). A wall of mass M on its n
+    /// contacts of stiffness k oscillates at omega^2 = n k / M; the default M = n m_w puts it at
+    /// k / m_w, half a grain pair's k / m*, and the step resolves a pair's contact in at least
+    /// ten steps (omega_pair dt <= pi/10). A tenth of the default makes the wall's omega dt at most
+    /// sqrt(5) pi/10 = 0.70, inside the Verlet limit 2; lighter walls came apart (1e-12 kg:
+    /// the gap went to -3.9e8 m).
+    pub fn min_wall_mass(&self, density: f64) -> f64 {
+        let d = self.sphere_diameter;
+        let dw = self.wall_sphere_diameter.unwrap_or(d);
+        let shrink = (0.6 / MAX_PREP_SOLID_FRACTION).cbrt();
+        let per_axis = |c: f64| (c * d * shrink / (self.wall_spacing * dw)).floor().max(1.0);
+        let m_w = density * std::f64::consts::PI / 6.0 * dw.powi(3);
+        0.1 * m_w * per_axis(self.cell[0]) * per_axis(self.cell[1])
+    }
+}
+
 /// Densest compaction assumed when checking a cell before it is built (see
 /// [`ShearSpec::check_cell`]): above the random close packings of these grains (frictionless
 /// spheres 0.64, rods and discs of the paper's shape ratios about 0.6-0.7; the quick presets
 /// compact to 0.5-0.6) and equal to the densest packing of spheres.
 pub const MAX_PREP_SOLID_FRACTION: f64 = 0.74;
+
+/// The largest compaction strain of one preparation step, `shear.prep_rate` x dt.
+pub const MAX_PREP_STRAIN_PER_STEP: f64 = 1e-3;
 
 impl ShearSpec {
     /// Check the cell against the grains that fill it, before anything is built.
@@ -271,6 +305,14 @@ impl ShearSpec {
     }
 
     fn check_lengths(&self, tpl: &ClumpTemplate, skin: f64, extent: f64) -> Result<(), String> {
+        let spheres = self.grains.saturating_mul(tpl.spheres.len());
+        if spheres > MAX_SPHERES {
+            return Err(format!(
+                "shear.grains = {} grains of {} spheres each are {spheres} spheres, more than {MAX_SPHERES} (~440 bytes each at a list rebuild: ~9 GB); give fewer shear.grains",
+                self.grains,
+                tpl.spheres.len()
+            ));
+        }
         let d = self.sphere_diameter;
         let n = self.grains as f64;
         let vgrain = tpl.volume.unwrap_or(tpl.mass / 2500.0);
@@ -346,6 +388,17 @@ pub struct PrepReport {
 pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f64, tpl: &ClumpTemplate, dt: f64, mut progress: impl FnMut(&Simulation)) -> Result<(Simulation, PrepReport), String> {
     let t0 = std::time::Instant::now();
     spec.check_cell(tpl, skin)?;
+    // The box shrinks by at most exp(-prep_rate dt) a step: at most 0.1% (the default, 20/s,
+    // is 2e-4 a step at dt = 1e-5 s); faster, the contacts' feedback lags the box and the
+    // packing overshoots (1e4/s: packed past 0.74; 1e9/s: blew up).
+    if spec.prep_rate * dt > MAX_PREP_STRAIN_PER_STEP {
+        return Err(format!(
+            "shear.prep_rate = {} 1/s compacts the box by {:.3e} a step at time.dt = {dt:e} s, more than {MAX_PREP_STRAIN_PER_STEP}: at most {:.4e} 1/s",
+            spec.prep_rate,
+            spec.prep_rate * dt,
+            MAX_PREP_STRAIN_PER_STEP / dt
+        ));
+    }
     let d = spec.sphere_diameter;
     let vgrain = tpl.volume.unwrap_or(tpl.mass / 2500.0);
     let n = spec.grains;
@@ -464,7 +517,7 @@ fn prep_error(step: u64, e: granalign_engine::step::StepError) -> String {
     use granalign_engine::{neighbor::NeighborError, step::StepError};
     let hint = match e {
         StepError::Neighbor(NeighborError::BoxTooSmall { .. }) => {
-            format!(" (the compacting cell became too small for its neighbour list, packed denser than {MAX_PREP_SOLID_FRACTION}: give more shear.grains or a smaller shear.cell)")
+            format!(" (the compacting cell became too small for its neighbour list, packed denser than {MAX_PREP_SOLID_FRACTION}: give more shear.grains or a smaller shear.cell, or a lower shear.prep_rate if it overshot)")
         }
         _ => String::new(),
     };

@@ -69,6 +69,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         eprintln!("granalign: grains of r_g = {} (realised {:.4}): {} spheres each, bumpiness {:.3}", spec.shape_ratio, tpl.rg_actual, tpl.spheres.len(), tpl.bumpiness);
     }
     crate::run::ensure_out_dir(out_dir)?;
+    crate::run::ensure_vtk_dir(out_dir, scene.output.vtk_every)?;
     let t_start = Instant::now();
     let progress = crate::progress::Progress::new(quiet, spec.strain_forward + spec.strain_reverse);
     let (mut sim, prep) = prepare(spec, law, scene.rotation(), skin, &tpl, choice.dt, |s| progress.prep(s.time, spec.prep_max_time)).map_err(SceneError)?;
@@ -84,6 +85,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
             if prep.converged { "" } else { " -- NOT converged within prep_max_time" }
         );
     }
+    check_prepared(&prep, spec)?;
     let (bottom, top) = add_walls(&mut sim, spec, rho);
     sim.set_law(law);
     sim.sort_every = scene.sort_every();
@@ -99,6 +101,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     if !quiet {
         eprintln!("granalign: walls settled in {} steps: normal stress {:.1} Pa{}", settle.steps, settle.normal_stress, if settle.converged { "" } else { " -- NOT within 2% of P" });
     }
+    check_settled(&settle, spec)?;
     check_rows_per_leg(&obs, spec, spec.velocity / (2.0 * observer.gap(&sim)) * sim.dt)?;
     let core = observer.core_grains(&sim);
     if core < 2 {
@@ -232,6 +235,51 @@ pub fn settle_walls(sim: &mut granalign_engine::Simulation, observer: &mut Obser
     Ok(Settle { steps: sim.step - start, normal_stress: sigma, converged })
 }
 
+/// How far from P a preparation or a settling may end and the run still go on (a fraction of
+/// P); closer misses go on with the warning printed. Farther, the cell the run would shear is
+/// not the scene's: no contact pressure at all (shear.prep_max_time too short, 1e-5 s ended at
+/// 0 Pa), or walls that never took up the load (shear.wall_mass = 1e12 kg: sigma/P = 0.004 for
+/// the whole run, mu_eff undefined).
+pub const MAX_PRESSURE_MISS: f64 = 0.5;
+
+/// Refuse a preparation that did not make the packing the run needs: contact pressure far from
+/// P, or a "solid fraction" (grain volume over box volume, overlaps counted twice) past the
+/// densest packing, which only overlaps deeper than the contact law is meant for reach (P too
+/// high for the grains' stiffness: 1e6 Pa gave 1.40).
+fn check_prepared(prep: &crate::shear::PrepReport, spec: &crate::shear::ShearSpec) -> Result<(), SceneError> {
+    use crate::shear::MAX_PREP_SOLID_FRACTION;
+    if prep.solid_fraction > MAX_PREP_SOLID_FRACTION {
+        return Err(SceneError(format!(
+            "shear.pressure = {} Pa is too high for the grains' contact stiffness: the compacted packing's grain volume over box volume is {:.3}, past the densest packing ({MAX_PREP_SOLID_FRACTION}), so the grains overlap deeper than the contact law is meant for; give a lower shear.pressure or stiffer grains",
+            spec.pressure, prep.solid_fraction
+        )));
+    }
+    let miss = (prep.pressure / spec.pressure - 1.0).abs();
+    if !prep.converged && !(miss <= MAX_PRESSURE_MISS) {
+        return Err(SceneError(format!(
+            "the preparation did not reach shear.pressure = {} Pa within shear.prep_max_time = {} s ({} steps): its contact pressure ended at {:.4e} Pa; give a longer shear.prep_max_time (or, if it oscillated, a lower shear.prep_rate)",
+            spec.pressure, spec.prep_max_time, prep.steps, prep.pressure
+        )));
+    }
+    Ok(())
+}
+
+/// Refuse walls that did not take up the load while settling (see [`MAX_PRESSURE_MISS`]).
+fn check_settled(settle: &Settle, spec: &crate::shear::ShearSpec) -> Result<(), SceneError> {
+    let miss = (settle.normal_stress / spec.pressure - 1.0).abs();
+    if !settle.converged && !(miss <= MAX_PRESSURE_MISS) {
+        return Err(SceneError(format!(
+            "the walls did not take up shear.pressure = {} Pa while settling ({} steps, 0.05 s): their normal stress ended at {:.4e} Pa; a lighter shear.wall_mass (the default is one layer of wall spheres) or a shear.pressure the grains can carry",
+            spec.pressure, settle.steps, settle.normal_stress
+        )));
+    }
+    Ok(())
+}
+
+/// The most observation rows a shear run may write over its legs ([`check_rows_per_leg`]):
+/// the paper preset writes ~2400.
+pub const MAX_ROWS: f64 = 1e6;
+
 /// Legs shorter than this many observation rows are refused ([`check_rows_per_leg`]).
 pub const MIN_ROWS_PER_LEG: f64 = 10.0;
 
@@ -266,6 +314,15 @@ fn check_rows_per_leg(o: &ObserveSpec, spec: &crate::shear::ShearSpec, strain_pe
         return Err(SceneError(format!(
             "observe.every = {} steps is {row:.3e} strain units in this cell (V/(2 gap) dt = {strain_per_step:.3e} per step): {leg} = {leg_strain} would get fewer than {MIN_ROWS_PER_LEG} rows; at most {max_every} steps",
             o.every
+        )));
+    }
+    let rows = (spec.strain_forward + spec.strain_reverse) / row;
+    if rows > MAX_ROWS {
+        return Err(SceneError(format!(
+            "observe.every = {} steps is {row:.3e} strain units in this cell (shear.velocity = {} m/s, V/(2 gap) dt = {strain_per_step:.3e} per step): the legs would write {rows:.3e} rows, more than {MAX_ROWS:e} (each is kept in memory and is ~0.8 kB of timeseries.csv); give observe.every >= {:.0}, or check shear.velocity",
+            o.every,
+            spec.velocity,
+            ((spec.strain_forward + spec.strain_reverse) / (MAX_ROWS * strain_per_step)).ceil()
         )));
     }
     if o.block_strain < row {

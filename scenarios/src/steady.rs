@@ -102,6 +102,21 @@ fn block_means(bl: &[Vec<&Row>], f: impl Fn(&Row) -> f64) -> Vec<f64> {
     bl.iter().map(|b| b.iter().map(|r| f(r)).sum::<f64>() / b.len() as f64).collect()
 }
 
+/// mu_eff of a row where it is defined (the walls loaded: see `Row::mu_eff`); block means of
+/// mu_eff are over those rows, and a block without any is undefined.
+fn mu_defined(bl: &[Vec<&Row>]) -> Vec<f64> {
+    bl.iter()
+        .map(|b| {
+            let (sum, k) = b.iter().filter(|r| r.mu_eff.is_finite()).fold((0.0, 0usize), |(s, k), r| (s + r.mu_eff, k + 1));
+            if k > 0 {
+                sum / k as f64
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
 fn halves_agree(rows: &[&Row], block: f64, dir: f64) -> bool {
     let n = rows.len();
     let (a, b) = rows.split_at(n / 2);
@@ -109,11 +124,9 @@ fn halves_agree(rows: &[&Row], block: f64, dir: f64) -> bool {
     if ba.len() < 2 || bb.len() < 2 {
         return false;
     }
-    let qs: [&dyn Fn(&Row) -> f64; 3] = [&|r| r.zeta, &|r| dir * r.a[0][2], &|r| r.mu_eff];
-    qs.iter().all(|q| {
-        let (sa, sb) = (mean_se(&block_means(&ba, q)), mean_se(&block_means(&bb, q)));
-        (sa.mean - sb.mean).abs() <= 2.0 * (sa.se.powi(2) + sb.se.powi(2)).sqrt()
-    })
+    let qs: [&dyn Fn(&Row) -> f64; 2] = [&|r| r.zeta, &|r| dir * r.a[0][2]];
+    let agree = |sa: Stat, sb: Stat| (sa.mean - sb.mean).abs() <= 2.0 * (sa.se.powi(2) + sb.se.powi(2)).sqrt();
+    qs.iter().all(|q| agree(mean_se(&block_means(&ba, q)), mean_se(&block_means(&bb, q)))) && agree(mean_se(&mu_defined(&ba)), mean_se(&mu_defined(&bb)))
 }
 
 /// Analyse one leg's rows (see the module doc).
@@ -169,7 +182,8 @@ pub fn analyse_leg_from(rows: &[&Row], dir: f64, obs: &ObserveSpec, profiles: &[
         ("inertial_number", &|r| r.inertial_number),
     ];
     for (name, f) in scalar {
-        stats.insert(name.into(), mean_se(&block_means(&bl, f)));
+        let means = if name == "mu_eff" { mu_defined(&bl) } else { block_means(&bl, f) };
+        stats.insert(name.into(), mean_se(&means));
     }
     let steady_profiles: Vec<&&Profile> = profiles.iter().filter(|p| p.strain - start >= s0).collect();
     let profile = fit_profile(&steady_profiles, exclusion);
@@ -212,7 +226,7 @@ fn plateau_errors(rows: &[&Row], base: f64) -> BTreeMap<String, f64> {
         }
         put("zeta", inv.iter().map(|i| i.zeta).collect());
         put("alpha_deg", inv.iter().map(|i| i.alpha_deg).collect());
-        put("mu_eff", block_means(&bl, |r| r.mu_eff));
+        put("mu_eff", mu_defined(&bl));
         put("normal_stress", block_means(&bl, |r| r.normal_stress));
         put("solid_fraction", block_means(&bl, |r| r.solid_fraction));
         len *= 2.0;
@@ -327,7 +341,7 @@ pub fn side_by_side_table(legs: &[LegSummary], m: &ModelComparison, pressure: f6
     s += &format!("{:>4} {:>7} {:>16} {:>16} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8}\n", "leg", "steady", "DEM zeta", "DEM alpha", "paper z", "paper a", "fit z", "fit a", "mu_eff", "sigma/P");
     for (l, ml) in legs.iter().zip(&m.legs) {
         s += &format!(
-            "{:>4} {:>7} {:>8.4}+-{:<6} {:>8.2}+-{:<6} {:>9.4} {:>9.2} {:>9} {:>9} {:>7.4} {:>8}\n",
+            "{:>4} {:>7} {:>8.4}+-{:<6} {:>8.2}+-{:<6} {:>9.4} {:>9.2} {:>9} {:>9} {:>7} {:>8}\n",
             if l.direction > 0.0 { "+1" } else { "-1" },
             if l.steady { format!("{:.1}", l.steady_from_strain) } else { "no".into() },
             ml.dem_zeta.mean,
@@ -338,7 +352,7 @@ pub fn side_by_side_table(legs: &[LegSummary], m: &ModelComparison, pressure: f6
             ml.paper_alpha_deg,
             ml.fitted_zeta.map(|z| format!("{z:.4}")).unwrap_or("-".into()),
             ml.fitted_alpha_deg.map(|z| format!("{z:.2}")).unwrap_or("-".into()),
-            l.get("mu_eff").mean,
+            Some(l.get("mu_eff").mean).filter(|m| m.is_finite()).map(|m| format!("{m:.4}")).unwrap_or("-".into()),
             format!("{:.4}", l.get("normal_stress").mean / pressure),
         );
     }
