@@ -368,10 +368,36 @@ fn cli_bootstrap(bootstrap: Option<(usize, u64)>) -> Result<(), ModelError> {
     }
 }
 
-/// Reads and parses a summary file; errors name the file.
+/// The most bytes [`read_summary`] reads from a summary file (64 MiB). A shear run's
+/// summary.json is tens of kB; without a bound `model fit /dev/zero` (or /dev/urandom, or a large
+/// file given by mistake) read until memory ran out.
+pub const SUMMARY_MAX_BYTES: u64 = 64 << 20;
+
+/// Reads and parses a summary file; errors name the file (also one of more than
+/// [`SUMMARY_MAX_BYTES`], of which no more than that is read).
 pub fn read_summary(path: &std::path::Path) -> Result<Value, ModelError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ModelError::Input(format!("cannot read summary {}: {e}", path.display())))?;
+    let text = read_capped(path, SUMMARY_MAX_BYTES, "summary")?;
     serde_json::from_str(&text).map_err(|e| ModelError::Input(format!("malformed JSON in {}: {e}", path.display())))
+}
+
+/// The text of the file `path` if it has at most `limit` bytes (reads at most `limit` + 1);
+/// errors name the file as `what` and the limit.
+fn read_capped(path: &std::path::Path, limit: u64, what: &str) -> Result<String, ModelError> {
+    use std::io::Read;
+    let cannot = |e: std::io::Error| ModelError::Input(format!("cannot read {what} {}: {e}", path.display()));
+    let mut bytes = Vec::new();
+    std::fs::File::open(path).map_err(cannot)?.take(limit + 1).read_to_end(&mut bytes).map_err(cannot)?;
+    if bytes.len() as u64 > limit {
+        return Err(ModelError::Input(format!(
+            "cannot read {what} {}: larger than {} bytes ({} MiB; a shear run's summary.json is tens of kB)",
+            path.display(),
+            limit,
+            limit as f64 / (1u64 << 20) as f64
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        ModelError::Input(format!("cannot read {what} {}: stream did not contain valid UTF-8 ({e})", path.display()))
+    })
 }
 
 fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<(String, Vec<String>), ModelError> {
@@ -460,4 +486,34 @@ where
     use clap::Parser;
     let words = std::iter::once(std::ffi::OsString::from("model")).chain(args.into_iter().map(Into::into));
     Standalone::try_parse_from(words).map(|s| s.cmd).map_err(|e| ModelError::Input(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_file(name: &str, bytes: &[u8]) -> std::path::PathBuf {
+        let p = std::env::temp_dir().join(format!("granalign-model-cli-{}-{name}", std::process::id()));
+        std::fs::write(&p, bytes).unwrap();
+        p
+    }
+
+    /// A file of more than the limit is refused naming the file and the limit; one of exactly
+    /// the limit is read whole.
+    #[test]
+    fn capped_read_refuses_a_file_over_the_limit() {
+        let p = temp_file("cap", &[b' '; 101]);
+        let e = read_capped(&p, 100, "summary").unwrap_err().to_string();
+        assert!(e.contains(&p.display().to_string()) && e.contains("larger than 100 bytes"), "{e}");
+        assert_eq!(read_capped(&p, 101, "summary").unwrap().len(), 101);
+        let _ = std::fs::remove_file(&p);
+    }
+
+    /// `model fit /dev/zero` read until memory ran out; it is refused after 64 MiB.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn endless_summary_is_refused() {
+        let e = read_summary(std::path::Path::new("/dev/zero")).unwrap_err().to_string();
+        assert!(e.contains("/dev/zero") && e.contains("64 MiB") && e.contains(&SUMMARY_MAX_BYTES.to_string()), "{e}");
+    }
 }
