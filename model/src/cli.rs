@@ -14,7 +14,7 @@
 //! process. Every bad input is an `Err` naming the field and the limit.
 
 use crate::error::{num_text, ModelError};
-use crate::fit::{fit, parse_summary, FitOptions, FitResult, Measurement, Weighting};
+use crate::fit::{fit, parse_summary, Estimate, FitOptions, FitResult, Measurement, Weighting, NO_INTERVAL_ALL_SE_ZERO};
 use crate::integrate::{check_orientation, check_work, integrate_const, Options};
 use crate::invariants::invariants;
 use crate::params::{paper_lambda, paper_psi, Params};
@@ -291,10 +291,24 @@ fn run_cmd(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64
     Ok((s, warnings))
 }
 
+/// {value, sd, ci, ci_bootstrap, no_interval}: with a reason in `no_interval` (the standard errors
+/// give sd = 0), `ci` and `ci_bootstrap` are null, not a zero-width interval.
+fn estimate_value(e: &Estimate) -> Value {
+    match e.no_interval {
+        None => json!({"value": e.value, "sd": e.sd, "ci": e.ci, "ci_bootstrap": e.ci_bootstrap, "no_interval": null}),
+        Some(why) => json!({"value": e.value, "sd": e.sd, "ci": null, "ci_bootstrap": null, "no_interval": why}),
+    }
+}
+
+/// Whether `v` lies in the estimate's interval; None if it has none.
+fn in_ci(e: &Estimate, v: f64) -> Option<bool> {
+    e.no_interval.is_none().then(|| e.ci[0] <= v && v <= e.ci[1])
+}
+
 fn fit_value(r: &FitResult) -> Value {
     json!({
-        "lambda": {"value": r.lambda.value, "sd": r.lambda.sd, "ci": r.lambda.ci, "ci_bootstrap": r.lambda.ci_bootstrap},
-        "psi": {"value": r.psi.value, "sd": r.psi.sd, "ci": r.psi.ci, "ci_bootstrap": r.psi.ci_bootstrap},
+        "lambda": estimate_value(&r.lambda),
+        "psi": estimate_value(&r.psi),
         "correlation": r.correlation,
         "confidence": r.confidence,
         "residual_norm": r.residual_norm,
@@ -306,8 +320,10 @@ fn fit_value(r: &FitResult) -> Value {
 
 /// The JSON object of `fit`: {"rg", "paper": {"lambda","psi"} | null, "legs": [fit per leg],
 /// "joint": fit of all legs, "warnings": [text]}; each fit has lambda/psi {value, sd, ci,
-/// ci_bootstrap}, correlation, residual_norm, relative_residual, at_bound, model_A; each leg also
-/// its direction and `steady` (the summary's flag, null if absent).
+/// ci_bootstrap, no_interval}, correlation, residual_norm, relative_residual, at_bound, model_A;
+/// each leg also its direction and `steady` (the summary's flag, null if absent). An estimate
+/// whose standard errors give it sd = 0 (e.g. a summary with every se = 0) has `ci` and
+/// `ci_bootstrap` null and the reason in `no_interval`; the paper's `*_in_joint_ci` are then null.
 ///
 /// A leg marked `"steady": false` is fitted but warned about: the plateau detector of the shear
 /// run is a threshold on a noisy series, and short runs (the quick preset, the LIGGGHTS
@@ -345,8 +361,8 @@ pub fn fit_json(summary: &Value, weighted: bool, bootstrap: Option<(usize, u64)>
         let (l, p) = (paper_lambda(rg), paper_psi(rg));
         json!({
             "lambda": l, "psi": p,
-            "lambda_in_joint_ci": joint.lambda.ci[0] <= l && l <= joint.lambda.ci[1],
-            "psi_in_joint_ci": joint.psi.ci[0] <= p && p <= joint.psi.ci[1],
+            "lambda_in_joint_ci": in_ci(&joint.lambda, l),
+            "psi_in_joint_ci": in_ci(&joint.psi, p),
         })
     });
     Ok(json!({
@@ -416,23 +432,36 @@ fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Opt
         return Ok((format!("{v}\n"), warnings));
     }
     let mut s = String::new();
-    let line = |s: &mut String, name: &str, f: &Value| {
+    // `of`: whose standard errors ("of leg 0 " or ""), for the reason of a missing interval
+    let line = |s: &mut String, name: &str, of: &str, f: &Value| {
         let est = |k: &str| {
             let e = &f[k];
-            let mut t = format!(
-                "{k} = {:.4} [{:.4}, {:.4}]",
-                e["value"].as_f64().unwrap_or(0.0),
-                e["ci"][0].as_f64().unwrap_or(0.0),
-                e["ci"][1].as_f64().unwrap_or(0.0)
-            );
+            let mut t = format!("{k} = {:.4}", e["value"].as_f64().unwrap_or(0.0));
+            if let Some(c) = e["ci"].as_array() {
+                let _ = write!(t, " [{:.4}, {:.4}]", c[0].as_f64().unwrap_or(0.0), c[1].as_f64().unwrap_or(0.0));
+            }
             if let Some(b) = e["ci_bootstrap"].as_array() {
                 let _ = write!(t, " (bootstrap [{:.4}, {:.4}])", b[0].as_f64().unwrap_or(0.0), b[1].as_f64().unwrap_or(0.0));
             }
             t
         };
+        // a zero-width interval from sd = 0 is no interval: say so and why
+        let why = |k: &str| {
+            f[k]["no_interval"].as_str().map(|r| {
+                if r == NO_INTERVAL_ALL_SE_ZERO {
+                    format!("every standard error {of}in {} is 0", path.display())
+                } else {
+                    format!("the standard errors {of}in {} are 0 (or underflow when squared) on every component of A it moves", path.display())
+                }
+            })
+        };
+        let note = match (why("lambda"), why("psi")) {
+            (Some(a), Some(b)) if a == b => format!("  (no interval for lambda, psi: {a})"),
+            (a, b) => [("lambda", a), ("psi", b)].into_iter().filter_map(|(k, r)| r.map(|r| format!("  (no interval for {k}: {r})"))).collect(),
+        };
         let _ = writeln!(
             s,
-            "{name:<12} {}  {}  |A_M-A_D|/|A_D| = {:.3e}{}{}",
+            "{name:<12} {}  {}  |A_M-A_D|/|A_D| = {:.3e}{}{}{note}",
             est("lambda"),
             est("psi"),
             f["relative_residual"].as_f64().unwrap_or(0.0),
@@ -442,17 +471,22 @@ fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Opt
     };
     let _ = writeln!(s, "fit of (lambda, psi) to {} ({}% intervals, linearised):", path.display(), 95);
     for (i, leg) in v["legs"].as_array().into_iter().flatten().enumerate() {
-        line(&mut s, &format!("leg {i} ({:+})", leg["direction"].as_f64().unwrap_or(0.0)), leg);
+        line(&mut s, &format!("leg {i} ({:+})", leg["direction"].as_f64().unwrap_or(0.0)), &format!("of leg {i} "), leg);
     }
-    line(&mut s, "joint", &v["joint"]);
+    line(&mut s, "joint", "", &v["joint"]);
     if let Some(rg) = v["rg"].as_f64() {
+        let place = |k: &str| match v["paper"][k].as_bool() {
+            Some(true) => "inside the joint interval",
+            Some(false) => "outside the joint interval",
+            None => "no joint interval",
+        };
         let _ = writeln!(
             s,
             "paper at r_g = {rg}: lambda = {:.4} ({}), psi = {:.4} ({})",
             v["paper"]["lambda"].as_f64().unwrap_or(0.0),
-            if v["paper"]["lambda_in_joint_ci"].as_bool() == Some(true) { "inside the joint interval" } else { "outside the joint interval" },
+            place("lambda_in_joint_ci"),
             v["paper"]["psi"].as_f64().unwrap_or(0.0),
-            if v["paper"]["psi_in_joint_ci"].as_bool() == Some(true) { "inside the joint interval" } else { "outside the joint interval" },
+            place("psi_in_joint_ci"),
         );
     } else {
         let _ = writeln!(s, "(no rg in the summary: no comparison with the paper's lambda(r_g), psi(r_g))");
@@ -507,6 +541,49 @@ mod tests {
         assert!(e.contains(&p.display().to_string()) && e.contains("larger than 100 bytes"), "{e}");
         assert_eq!(read_capped(&p, 101, "summary").unwrap().len(), 101);
         let _ = std::fs::remove_file(&p);
+    }
+
+    /// A measured leg no steady state of Eq. 3 is near (a1 along the vorticity e2), with the
+    /// standard errors `se`.
+    fn misfit_summary(se: [f64; 6]) -> Value {
+        let mean = [0.3, 0.5, 0.2, 0.0, 0.05, 0.0];
+        json!({ "rg": 0.6, "legs": [leg_json(&Measurement { direction: 1.0, mean, se })] })
+    }
+
+    /// Intervals come from the standard errors alone: with all of them 0 they were printed as
+    /// `lambda = x [x, x]` beside a large residual, also by the bootstrap. Now they are null with
+    /// the reason, in the JSON and in the text naming the file; with se > 0 they are intervals.
+    #[test]
+    fn zero_standard_errors_give_no_interval() {
+        let v = fit_json(&misfit_summary([0.0; 6]), false, Some((10, 1))).unwrap();
+        for f in [&v["joint"], &v["legs"][0]] {
+            assert!(f["relative_residual"].as_f64().unwrap() > 0.05, "{f}");
+            for k in ["lambda", "psi"] {
+                assert!(f[k]["ci"].is_null() && f[k]["ci_bootstrap"].is_null(), "{k}: {f}");
+                assert_eq!(f[k]["no_interval"].as_str(), Some(NO_INTERVAL_ALL_SE_ZERO), "{k}: {f}");
+            }
+        }
+        assert!(v["paper"]["lambda_in_joint_ci"].is_null() && v["paper"]["psi_in_joint_ci"].is_null(), "{v}");
+        let path = temp_file("se0.json", misfit_summary([0.0; 6]).to_string().as_bytes());
+        let (text, _) = fit_cmd(&path, false, false, Some((10, 1))).unwrap();
+        let _ = std::fs::remove_file(&path);
+        let p = path.display().to_string();
+        assert!(text.contains(&format!("(no interval for lambda, psi: every standard error in {p} is 0)")), "{text}");
+        assert!(text.contains(&format!("(no interval for lambda, psi: every standard error of leg 0 in {p} is 0)")), "{text}");
+        assert!(!text.contains(" [") && !text.contains("bootstrap") && text.contains("no joint interval"), "{text}");
+        // the same leg with standard errors: intervals of non-zero width, no reason
+        let v = fit_json(&misfit_summary([0.003; 6]), false, Some((10, 1))).unwrap();
+        for k in ["lambda", "psi"] {
+            let e = &v["joint"][k];
+            let (c, b) = (e["ci"].as_array().unwrap(), e["ci_bootstrap"].as_array().unwrap());
+            assert!(c[1].as_f64().unwrap() > c[0].as_f64().unwrap() && b[1].as_f64().unwrap() > b[0].as_f64().unwrap(), "{e}");
+            assert!(e["no_interval"].is_null(), "{e}");
+        }
+        // standard errors only on A12, A23 (the steady A12 = A23 = 0 whatever lambda, psi) give no variance either
+        let v = fit_json(&misfit_summary([0.0, 0.0, 0.0, 0.003, 0.0, 0.003]), false, None).unwrap();
+        for k in ["lambda", "psi"] {
+            assert_eq!(v["joint"][k]["no_interval"].as_str(), Some(crate::fit::NO_INTERVAL_NO_VARIANCE), "{}", v["joint"]);
+        }
     }
 
     /// `model fit /dev/zero` read until memory ran out; it is refused after 64 MiB.

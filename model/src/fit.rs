@@ -20,6 +20,11 @@
 //! theta ± z sd with z the two-sided normal quantile (1.96 for 95 %), clipped to the bounds.
 //! Optionally a parametric bootstrap ([`FitOptions::bootstrap`]): synthetic data
 //! A_M(theta_hat) + N(0, se^2) per component, refitted, percentile intervals.
+//!
+//! Both intervals are built from the standard errors alone (not from the residual), so with every
+//! se = 0 (allowed by the unweighted fit) they shrink to the point theta_hat whatever the misfit.
+//! Such an estimate has no interval: [`Estimate::no_interval`] says why (sd = 0), and
+//! `ci_bootstrap` is None.
 
 use crate::eq3::simple_shear;
 use crate::error::ModelError;
@@ -79,11 +84,24 @@ pub struct Estimate {
     pub value: f64,
     /// Linearised standard deviation.
     pub sd: f64,
-    /// Linearised confidence interval, clipped to the bounds.
+    /// Linearised confidence interval, clipped to the bounds; of zero width, and not an
+    /// interval, when [`Estimate::no_interval`] is Some.
     pub ci: [f64; 2],
-    /// Parametric-bootstrap percentile interval, if requested.
+    /// Parametric-bootstrap percentile interval, if requested (None also with `no_interval`).
     pub ci_bootstrap: Option<[f64; 2]>,
+    /// Why the estimate has no interval ([`NO_INTERVAL_ALL_SE_ZERO`], [`NO_INTERVAL_NO_VARIANCE`]):
+    /// the standard errors give it sd = 0, so `ci` is the point `value` however large the residual.
+    pub no_interval: Option<&'static str>,
 }
+
+/// [`Estimate::no_interval`] when every standard error of the fitted measurements is 0.
+pub const NO_INTERVAL_ALL_SE_ZERO: &str = "every standard error is 0";
+
+/// [`Estimate::no_interval`] when some standard errors are not 0 but the estimate's sd is: they
+/// are 0 on every component it moves (in simple shear the steady A12 and A23 are 0 for every
+/// lambda, psi, so standard errors of those alone give no variance), or underflow when squared.
+pub const NO_INTERVAL_NO_VARIANCE: &str =
+    "the standard errors are 0 (or underflow when squared) on every component of A that it moves";
 
 /// The result of [`fit`].
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -404,18 +422,31 @@ pub fn fit(ms: &[Measurement], opts: &FitOptions) -> Result<FitResult, ModelErro
     let z = two_sided_z(opts.confidence);
     let (sl, sp) = (cov[0][0].max(0.0).sqrt(), cov[1][1].max(0.0).sqrt());
     let correlation = if sl > 0.0 && sp > 0.0 { cov[0][1] / (sl * sp) } else { 0.0 };
+    // sd = 0 comes from the standard errors alone (J has full rank here): no interval then
+    let all_se_zero = ms.iter().all(|m| m.se.iter().all(|&s| s == 0.0));
+    let no_interval = |sd: f64| {
+        (sd <= 0.0).then_some(if all_se_zero { NO_INTERVAL_ALL_SE_ZERO } else { NO_INTERVAL_NO_VARIANCE })
+    };
     let mut lambda = Estimate {
         value: p.lambda,
         sd: sl,
         ci: [(p.lambda - z * sl).max(-1.0), (p.lambda + z * sl).min(1.0)],
         ci_bootstrap: None,
+        no_interval: no_interval(sl),
     };
-    let mut psi =
-        Estimate { value: p.psi, sd: sp, ci: [(p.psi - z * sp).max(0.0), (p.psi + z * sp).min(PSI_MAX)], ci_bootstrap: None };
-    if let Some((n, seed)) = opts.bootstrap {
+    let mut psi = Estimate {
+        value: p.psi,
+        sd: sp,
+        ci: [(p.psi - z * sp).max(0.0), (p.psi + z * sp).min(PSI_MAX)],
+        ci_bootstrap: None,
+        no_interval: no_interval(sp),
+    };
+    // The bootstrap's noise is the same se: where it gives sd = 0, the refits of noise-free (or
+    // only A12/A23-noisy) data return theta_hat and the percentile interval is a point too.
+    if let Some((n, seed)) = opts.bootstrap.filter(|_| lambda.no_interval.is_none() || psi.no_interval.is_none()) {
         let (bl, bp) = bootstrap(ms, &p, &ev.states, w, n, seed, opts.confidence)?;
-        lambda.ci_bootstrap = Some(bl);
-        psi.ci_bootstrap = Some(bp);
+        lambda.ci_bootstrap = lambda.no_interval.is_none().then_some(bl);
+        psi.ci_bootstrap = psi.no_interval.is_none().then_some(bp);
     }
     let mut num = 0.0;
     let mut den = 0.0;
