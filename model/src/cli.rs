@@ -17,7 +17,7 @@ use crate::error::{num_text, ModelError};
 use crate::fit::{fit, parse_summary, Estimate, FitOptions, FitResult, Measurement, Weighting, NO_INTERVAL_ALL_SE_ZERO};
 use crate::integrate::{check_orientation, check_work, integrate_const, Options};
 use crate::invariants::invariants;
-use crate::params::{paper_lambda, paper_psi, Params};
+use crate::params::{paper_lambda, paper_psi, Params, PAPER_RG_EXTRAPOLATED};
 use crate::steady::steady_shear;
 use crate::tensor::Tensor;
 use crate::transient::shear_reversal;
@@ -118,9 +118,15 @@ pub fn execute(cmd: &ModelCommand) -> Result<String, ModelError> {
 /// trace).
 pub fn execute_with_warnings(cmd: &ModelCommand) -> Result<(String, Vec<String>), ModelError> {
     match cmd {
-        ModelCommand::Steady { rg, lambda, psi, json } => steady_cmd(*rg, *lambda, *psi, *json).map(|s| (s, vec![])),
-        ModelCommand::Reversal { rg, until, every, lambda, psi } => reversal_cmd(*rg, *until, *every, *lambda, *psi).map(|s| (s, vec![])),
-        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json),
+        ModelCommand::Steady { rg, lambda, psi, json } => {
+            steady_cmd(*rg, *lambda, *psi, *json).map(|s| (s, extrapolation_warning(*rg, *lambda, *psi).into_iter().collect()))
+        }
+        ModelCommand::Reversal { rg, until, every, lambda, psi } => reversal_cmd(*rg, *until, *every, *lambda, *psi)
+            .map(|s| (s, extrapolation_warning(*rg, *lambda, *psi).into_iter().collect())),
+        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json).map(|(s, mut w)| {
+            w.extend(extrapolation_warning(*rg, *lambda, *psi));
+            (s, w)
+        }),
         ModelCommand::Fit { summary, json, weighted, bootstrap, seed } => {
             fit_cmd(summary, *json, *weighted, bootstrap.map(|n| (n, *seed)))
         }
@@ -135,6 +141,31 @@ fn mat(a: &Tensor) -> Value {
 /// `--psi`) rather than the library's field names.
 fn cli_params(rg: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Params, ModelError> {
     Params::from_rg_with(rg, lambda, psi).map_err(|e| cli_names(e, &["rg", "lambda", "psi"]))
+}
+
+/// The warning for |--rg| > [`PAPER_RG_EXTRAPOLATED`] when lambda or psi comes from the paper's
+/// law: Eq. 3 is defined for |r_g| < 1, so this is no error, but the laws are curve fits to data in
+/// r_g in [-0.6, -0.2] and [0.2, 0.7], and `steady --rg 0.99` used them without a word while a
+/// scene refuses |r_g| > 0.8. None once both --lambda and --psi are given.
+fn extrapolation_warning(rg: f64, lambda: Option<f64>, psi: Option<f64>) -> Option<String> {
+    let laws: Vec<&str> = [(lambda, "lambda(r_g) = (2/pi) atan(5.5 r_g)"), (psi, "psi(r_g) = 0.85 exp(-4 r_g^2)")]
+        .into_iter()
+        .filter_map(|(given, law)| given.is_none().then_some(law))
+        .collect();
+    if laws.is_empty() || !(rg.abs() > PAPER_RG_EXTRAPOLATED) {
+        return None;
+    }
+    let (what, options) = match (lambda, psi) {
+        (None, None) => ("the paper's fits", "--lambda and --psi"),
+        (None, Some(_)) => ("the paper's fit", "--lambda"),
+        _ => ("the paper's fit", "--psi"),
+    };
+    Some(format!(
+        "--rg = {rg}: {} {} {what} to its simple-shear data in r_g in [-0.6, -0.2] and [0.2, 0.7] (\"might not be accurate for small or large values of |r_g|\"), extrapolated here beyond |r_g| = {PAPER_RG_EXTRAPOLATED} (also the largest |r_g| a granalign scene builds, so no DEM run here checks it); give {options} to set {}",
+        laws.join(" and "),
+        if laws.len() == 2 { "are" } else { "is" },
+        if laws.len() == 2 { "them" } else { "it" },
+    ))
 }
 
 /// An error naming one of the library's `fields` renamed to the command-line option (`rg` ->
@@ -584,6 +615,42 @@ mod tests {
         for k in ["lambda", "psi"] {
             assert_eq!(v["joint"][k]["no_interval"].as_str(), Some(crate::fit::NO_INTERVAL_NO_VARIANCE), "{}", v["joint"]);
         }
+    }
+
+    fn warnings(args: &[&str]) -> Vec<String> {
+        execute_with_warnings(&parse_args(args.iter().copied()).unwrap()).unwrap().1
+    }
+
+    /// |--rg| > 0.8 with a parameter from the paper's laws warns in every subcommand that takes
+    /// --rg (it ran without a word); at 0.8, or with both --lambda and --psi, it does not.
+    #[test]
+    fn paper_laws_beyond_rg_08_are_warned_about() {
+        let cmds: [&[&str]; 3] = [
+            &["steady", "--json"],
+            &["reversal", "--until", "0.5", "--every", "0.25"],
+            &["run", "--grad", "0,0,1,0,0,0,0,0,0", "--until", "1"],
+        ];
+        for cmd in cmds {
+            let with = |rg: &str, extra: &[&str]| warnings(&[cmd, &["--rg", rg], extra].concat());
+            for rg in ["0.99", "-0.999", "0.81"] {
+                let w = with(rg, &[]);
+                assert_eq!(w.len(), 1, "{cmd:?} --rg {rg}: {w:?}");
+                assert!(w[0].contains(&format!("--rg = {rg}")) && w[0].contains("lambda(r_g)") && w[0].contains("psi(r_g)"), "{w:?}");
+                assert!(w[0].contains("[-0.6, -0.2] and [0.2, 0.7]") && w[0].contains("--lambda and --psi"), "{w:?}");
+                // one parameter given: the warning names the other
+                let w = with(rg, &["--psi", "0.3"]);
+                assert!(w.len() == 1 && w[0].contains("lambda(r_g)") && !w[0].contains("psi(r_g)") && w[0].contains("give --lambda "), "{w:?}");
+                let w = with(rg, &["--lambda", "0.9"]);
+                assert!(w.len() == 1 && w[0].contains("psi(r_g)") && !w[0].contains("lambda(r_g)") && w[0].contains("give --psi "), "{w:?}");
+                assert!(with(rg, &["--lambda", "0.9", "--psi", "0.3"]).is_empty(), "{cmd:?} --rg {rg}");
+            }
+            for rg in ["0.8", "-0.8", "0.6", "0"] {
+                assert!(with(rg, &[]).is_empty(), "{cmd:?} --rg {rg}");
+            }
+        }
+        // the warning of run's trace is kept beside it
+        let w = warnings(&["run", "--grad", "1,0,0,0,0,0,0,0,0", "--rg", "0.9", "--until", "1"]);
+        assert!(w.len() == 2 && w.iter().any(|x| x.contains("tr L")) && w.iter().any(|x| x.contains("extrapolated")), "{w:?}");
     }
 
     /// `model fit /dev/zero` read until memory ran out; it is refused after 64 MiB.

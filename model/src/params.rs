@@ -37,6 +37,12 @@ pub fn check_rg(rg: f64) -> Result<f64, ModelError> {
     Ok(rg)
 }
 
+/// The largest |r_g| at which the command line takes the paper's lambda(r_g), psi(r_g) without a
+/// warning. The paper fitted them to data in r_g in [-0.6, -0.2] and [0.2, 0.7] ("might not be
+/// accurate for small or large values of |r_g|"); 0.8 is also the largest |r_g| a granalign scene
+/// builds (`engine::shape::RG_LIMIT`), so beyond it no DEM run here can check them either.
+pub const PAPER_RG_EXTRAPOLATED: f64 = 0.8;
+
 /// The paper's fit lambda(r_g) = (2/pi) atan(5.5 r_g) (fitted on r_g in [-0.6,-0.2] and [0.2,0.7]).
 pub fn paper_lambda(rg: f64) -> f64 {
     2.0 / std::f64::consts::PI * (5.5 * rg).atan()
