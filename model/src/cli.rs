@@ -14,10 +14,10 @@
 //! process. Every bad input is an `Err` naming the field and the limit.
 
 use crate::error::{num_text, ModelError};
-use crate::fit::{fit, parse_summary, FitOptions, FitResult, Measurement, Weighting};
+use crate::fit::{fit, parse_summary, Estimate, FitOptions, FitResult, Measurement, Weighting, NO_INTERVAL_ALL_SE_ZERO};
 use crate::integrate::{check_orientation, check_work, integrate_const, Options};
 use crate::invariants::invariants;
-use crate::params::{paper_lambda, paper_psi, Params};
+use crate::params::{paper_lambda, paper_psi, Params, PAPER_RG_EXTRAPOLATED};
 use crate::steady::steady_shear;
 use crate::tensor::Tensor;
 use crate::transient::shear_reversal;
@@ -118,9 +118,15 @@ pub fn execute(cmd: &ModelCommand) -> Result<String, ModelError> {
 /// trace).
 pub fn execute_with_warnings(cmd: &ModelCommand) -> Result<(String, Vec<String>), ModelError> {
     match cmd {
-        ModelCommand::Steady { rg, lambda, psi, json } => steady_cmd(*rg, *lambda, *psi, *json).map(|s| (s, vec![])),
-        ModelCommand::Reversal { rg, until, every, lambda, psi } => reversal_cmd(*rg, *until, *every, *lambda, *psi).map(|s| (s, vec![])),
-        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json),
+        ModelCommand::Steady { rg, lambda, psi, json } => {
+            steady_cmd(*rg, *lambda, *psi, *json).map(|s| (s, extrapolation_warning(*rg, *lambda, *psi).into_iter().collect()))
+        }
+        ModelCommand::Reversal { rg, until, every, lambda, psi } => reversal_cmd(*rg, *until, *every, *lambda, *psi)
+            .map(|s| (s, extrapolation_warning(*rg, *lambda, *psi).into_iter().collect())),
+        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json).map(|(s, mut w)| {
+            w.extend(extrapolation_warning(*rg, *lambda, *psi));
+            (s, w)
+        }),
         ModelCommand::Fit { summary, json, weighted, bootstrap, seed } => {
             fit_cmd(summary, *json, *weighted, bootstrap.map(|n| (n, *seed)))
         }
@@ -135,6 +141,31 @@ fn mat(a: &Tensor) -> Value {
 /// `--psi`) rather than the library's field names.
 fn cli_params(rg: f64, lambda: Option<f64>, psi: Option<f64>) -> Result<Params, ModelError> {
     Params::from_rg_with(rg, lambda, psi).map_err(|e| cli_names(e, &["rg", "lambda", "psi"]))
+}
+
+/// The warning for |--rg| > [`PAPER_RG_EXTRAPOLATED`] when lambda or psi comes from the paper's
+/// law: Eq. 3 is defined for |r_g| < 1, so this is no error, but the laws are curve fits to data in
+/// r_g in [-0.6, -0.2] and [0.2, 0.7], and `steady --rg 0.99` used them without a word while a
+/// scene refuses |r_g| > 0.8. None once both --lambda and --psi are given.
+fn extrapolation_warning(rg: f64, lambda: Option<f64>, psi: Option<f64>) -> Option<String> {
+    let laws: Vec<&str> = [(lambda, "lambda(r_g) = (2/pi) atan(5.5 r_g)"), (psi, "psi(r_g) = 0.85 exp(-4 r_g^2)")]
+        .into_iter()
+        .filter_map(|(given, law)| given.is_none().then_some(law))
+        .collect();
+    if laws.is_empty() || !(rg.abs() > PAPER_RG_EXTRAPOLATED) {
+        return None;
+    }
+    let (what, options) = match (lambda, psi) {
+        (None, None) => ("the paper's fits", "--lambda and --psi"),
+        (None, Some(_)) => ("the paper's fit", "--lambda"),
+        _ => ("the paper's fit", "--psi"),
+    };
+    Some(format!(
+        "--rg = {rg}: {} {} {what} to its simple-shear data in r_g in [-0.6, -0.2] and [0.2, 0.7] (\"might not be accurate for small or large values of |r_g|\"), extrapolated here beyond |r_g| = {PAPER_RG_EXTRAPOLATED} (also the largest |r_g| a granalign scene builds, so no DEM run here checks it); give {options} to set {}",
+        laws.join(" and "),
+        if laws.len() == 2 { "are" } else { "is" },
+        if laws.len() == 2 { "them" } else { "it" },
+    ))
 }
 
 /// An error naming one of the library's `fields` renamed to the command-line option (`rg` ->
@@ -291,10 +322,24 @@ fn run_cmd(grad: &str, rg: f64, until: f64, lambda: Option<f64>, psi: Option<f64
     Ok((s, warnings))
 }
 
+/// {value, sd, ci, ci_bootstrap, no_interval}: with a reason in `no_interval` (the standard errors
+/// give sd = 0), `ci` and `ci_bootstrap` are null, not a zero-width interval.
+fn estimate_value(e: &Estimate) -> Value {
+    match e.no_interval {
+        None => json!({"value": e.value, "sd": e.sd, "ci": e.ci, "ci_bootstrap": e.ci_bootstrap, "no_interval": null}),
+        Some(why) => json!({"value": e.value, "sd": e.sd, "ci": null, "ci_bootstrap": null, "no_interval": why}),
+    }
+}
+
+/// Whether `v` lies in the estimate's interval; None if it has none.
+fn in_ci(e: &Estimate, v: f64) -> Option<bool> {
+    e.no_interval.is_none().then(|| e.ci[0] <= v && v <= e.ci[1])
+}
+
 fn fit_value(r: &FitResult) -> Value {
     json!({
-        "lambda": {"value": r.lambda.value, "sd": r.lambda.sd, "ci": r.lambda.ci, "ci_bootstrap": r.lambda.ci_bootstrap},
-        "psi": {"value": r.psi.value, "sd": r.psi.sd, "ci": r.psi.ci, "ci_bootstrap": r.psi.ci_bootstrap},
+        "lambda": estimate_value(&r.lambda),
+        "psi": estimate_value(&r.psi),
         "correlation": r.correlation,
         "confidence": r.confidence,
         "residual_norm": r.residual_norm,
@@ -306,8 +351,10 @@ fn fit_value(r: &FitResult) -> Value {
 
 /// The JSON object of `fit`: {"rg", "paper": {"lambda","psi"} | null, "legs": [fit per leg],
 /// "joint": fit of all legs, "warnings": [text]}; each fit has lambda/psi {value, sd, ci,
-/// ci_bootstrap}, correlation, residual_norm, relative_residual, at_bound, model_A; each leg also
-/// its direction and `steady` (the summary's flag, null if absent).
+/// ci_bootstrap, no_interval}, correlation, residual_norm, relative_residual, at_bound, model_A;
+/// each leg also its direction and `steady` (the summary's flag, null if absent). An estimate
+/// whose standard errors give it sd = 0 (e.g. a summary with every se = 0) has `ci` and
+/// `ci_bootstrap` null and the reason in `no_interval`; the paper's `*_in_joint_ci` are then null.
 ///
 /// A leg marked `"steady": false` is fitted but warned about: the plateau detector of the shear
 /// run is a threshold on a noisy series, and short runs (the quick preset, the LIGGGHTS
@@ -345,8 +392,8 @@ pub fn fit_json(summary: &Value, weighted: bool, bootstrap: Option<(usize, u64)>
         let (l, p) = (paper_lambda(rg), paper_psi(rg));
         json!({
             "lambda": l, "psi": p,
-            "lambda_in_joint_ci": joint.lambda.ci[0] <= l && l <= joint.lambda.ci[1],
-            "psi_in_joint_ci": joint.psi.ci[0] <= p && p <= joint.psi.ci[1],
+            "lambda_in_joint_ci": in_ci(&joint.lambda, l),
+            "psi_in_joint_ci": in_ci(&joint.psi, p),
         })
     });
     Ok(json!({
@@ -368,10 +415,36 @@ fn cli_bootstrap(bootstrap: Option<(usize, u64)>) -> Result<(), ModelError> {
     }
 }
 
-/// Reads and parses a summary file; errors name the file.
+/// The most bytes [`read_summary`] reads from a summary file (64 MiB). A shear run's
+/// summary.json is tens of kB; without a bound `model fit /dev/zero` (or /dev/urandom, or a large
+/// file given by mistake) read until memory ran out.
+pub const SUMMARY_MAX_BYTES: u64 = 64 << 20;
+
+/// Reads and parses a summary file; errors name the file (also one of more than
+/// [`SUMMARY_MAX_BYTES`], of which no more than that is read).
 pub fn read_summary(path: &std::path::Path) -> Result<Value, ModelError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ModelError::Input(format!("cannot read summary {}: {e}", path.display())))?;
+    let text = read_capped(path, SUMMARY_MAX_BYTES, "summary")?;
     serde_json::from_str(&text).map_err(|e| ModelError::Input(format!("malformed JSON in {}: {e}", path.display())))
+}
+
+/// The text of the file `path` if it has at most `limit` bytes (reads at most `limit` + 1);
+/// errors name the file as `what` and the limit.
+fn read_capped(path: &std::path::Path, limit: u64, what: &str) -> Result<String, ModelError> {
+    use std::io::Read;
+    let cannot = |e: std::io::Error| ModelError::Input(format!("cannot read {what} {}: {e}", path.display()));
+    let mut bytes = Vec::new();
+    std::fs::File::open(path).map_err(cannot)?.take(limit + 1).read_to_end(&mut bytes).map_err(cannot)?;
+    if bytes.len() as u64 > limit {
+        return Err(ModelError::Input(format!(
+            "cannot read {what} {}: larger than {} bytes ({} MiB; a shear run's summary.json is tens of kB)",
+            path.display(),
+            limit,
+            limit as f64 / (1u64 << 20) as f64
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        ModelError::Input(format!("cannot read {what} {}: stream did not contain valid UTF-8 ({e})", path.display()))
+    })
 }
 
 fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<(String, Vec<String>), ModelError> {
@@ -390,23 +463,36 @@ fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Opt
         return Ok((format!("{v}\n"), warnings));
     }
     let mut s = String::new();
-    let line = |s: &mut String, name: &str, f: &Value| {
+    // `of`: whose standard errors ("of leg 0 " or ""), for the reason of a missing interval
+    let line = |s: &mut String, name: &str, of: &str, f: &Value| {
         let est = |k: &str| {
             let e = &f[k];
-            let mut t = format!(
-                "{k} = {:.4} [{:.4}, {:.4}]",
-                e["value"].as_f64().unwrap_or(0.0),
-                e["ci"][0].as_f64().unwrap_or(0.0),
-                e["ci"][1].as_f64().unwrap_or(0.0)
-            );
+            let mut t = format!("{k} = {:.4}", e["value"].as_f64().unwrap_or(0.0));
+            if let Some(c) = e["ci"].as_array() {
+                let _ = write!(t, " [{:.4}, {:.4}]", c[0].as_f64().unwrap_or(0.0), c[1].as_f64().unwrap_or(0.0));
+            }
             if let Some(b) = e["ci_bootstrap"].as_array() {
                 let _ = write!(t, " (bootstrap [{:.4}, {:.4}])", b[0].as_f64().unwrap_or(0.0), b[1].as_f64().unwrap_or(0.0));
             }
             t
         };
+        // a zero-width interval from sd = 0 is no interval: say so and why
+        let why = |k: &str| {
+            f[k]["no_interval"].as_str().map(|r| {
+                if r == NO_INTERVAL_ALL_SE_ZERO {
+                    format!("every standard error {of}in {} is 0", path.display())
+                } else {
+                    format!("the standard errors {of}in {} are 0 (or underflow when squared) on every component of A it moves", path.display())
+                }
+            })
+        };
+        let note = match (why("lambda"), why("psi")) {
+            (Some(a), Some(b)) if a == b => format!("  (no interval for lambda, psi: {a})"),
+            (a, b) => [("lambda", a), ("psi", b)].into_iter().filter_map(|(k, r)| r.map(|r| format!("  (no interval for {k}: {r})"))).collect(),
+        };
         let _ = writeln!(
             s,
-            "{name:<12} {}  {}  |A_M-A_D|/|A_D| = {:.3e}{}{}",
+            "{name:<12} {}  {}  |A_M-A_D|/|A_D| = {:.3e}{}{}{note}",
             est("lambda"),
             est("psi"),
             f["relative_residual"].as_f64().unwrap_or(0.0),
@@ -416,17 +502,22 @@ fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Opt
     };
     let _ = writeln!(s, "fit of (lambda, psi) to {} ({}% intervals, linearised):", path.display(), 95);
     for (i, leg) in v["legs"].as_array().into_iter().flatten().enumerate() {
-        line(&mut s, &format!("leg {i} ({:+})", leg["direction"].as_f64().unwrap_or(0.0)), leg);
+        line(&mut s, &format!("leg {i} ({:+})", leg["direction"].as_f64().unwrap_or(0.0)), &format!("of leg {i} "), leg);
     }
-    line(&mut s, "joint", &v["joint"]);
+    line(&mut s, "joint", "", &v["joint"]);
     if let Some(rg) = v["rg"].as_f64() {
+        let place = |k: &str| match v["paper"][k].as_bool() {
+            Some(true) => "inside the joint interval",
+            Some(false) => "outside the joint interval",
+            None => "no joint interval",
+        };
         let _ = writeln!(
             s,
             "paper at r_g = {rg}: lambda = {:.4} ({}), psi = {:.4} ({})",
             v["paper"]["lambda"].as_f64().unwrap_or(0.0),
-            if v["paper"]["lambda_in_joint_ci"].as_bool() == Some(true) { "inside the joint interval" } else { "outside the joint interval" },
+            place("lambda_in_joint_ci"),
             v["paper"]["psi"].as_f64().unwrap_or(0.0),
-            if v["paper"]["psi_in_joint_ci"].as_bool() == Some(true) { "inside the joint interval" } else { "outside the joint interval" },
+            place("psi_in_joint_ci"),
         );
     } else {
         let _ = writeln!(s, "(no rg in the summary: no comparison with the paper's lambda(r_g), psi(r_g))");
@@ -460,4 +551,113 @@ where
     use clap::Parser;
     let words = std::iter::once(std::ffi::OsString::from("model")).chain(args.into_iter().map(Into::into));
     Standalone::try_parse_from(words).map(|s| s.cmd).map_err(|e| ModelError::Input(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_file(name: &str, bytes: &[u8]) -> std::path::PathBuf {
+        let p = std::env::temp_dir().join(format!("granalign-model-cli-{}-{name}", std::process::id()));
+        std::fs::write(&p, bytes).unwrap();
+        p
+    }
+
+    /// A file of more than the limit is refused naming the file and the limit; one of exactly
+    /// the limit is read whole.
+    #[test]
+    fn capped_read_refuses_a_file_over_the_limit() {
+        let p = temp_file("cap", &[b' '; 101]);
+        let e = read_capped(&p, 100, "summary").unwrap_err().to_string();
+        assert!(e.contains(&p.display().to_string()) && e.contains("larger than 100 bytes"), "{e}");
+        assert_eq!(read_capped(&p, 101, "summary").unwrap().len(), 101);
+        let _ = std::fs::remove_file(&p);
+    }
+
+    /// A measured leg no steady state of Eq. 3 is near (a1 along the vorticity e2), with the
+    /// standard errors `se`.
+    fn misfit_summary(se: [f64; 6]) -> Value {
+        let mean = [0.3, 0.5, 0.2, 0.0, 0.05, 0.0];
+        json!({ "rg": 0.6, "legs": [leg_json(&Measurement { direction: 1.0, mean, se })] })
+    }
+
+    /// Intervals come from the standard errors alone: with all of them 0 they were printed as
+    /// `lambda = x [x, x]` beside a large residual, also by the bootstrap. Now they are null with
+    /// the reason, in the JSON and in the text naming the file; with se > 0 they are intervals.
+    #[test]
+    fn zero_standard_errors_give_no_interval() {
+        let v = fit_json(&misfit_summary([0.0; 6]), false, Some((10, 1))).unwrap();
+        for f in [&v["joint"], &v["legs"][0]] {
+            assert!(f["relative_residual"].as_f64().unwrap() > 0.05, "{f}");
+            for k in ["lambda", "psi"] {
+                assert!(f[k]["ci"].is_null() && f[k]["ci_bootstrap"].is_null(), "{k}: {f}");
+                assert_eq!(f[k]["no_interval"].as_str(), Some(NO_INTERVAL_ALL_SE_ZERO), "{k}: {f}");
+            }
+        }
+        assert!(v["paper"]["lambda_in_joint_ci"].is_null() && v["paper"]["psi_in_joint_ci"].is_null(), "{v}");
+        let path = temp_file("se0.json", misfit_summary([0.0; 6]).to_string().as_bytes());
+        let (text, _) = fit_cmd(&path, false, false, Some((10, 1))).unwrap();
+        let _ = std::fs::remove_file(&path);
+        let p = path.display().to_string();
+        assert!(text.contains(&format!("(no interval for lambda, psi: every standard error in {p} is 0)")), "{text}");
+        assert!(text.contains(&format!("(no interval for lambda, psi: every standard error of leg 0 in {p} is 0)")), "{text}");
+        assert!(!text.contains(" [") && !text.contains("bootstrap") && text.contains("no joint interval"), "{text}");
+        // the same leg with standard errors: intervals of non-zero width, no reason
+        let v = fit_json(&misfit_summary([0.003; 6]), false, Some((10, 1))).unwrap();
+        for k in ["lambda", "psi"] {
+            let e = &v["joint"][k];
+            let (c, b) = (e["ci"].as_array().unwrap(), e["ci_bootstrap"].as_array().unwrap());
+            assert!(c[1].as_f64().unwrap() > c[0].as_f64().unwrap() && b[1].as_f64().unwrap() > b[0].as_f64().unwrap(), "{e}");
+            assert!(e["no_interval"].is_null(), "{e}");
+        }
+        // standard errors only on A12, A23 (the steady A12 = A23 = 0 whatever lambda, psi) give no variance either
+        let v = fit_json(&misfit_summary([0.0, 0.0, 0.0, 0.003, 0.0, 0.003]), false, None).unwrap();
+        for k in ["lambda", "psi"] {
+            assert_eq!(v["joint"][k]["no_interval"].as_str(), Some(crate::fit::NO_INTERVAL_NO_VARIANCE), "{}", v["joint"]);
+        }
+    }
+
+    fn warnings(args: &[&str]) -> Vec<String> {
+        execute_with_warnings(&parse_args(args.iter().copied()).unwrap()).unwrap().1
+    }
+
+    /// |--rg| > 0.8 with a parameter from the paper's laws warns in every subcommand that takes
+    /// --rg (it ran without a word); at 0.8, or with both --lambda and --psi, it does not.
+    #[test]
+    fn paper_laws_beyond_rg_08_are_warned_about() {
+        let cmds: [&[&str]; 3] = [
+            &["steady", "--json"],
+            &["reversal", "--until", "0.5", "--every", "0.25"],
+            &["run", "--grad", "0,0,1,0,0,0,0,0,0", "--until", "1"],
+        ];
+        for cmd in cmds {
+            let with = |rg: &str, extra: &[&str]| warnings(&[cmd, &["--rg", rg], extra].concat());
+            for rg in ["0.99", "-0.999", "0.81"] {
+                let w = with(rg, &[]);
+                assert_eq!(w.len(), 1, "{cmd:?} --rg {rg}: {w:?}");
+                assert!(w[0].contains(&format!("--rg = {rg}")) && w[0].contains("lambda(r_g)") && w[0].contains("psi(r_g)"), "{w:?}");
+                assert!(w[0].contains("[-0.6, -0.2] and [0.2, 0.7]") && w[0].contains("--lambda and --psi"), "{w:?}");
+                // one parameter given: the warning names the other
+                let w = with(rg, &["--psi", "0.3"]);
+                assert!(w.len() == 1 && w[0].contains("lambda(r_g)") && !w[0].contains("psi(r_g)") && w[0].contains("give --lambda "), "{w:?}");
+                let w = with(rg, &["--lambda", "0.9"]);
+                assert!(w.len() == 1 && w[0].contains("psi(r_g)") && !w[0].contains("lambda(r_g)") && w[0].contains("give --psi "), "{w:?}");
+                assert!(with(rg, &["--lambda", "0.9", "--psi", "0.3"]).is_empty(), "{cmd:?} --rg {rg}");
+            }
+            for rg in ["0.8", "-0.8", "0.6", "0"] {
+                assert!(with(rg, &[]).is_empty(), "{cmd:?} --rg {rg}");
+            }
+        }
+        // the warning of run's trace is kept beside it
+        let w = warnings(&["run", "--grad", "1,0,0,0,0,0,0,0,0", "--rg", "0.9", "--until", "1"]);
+        assert!(w.len() == 2 && w.iter().any(|x| x.contains("tr L")) && w.iter().any(|x| x.contains("extrapolated")), "{w:?}");
+    }
+
+    /// `model fit /dev/zero` read until memory ran out; it is refused after 64 MiB.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn endless_summary_is_refused() {
+        let e = read_summary(std::path::Path::new("/dev/zero")).unwrap_err().to_string();
+        assert!(e.contains("/dev/zero") && e.contains("64 MiB") && e.contains(&SUMMARY_MAX_BYTES.to_string()), "{e}");
+    }
 }
