@@ -358,7 +358,14 @@ pub fn side_by_side_table(legs: &[LegSummary], m: &ModelComparison, pressure: f6
     }
     s += &format!("model: paper lambda = {:.4}, psi = {:.4}", m.paper_lambda, m.paper_psi);
     match (&m.fit, &m.fit_error) {
-        (Some(f), _) => s += &format!("; fitted lambda = {:.4} [{:.4}, {:.4}], psi = {:.4} [{:.4}, {:.4}], |A_M - A_D|/|A_D| = {:.3e}", f.lambda.value, f.lambda.ci[0], f.lambda.ci[1], f.psi.value, f.psi.ci[0], f.psi.ci[1], f.relative_residual),
+        (Some(f), _) => {
+            // No interval where the standard errors give none (model::fit::Estimate::no_interval).
+            let ci = |e: &model::fit::Estimate| match e.no_interval {
+                Some(why) => format!("(no interval: {why})"),
+                None => format!("[{:.4}, {:.4}]", e.ci[0], e.ci[1]),
+            };
+            s += &format!("; fitted lambda = {:.4} {}, psi = {:.4} {}, |A_M - A_D|/|A_D| = {:.3e}", f.lambda.value, ci(&f.lambda), f.psi.value, ci(&f.psi), f.relative_residual)
+        }
         (None, Some(e)) => s += &format!("; fit failed: {e}"),
         _ => {}
     }
