@@ -213,3 +213,21 @@ fn an_undefined_mu_eff_is_an_empty_field_and_left_out_of_the_statistics() {
     let none: Vec<&Row> = none.iter().collect();
     assert!(analyse_leg(&none, none[0].direction, &obs, &[], 0.0).get("mu_eff").mean.is_nan());
 }
+
+#[test]
+fn absurd_particle_speeds_and_sizes_are_refused_naming_the_particle() {
+    let build_err = |text: String| Scene::from_toml(&text).and_then(|s| s.build().map(|_| ())).err().map(|e| e.to_string()).unwrap_or_default();
+    // 1e150 m/s made a step of 3e-36 s; 1e160 an "inf" v_ref that named time.v_ref.
+    for v in ["1e150", "1e160", "2e4"] {
+        let e = build_err(plain().replace("v = [0.25, 0.0, 0.0]", &format!("v = [{v}, 0.0, 0.0]")));
+        assert!(e.contains("particle[0].v") && e.contains("1e4"), "{v}: {e}");
+    }
+    // A spin whose surface speed is past the bound names w as well.
+    let e = build_err(plain().replace("v = [0.25, 0.0, 0.0]", "v = [0.25, 0.0, 0.0]\nw = [1e12, 0.0, 0.0]"));
+    assert!(e.contains("particle[0].w"), "{e}");
+    // A sphere wider than its closed 2 cm box (radius 1e3 m launched the other to 7e8 m/s).
+    let e = build_err(plain().replacen("radius = 7.5e-4", "radius = 1e3", 1));
+    assert!(e.contains("particle[0].radius") && e.contains("wider than the closed box"), "{e}");
+    // The speeds the scenes use pass.
+    Scene::from_toml(&plain().replace("v = [0.25, 0.0, 0.0]", "v = [50.0, 0.0, 0.0]")).unwrap().build().unwrap();
+}

@@ -697,7 +697,13 @@ impl Scene {
                         MotionName::Frozen => (Motion::Prescribed, DVec3::ZERO),
                         MotionName::Prescribed => (Motion::Prescribed, v),
                     };
-                    vmax = vmax.max(v.length() + w.length() * r);
+                    vmax = vmax.max(surface_speed(&f, v, w, r)?);
+                    for &k in &open {
+                        let extent = domain.hi[k] - domain.lo[k];
+                        if 2.0 * r > extent {
+                            return err(format!("{f}.radius = {r} m: the sphere is wider than the closed box along {} ({extent} m)", ["x", "y", "z"][k]));
+                        }
+                    }
                     sim.add_sphere(x, v, w, r, rho, motion);
                 }
                 (Some(name), None) => {
@@ -710,7 +716,7 @@ impl Scene {
                         outside(&format!("{f}: the centre of its sphere {m}"), x + q * s.offset, &open)?;
                     }
                     let reach = shape.spheres.iter().map(|s| s.offset.length() + s.radius).fold(0.0, f64::max);
-                    vmax = vmax.max(v.length() + w.length() * reach);
+                    vmax = vmax.max(surface_speed(&f, v, w, reach)?);
                     sim.add_clump(&shape, x, v, w, q);
                 }
                 _ => return err(format!("{f}: give exactly one of template or radius")),
@@ -765,6 +771,24 @@ pub fn step_for_grains(law: &LawSpec, d: f64, rho: f64, v_ref: f64, dt: Option<f
     let c = granalign_engine::timestep::choose(0.5 * m, k, v_ref, dt, steps_per_contact).map_err(SceneError)?;
     granalign_engine::timestep::check_damping(law, 0.5 * m, k, 0.25 * d, v_ref, c.dt).map_err(SceneError)?;
     Ok(c)
+}
+
+/// The fastest speed a particle's surface may start with (m/s): far past any granular flow
+/// (the paper's walls move at 0.38 m/s); a faster one is a units mistake, and 1e150 m/s made
+/// a step of 3e-36 s.
+pub const MAX_SURFACE_SPEED: f64 = 1e4;
+
+/// |v| + |w| x reach of particle `f` (m/s), at most [`MAX_SURFACE_SPEED`].
+fn surface_speed(f: &str, v: DVec3, w: DVec3, reach: f64) -> Result<f64, SceneError> {
+    let s = v.length() + w.length() * reach;
+    if !(s <= MAX_SURFACE_SPEED) {
+        return err(format!(
+            "{f}.v = {:?} m/s and {f}.w = {:?} rad/s give its surface a speed of {s:e} m/s (|v| + |w| x its reach {reach:e} m), more than {MAX_SURFACE_SPEED:e} m/s",
+            v.to_array(),
+            w.to_array()
+        ));
+    }
+    Ok(s)
 }
 
 /// The engine's view of a template.
