@@ -228,6 +228,10 @@ fn absurd_particle_speeds_and_sizes_are_refused_naming_the_particle() {
     // A sphere wider than its closed 2 cm box (radius 1e3 m launched the other to 7e8 m/s).
     let e = build_err(plain().replacen("radius = 7.5e-4", "radius = 1e3", 1));
     assert!(e.contains("particle[0].radius") && e.contains("wider than the closed box"), "{e}");
+    // Gravity of 1e30 m/s^2 ran a sphere to z = 2e22 m.
+    let e = build_err(plain().replace("[contact]", "gravity = [0.0, 0.0, -1e30]\n[contact]"));
+    assert!(e.contains("domain.gravity") && e.contains("1e5"), "{e}");
+    Scene::from_toml(&plain().replace("[contact]", "gravity = [0.0, 0.0, -9.81]\n[contact]")).unwrap().build().unwrap();
     // The speeds the scenes use pass.
     Scene::from_toml(&plain().replace("v = [0.25, 0.0, 0.0]", "v = [50.0, 0.0, 0.0]")).unwrap().build().unwrap();
 }

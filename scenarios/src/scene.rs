@@ -638,6 +638,9 @@ impl Scene {
         let skin = self.skin()?;
         let mut sim = Simulation::new(domain, law, self.rotation(), skin);
         sim.gravity = finite3("domain.gravity", self.domain.gravity)?;
+        if sim.gravity.length() > MAX_GRAVITY {
+            return err(format!("domain.gravity = {:?} m/s^2 is stronger than {MAX_GRAVITY:e} m/s^2 (1e4 g, past the geotechnical centrifuges): a units mistake? (1e30 ran a sphere to z = 2e22 m)", self.domain.gravity));
+        }
         sim.sort_every = self.sort_every();
         let templates = self.templates()?;
         let rho = self.material.density;
@@ -772,6 +775,10 @@ pub fn step_for_grains(law: &LawSpec, d: f64, rho: f64, v_ref: f64, dt: Option<f
     granalign_engine::timestep::check_damping(law, 0.5 * m, k, 0.25 * d, v_ref, c.dt).map_err(SceneError)?;
     Ok(c)
 }
+
+/// The strongest gravity a plain scene may give (m/s^2): 1e4 g, past the strongest geotechnical
+/// centrifuges (~1e3 g).
+pub const MAX_GRAVITY: f64 = 1e5;
 
 /// The fastest speed a particle's surface may start with (m/s): far past any granular flow
 /// (the paper's walls move at 0.38 m/s); a faster one is a units mistake, and 1e150 m/s made
