@@ -289,30 +289,28 @@ impl Simulation {
     /// The first listed pair (i, j) whose spheres sit at the same point (minimum image): their
     /// contact has no normal (e_n = d/|d| is 0/0), so the first force evaluation is NaN.
     pub fn coincident_spheres(&self) -> Option<(usize, usize)> {
-        let l = self.domain.length();
         let mut found = None;
         self.list.for_each_pair(|_, i, j| {
-            if found.is_none() {
-                let d = self.spheres.x[i] - self.spheres.x[j];
-                let n = crate::domain::image_counts(&self.domain, d);
-                let d = d - DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64) * l;
-                if d == DVec3::ZERO {
-                    found = Some((i, j));
-                }
+            if found.is_none() && self.separation(i, j) == DVec3::ZERO {
+                found = Some((i, j));
             }
         });
         found
     }
 
+    /// x_i - x_j at its minimum image (m): for checks over the listed pairs, not the kernel.
+    fn separation(&self, i: usize, j: usize) -> DVec3 {
+        let d = self.spheres.x[i] - self.spheres.x[j];
+        let n = crate::domain::image_counts(&self.domain, d);
+        d - DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64) * self.domain.length()
+    }
+
     /// The listed pair that overlaps deepest relative to its smaller sphere: (i, j, delta /
     /// min(r_i, r_j)), `None` when no listed pair overlaps. Read after a list build (`setup`).
     pub fn deepest_overlap(&self) -> Option<(usize, usize, f64)> {
-        let l = self.domain.length();
         let mut worst: Option<(usize, usize, f64)> = None;
         self.list.for_each_pair(|_, i, j| {
-            let d = self.spheres.x[i] - self.spheres.x[j];
-            let n = crate::domain::image_counts(&self.domain, d);
-            let d = d - DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64) * l;
+            let d = self.separation(i, j);
             let (ri, rj) = (self.spheres.radius[i], self.spheres.radius[j]);
             let depth = (ri + rj - d.length()) / ri.min(rj);
             if depth > 0.0 && worst.is_none_or(|w| depth > w.2) {

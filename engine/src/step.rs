@@ -69,10 +69,9 @@ impl Simulation {
     /// Choose the step (see [`timestep::choose`]) and store it.
     pub fn choose_dt(&mut self, v_ref: f64, explicit_dt: Option<f64>, steps_per_contact: f64) -> Result<timestep::StepChoice, String> {
         let (m, k) = self.binding_contact();
-        let c = timestep::choose(m, k, v_ref, explicit_dt, steps_per_contact)?;
         // The largest reduced radius damps most in the laws whose damping grows with R*.
-        let rmax = (0..self.spheres.len()).map(|s| self.spheres.radius[s]).fold(0.0, f64::max);
-        timestep::check_damping(&self.law, m, k, 0.5 * rmax, v_ref, c.dt)?;
+        let rmax = self.spheres.radius.iter().copied().fold(0.0, f64::max);
+        let c = timestep::choose(&self.law, m, k, 0.5 * rmax, v_ref, explicit_dt, steps_per_contact)?;
         self.dt = c.dt;
         Ok(c)
     }

@@ -49,13 +49,13 @@ pub fn hertz_max_overlap(mstar: f64, k: f64, v: f64) -> f64 {
     (1.25 * mstar * v * v / k).powf(0.4)
 }
 
-/// The damping limit of the step. The explicit update of a damped pair, v <- v - (gamma/m*) v dt,
+/// The damping limit of the step ([`choose`] checks it). The explicit update of a damped pair, v <- v - (gamma/m*) v dt,
 /// grows instead of decaying once gamma dt / m* > 2, whatever the stiffness: so
 /// dt <= 2 m* / gamma_eff, with gamma_eff (kg/s) the law's normal and tangential damping at the
 /// overlap of an impact at v_ref ([`hertz_max_overlap`]), for the binding pair (m*, K, R*).
 /// The paper's gamma = 0.06 kg s^-1 m^-1/4 sits far inside it; gamma_n = 20 at dt = t_c/11 made
 /// a collision at 0.25 m/s leave at 2.3 m/s.
-pub fn check_damping(law: &crate::contact::LawSpec, mstar: f64, k: f64, rstar: f64, v_ref: f64, dt: f64) -> Result<(), String> {
+fn check_damping(law: &crate::contact::LawSpec, mstar: f64, k: f64, rstar: f64, v_ref: f64, dt: f64) -> Result<(), String> {
     let delta = hertz_max_overlap(mstar, k, v_ref);
     let c = law.coefficients(delta, rstar, mstar);
     for (name, g) in [("gamma_n", c.gn), ("gamma_t", c.gt)] {
@@ -101,8 +101,11 @@ impl std::fmt::Display for StepChoice {
     }
 }
 
-/// Choose (or check) the step. `explicit_dt` from the scene; `steps_per_contact` otherwise.
-pub fn choose(mstar: f64, k: f64, v_ref: f64, explicit_dt: Option<f64>, steps_per_contact: f64) -> Result<StepChoice, String> {
+/// Choose (or check) the step for the binding pair (m*, K, and the reduced radius R* its law's
+/// damping is evaluated at). `explicit_dt` from the scene; `steps_per_contact` otherwise. The
+/// step must also keep the law's damping stable ([`check_damping`]).
+#[allow(clippy::too_many_arguments)]
+pub fn choose(law: &crate::contact::LawSpec, mstar: f64, k: f64, rstar: f64, v_ref: f64, explicit_dt: Option<f64>, steps_per_contact: f64) -> Result<StepChoice, String> {
     if !(mstar > 0.0 && mstar.is_finite() && k > 0.0 && k.is_finite() && v_ref > 0.0 && v_ref.is_finite()) {
         return Err(format!("time: cannot estimate the contact time from m* = {mstar:e} kg, K = {k:e} N m^-3/2, v_ref = {v_ref:e} m/s (all must be positive and finite)"));
     }
@@ -134,5 +137,6 @@ pub fn choose(mstar: f64, k: f64, v_ref: f64, explicit_dt: Option<f64>, steps_pe
             t_c / dt / 50.0
         ));
     }
+    check_damping(law, mstar, k, rstar, v_ref, dt)?;
     Ok(StepChoice { t_c, mstar, k, v_ref, dt, steps_per_contact: t_c / dt, explicit: explicit_dt.is_some() })
 }

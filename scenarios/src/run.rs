@@ -109,14 +109,12 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     ensure_out_dir(out_dir)?;
     ensure_vtk_dir(out_dir, scene.output.vtk_every)?;
     sim.setup().map_err(|e| SceneError(e.to_string()))?;
+    // A sphere by the scene particle it belongs to.
+    let name = |s: usize| sim.particle_of_spheres()[s].map(|p| format!("particle[{p}]")).unwrap_or(format!("sphere {s}"));
     if let Some((i, j)) = sim.coincident_spheres() {
-        let of = sim.particle_of_spheres();
-        let name = |s: usize| of[s].map(|p| format!("particle[{p}]")).unwrap_or(format!("sphere {s}"));
         return Err(SceneError(format!("{} and {} have spheres at the same point: their contact has no normal direction; move them apart", name(i), name(j))));
     }
     if let Some((i, j, depth)) = sim.deepest_overlap().filter(|o| o.2 > MAX_START_OVERLAP) {
-        let of = sim.particle_of_spheres();
-        let name = |s: usize| of[s].map(|p| format!("particle[{p}]")).unwrap_or(format!("sphere {s}"));
         return Err(SceneError(format!(
             "{} and {} start overlapping by {depth:.3} of the smaller sphere's radius, more than {MAX_START_OVERLAP}: the contact law is meant for small overlaps, and this one would fling them apart far faster than the time step was chosen for; move them apart",
             name(i),

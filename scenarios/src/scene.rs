@@ -718,8 +718,7 @@ impl Scene {
                     for (m, s) in shape.spheres.iter().enumerate() {
                         outside(&format!("{f}: the centre of its sphere {m}"), x + q * s.offset, &open)?;
                     }
-                    let reach = shape.spheres.iter().map(|s| s.offset.length() + s.radius).fold(0.0, f64::max);
-                    vmax = vmax.max(surface_speed(&f, v, w, reach)?);
+                    vmax = vmax.max(surface_speed(&f, v, w, t.bounding_radius())?);
                     sim.add_clump(&shape, x, v, w, q);
                 }
                 _ => return err(format!("{f}: give exactly one of template or radius")),
@@ -771,9 +770,7 @@ pub fn step_for_grains(law: &LawSpec, d: f64, rho: f64, v_ref: f64, dt: Option<f
     }
     let m = rho * std::f64::consts::PI / 6.0 * d.powi(3);
     let k = law.hertz_prefactor(0.25 * d);
-    let c = granalign_engine::timestep::choose(0.5 * m, k, v_ref, dt, steps_per_contact).map_err(SceneError)?;
-    granalign_engine::timestep::check_damping(law, 0.5 * m, k, 0.25 * d, v_ref, c.dt).map_err(SceneError)?;
-    Ok(c)
+    granalign_engine::timestep::choose(law, 0.5 * m, k, 0.25 * d, v_ref, dt, steps_per_contact).map_err(SceneError)
 }
 
 /// The strongest gravity a plain scene may give (m/s^2): 1e4 g, past the strongest geotechnical

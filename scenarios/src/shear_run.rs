@@ -316,13 +316,14 @@ fn check_rows_per_leg(o: &ObserveSpec, spec: &crate::shear::ShearSpec, strain_pe
             o.every
         )));
     }
-    let rows = (spec.strain_forward + spec.strain_reverse) / row;
+    let total = spec.strain_forward + spec.strain_reverse;
+    let rows = total / row;
     if rows > MAX_ROWS {
         return Err(SceneError(format!(
             "observe.every = {} steps is {row:.3e} strain units in this cell (shear.velocity = {} m/s, V/(2 gap) dt = {strain_per_step:.3e} per step): the legs would write {rows:.3e} rows, more than {MAX_ROWS:e} (each is kept in memory and is ~0.8 kB of timeseries.csv); give observe.every >= {:.0}, or check shear.velocity",
             o.every,
             spec.velocity,
-            ((spec.strain_forward + spec.strain_reverse) / (MAX_ROWS * strain_per_step)).ceil()
+            (total / (MAX_ROWS * strain_per_step)).ceil()
         )));
     }
     if o.block_strain < row {
