@@ -42,7 +42,7 @@ fn scene(tangential: TangentialSpec) -> Scene {
 
 impl Scene {
     fn stretch(&self) -> f64 {
-        let p = (0..self.sim.list.len()).find(|&p| self.sim.list.pair(p) == (0, self.slider as u32));
+        let p = (0..self.sim.list.len()).find(|&p| self.sim.list.pair(p) == (self.slider as u32, 0));
         p.map_or(0.0, |p| self.sim.list.xi[p].length())
     }
     fn lift(&mut self, dz: f64) {

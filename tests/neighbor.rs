@@ -40,12 +40,13 @@ fn spheres(n: usize, domain: &Domain, seed: u64) -> Spheres {
     sp
 }
 
-/// Every pair (i < j) the list must hold, by the definition in `neighbor`'s documentation.
+/// Every pair (i, j < i) the list must hold, by the definition in `neighbor`'s documentation,
+/// sorted by i then j (the list's order).
 fn brute_force(sp: &Spheres, domain: &Domain, skin: f64) -> Vec<(u32, u32)> {
     let l = domain.length();
     let mut out = Vec::new();
     for i in 0..sp.len() {
-        for j in i + 1..sp.len() {
+        for j in 0..i {
             if sp.grain[i] == sp.grain[j] || (sp.motion[i] == Motion::Prescribed && sp.motion[j] == Motion::Prescribed) {
                 continue;
             }
@@ -123,7 +124,7 @@ fn a_sparse_open_scene_is_binned_coarsely_and_still_finds_its_pairs() {
     let mut got = Vec::new();
     list.for_each_pair(|_, i, j| got.push((i as u32, j as u32)));
     let want = brute_force(&sp, &domain, skin);
-    assert!(want.contains(&(300, 303)), "the strays' pair is not in the brute-force list");
+    assert!(want.contains(&(303, 300)), "the strays' pair is not in the brute-force list");
     assert!(want.len() > 100, "too few pairs ({}) to test anything", want.len());
     assert_eq!(got, want);
 }

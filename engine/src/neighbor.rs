@@ -1,13 +1,18 @@
 //! Neighbour search: a cell list feeding a Verlet list with a skin.
 //!
-//! The list holds each candidate pair (i < j) once, sorted by i then j, for every two spheres of
+//! The list holds each candidate pair (i, j < i) once, sorted by i then j, for every two spheres of
 //! different grains that are not both prescribed and whose minimum-image distance is below
 //! r_i + r_j + skin. It is rebuilt only when some sphere has moved more than skin/2 since the last
 //! build, so no contact can be missed in between. The tangential stretch of each pair lives next
 //! to it and is carried across rebuilds by matching (i, j).
 //!
 //! Pairs are stored by rows (all pairs of sphere i together, `row_starts`), the order in which
-//! the force kernel sums them (see [`crate::contact::ForceKernel`]).
+//! the force kernel sums them (see [`crate::contact::ForceKernel`]). A row holds the partners
+//! that come *before* its sphere in storage: a sweep over the rows then reads and adds to
+//! spheres it has just passed (still in cache), and a sphere's sums start at its own row, so no
+//! pass zeroes them first. (The other way round, partners after the row, every partner is a
+//! line the sweep has not reached yet: at 1e6 spheres the force kernel cost 87-88 ns per
+//! sphere-step against 65-71 this way, BENCHMARKS.md, thirteenth session.)
 use crate::domain::{Boundary, BoundaryKind, Domain};
 use crate::state::{Motion, Spheres};
 use glam::DVec3;
@@ -25,7 +30,7 @@ pub fn past_limit(d2: f64, lim2: f64) -> bool {
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct NeighborList {
-    /// Second member j of each pair (the first, i < j, is the row: see `row_starts`).
+    /// Second member j of each pair (the first, i > j, is the row: see `row_starts`).
     pub j: Vec<u32>,
     /// Tangential stretch per pair (m), as seen from i.
     pub xi: Vec<DVec3>,
@@ -113,7 +118,7 @@ impl NeighborList {
     }
 
     /// Renumber the spheres: sphere s becomes `new_of_old[s]` ([`crate::order::sort`]). Pair
-    /// (i, j) becomes (min, max) of the new numbers, rows sorted by j again; a pair whose ends
+    /// (i, j) becomes (max, min) of the new numbers, rows sorted by j again; a pair whose ends
     /// swap sees its stretch and image counts from the other sphere (-xi, -n: the separation
     /// x_i - x_j - n L changes sign exactly), and the reference positions follow their spheres.
     /// The result is the list of the renumbered state, pair for pair, so a build after it
@@ -129,7 +134,7 @@ impl NeighborList {
             for p in self.start[i] as usize..self.start[i + 1] as usize {
                 let (a, b) = (new_of_old[i], new_of_old[self.j[p] as usize]);
                 let sh = self.shift.get(p).copied().unwrap_or([0; 3]);
-                pairs.push(if a < b { (a, b, sh, self.xi[p]) } else { (b, a, sh.map(|c| -c), -self.xi[p]) });
+                pairs.push(if a > b { (a, b, sh, self.xi[p]) } else { (b, a, sh.map(|c| -c), -self.xi[p]) });
             }
         }
         // Pairs are distinct, so the order is total.
@@ -187,9 +192,9 @@ impl NeighborList {
     /// 2 r_max + skin), copy the spheres in cell order into one record each (position, radius,
     /// index, grain: what the candidate test reads, contiguous per cell), then build the rows in
     /// fixed chunks of [`ROW_CHUNK`] spheres: for sphere i each of the 27 surrounding cells
-    /// whose last (highest) sphere index is past i has every record tested without an early
-    /// exit (the j > i test alone would mispredict half the time), the survivors sorted, and
-    /// each given its image counts and carried stretch. Skipping the cells wholly below i took
+    /// whose first (lowest) sphere index is below i has every record tested without an early
+    /// exit (the j < i test alone would mispredict half the time), the survivors sorted, and
+    /// each given its image counts and carried stretch. Skipping the cells wholly on the wrong side of i took
     /// 13% off a build of the peers scene (3948 -> 3417 instructions per sphere); testing that
     /// against one stored highest index per cell, summing a neighbour's flat index from offsets
     /// stored per axis, and keeping each sphere's cell coordinates and wrapped position from the
@@ -243,8 +248,8 @@ impl NeighborList {
             })
             .collect();
         let old = (!self.xi.is_empty() && self.start.len() == n + 1).then_some(OldRows { start: &self.start, j: &self.j, xi: &self.xi });
-        let last: Vec<u32> = (0..grid.cells()).map(|c| if cstart[c + 1] > cstart[c] { members[cstart[c + 1] as usize - 1] } else { 0 }).collect();
-        let scan = Scan { sp, domain, grid: &grid, coords: &coords, slot: &slot, cstart: &cstart, last: &last, bins: &bins, skin: self.skin, old };
+        let first: Vec<u32> = (0..grid.cells()).map(|c| if cstart[c + 1] > cstart[c] { members[cstart[c] as usize] } else { u32::MAX }).collect();
+        let scan = Scan { sp, domain, grid: &grid, coords: &coords, slot: &slot, cstart: &cstart, first: &first, bins: &bins, skin: self.skin, old };
         let chunks: Vec<Rows> = match domain.boundary() {
             BoundaryKind::Open(b) => scan.all(b),
             BoundaryKind::PeriodicXY(b) => scan.all(b),
@@ -417,8 +422,8 @@ struct Scan<'a> {
     coords: &'a [[u32; 3]],
     slot: &'a [u32],
     cstart: &'a [u32],
-    /// Highest sphere index in each cell (0 for an empty one).
-    last: &'a [u32],
+    /// Lowest sphere index in each cell (`u32::MAX` for an empty one).
+    first: &'a [u32],
     bins: &'a [Binned],
     skin: f64,
     old: Option<OldRows<'a>>,
@@ -431,7 +436,7 @@ impl Scan<'_> {
         (0..n.div_ceil(ROW_CHUNK)).into_par_iter().map(|c| self.rows(b, c * ROW_CHUNK..((c + 1) * ROW_CHUNK).min(n))).collect()
     }
 
-    /// The rows of spheres `range`: pairs (i, j > i) of different grains, not both prescribed,
+    /// The rows of spheres `range`: pairs (i, j < i) of different grains, not both prescribed,
     /// closer (minimum image) than r_i + r_j + skin.
     fn rows<B: Boundary>(&self, b: B, range: std::ops::Range<usize>) -> Rows {
         let (sp, g) = (self.sp, self.grid);
@@ -454,10 +459,10 @@ impl Scan<'_> {
                 for &(oy, sy) in &ny[..my as usize] {
                     for &(ox, sx) in &nx[..mx as usize] {
                         let cf = (oz + oy + ox) as usize;
-                        // A cell holds its spheres in ascending index: if its last is not past
-                        // i, none is (whole cells below i's in storage order are common; an
-                        // empty cell's "last" is 0).
-                        if self.last[cf] as usize <= i {
+                        // A cell holds its spheres in ascending index: if its first is not
+                        // below i, none is (whole cells past i's in storage order are common;
+                        // an empty cell's "first" is u32::MAX).
+                        if self.first[cf] as usize >= i {
                             continue;
                         }
                         // Wrapped x_i moved by minus the neighbour cell's wrap: x_i_s - x_j
@@ -470,7 +475,7 @@ impl Scan<'_> {
                             // `&`, not `&&`: one well-predicted branch (a few % are taken).
                             // The exact test, the minimum image as the force kernel takes it,
                             // decides for the few that pass the rounded one.
-                            if (q.sphere as usize > i) & (q.grain != gi) & !(pi & q.prescribed) & maybe {
+                            if ((q.sphere as usize) < i) & (q.grain != gi) & !(pi & q.prescribed) & maybe {
                                 // The image as the kernel will take it, from the counts stored
                                 // with the pair (bit for bit `b.image`'s, up to the sign of a zero).
                                 let dr = xi - sp.x[q.sphere as usize];

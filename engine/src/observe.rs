@@ -63,13 +63,24 @@ pub fn for_touching(sim: &Simulation, mut f: impl FnMut(usize, usize, usize, f64
 /// d = x_i - x_j the minimum-image centre separation and F the force on i; V the box volume.
 /// Needs the contact forces of the current step: run with `Simulation::record_every` set
 /// (panics otherwise, naming it).
+///
+/// The contacts are summed in order of their lower sphere, then their higher one, whichever
+/// way the neighbour list stores them (the product F d is the same from either side, to the
+/// bit): the preparation's compaction feeds this sum back into the box size, so a change of the
+/// list's storage order must not change its round-off.
 pub fn contact_stress(sim: &Simulation) -> [[f64; 3]; 3] {
     let rec = sim.recorded_contacts().unwrap_or_else(|| panic!("contact_stress: the contact forces of step {} were not recorded (set Simulation::record_every)", sim.step));
     let mut s = [[0.0; 3]; 3];
     let sp = &sim.spheres;
-    for c in rec.iter() {
-        let (i, j) = sim.list.pair(c.pair as usize);
-        let (i, j) = (i as usize, j as usize);
+    let mut order: Vec<(u64, &crate::contact::Contact, usize, usize)> = rec
+        .iter()
+        .map(|c| {
+            let (i, j) = sim.list.pair(c.pair as usize);
+            (((i.min(j) as u64) << 32) | i.max(j) as u64, c, i as usize, j as usize)
+        })
+        .collect();
+    order.sort_unstable_by_key(|o| o.0);
+    for (_, c, i, j) in order {
         let d = image(sim, sp.x[i] - sp.x[j]).to_array();
         let f = c.f.to_array();
         for a in 0..3 {

@@ -13,10 +13,10 @@
 //! (the neighbour list's cutoff, so the list build then bins them almost in storage order), z
 //! slowest, then y, then x. A team's contiguous ranges are then slabs across z, whose pairs
 //! cross between threads only at the slab faces; a sphere's partners lie in its own cell layer
-//! or the next, so the kernel reads them as a second stream one layer ahead. (Measured against
+//! or the next, so the kernel reads them as a second stream one layer behind. (Measured against
 //! cubic blocks of ~1000 spheres, the order of the tiled bench scenes: at 27,216 spheres 8.5% of
 //! the pairs cross the 2-thread cut against 10.7% in blocks and 2337 pairs reach more than 4096
-//! spheres ahead against 7429; at 1e6 the 1-thread rates were within this host's noise.) Ties
+//! spheres ahead (the list then ran the other way) against 7429; at 1e6 the 1-thread rates were within this host's noise.) Ties
 //! keep the stored order, so the sort is deterministic and does not depend on the thread count.
 //! Prescribed spheres (walls, frozen spheres) are not reordered: those stored before the first
 //! moving sphere stay at the front, the others follow the moving units, each in its order.

@@ -241,11 +241,11 @@ impl Simulation {
     /// (`at_forces`) resumes it at the forces.
     ///
     /// Phases of a step, each thread on its own parts (`TeamParts`), barrier after the first two:
-    /// 1. drift: copies of the stretch of its ahead pairs (for the later threads' sweeps), then
+    /// 1. drift: copies of the stretch of its behind pairs (for the earlier threads' sweeps), then
     ///    half kick, drift and placing of its free spheres and bodies (thread 0: the walls and
     ///    the prescribed spheres), each moved sphere tested against the rebuild limit;
-    /// 2. kernel: its kernel range of spheres from zero, the earlier threads' pairs that reach
-    ///    them (evaluated again from the copies), then its rows of pairs (see
+    /// 2. kernel: its rows of pairs, each sphere's sums starting at its row, then the later
+    ///    threads' pairs that reach its spheres (evaluated again from the copies; see
     ///    [`contact::ForceKernel`] for why the sums do not depend on the split);
     /// 3. kick: force sums and second half kick of its bodies, of its free spheres (thread 0: the
     ///    walls' force sums and half kicks), then, with an observer, a barrier, the observer on
@@ -263,7 +263,7 @@ impl Simulation {
         let record_every = self.record_every;
         self.contacts.parts.resize_with(threads, Vec::new);
         let records = Col::new(&mut self.contacts.parts);
-        // Copies of the ahead pairs' stretch for the sweeps of their spheres j (see
+        // Copies of the behind pairs' stretch for the sweeps of their spheres j (see
         // `contact::Incoming`), in `incoming` order (thread u's copies contiguous), taken by the
         // owner of row i before its sweep advances it.
         let mut incoming_xi = vec![glam::DVec3::ZERO; parts.incoming.len()];
@@ -300,11 +300,11 @@ impl Simulation {
             m
         };
         let kin = || unsafe { contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: sc.mass.all() } };
-        // Thread k's copies of the stretch of its ahead pairs (rows it owns, stable since its
-        // last sweep), for the later threads' sweeps after the next barrier.
+        // Thread k's copies of the stretch of its behind pairs (rows it owns, stable since its
+        // last sweep), for the earlier threads' sweeps after the next barrier.
         let snapshot = |k: usize| {
-            for e in parts.ahead_range(k) {
-                unsafe { incoming_xi.set(parts.incoming_slot[e] as usize, xi.get(parts.ahead[e] as usize)) };
+            for e in parts.behind_range(k) {
+                unsafe { incoming_xi.set(parts.incoming_slot[e] as usize, xi.get(parts.behind[e] as usize)) };
             }
         };
         let forces = |k: usize, record: bool| {
@@ -322,7 +322,7 @@ impl Simulation {
                     xi: xi.range_mut(r),
                     f: sc.f.range_mut(sr.clone()),
                     t: sc.t.range_mut(sr),
-                    incoming: contact::Incoming { order: parts.incoming(k), pairs: &parts.ahead, firsts: &parts.ahead_first, xi: incoming_xi.range_mut(parts.incoming_range(k)) },
+                    incoming: contact::Incoming { order: parts.incoming(k), pairs: &parts.behind, firsts: &parts.behind_first, xi: incoming_xi.range_mut(parts.incoming_range(k)) },
                     record,
                 };
                 kernel.sweep(&kin(), contact::PairIndex::of(list), sweep, dt);
@@ -455,7 +455,7 @@ pub const TEAM_MIN_STEPS: u64 = 8;
 /// Each team thread's share, cut twice, as the two halves of a step are separated by barriers:
 /// for the kernel, a contiguous range of spheres with the pairs whose first sphere is in it
 /// (pairs are stored by rows i), balancing listed pairs (weight 0.94) and spheres (0.06, the
-/// sums' zeroing and row loop), a later range's incoming pairs counted as its own (on the paper
+/// sums' store and row loop), a range's incoming pairs counted as its own (on the paper
 /// scene the cut without them left the second thread 3.8% more pair evaluations, with them
 /// 0.8%); for the drift and kick, a contiguous range of whole bodies and
 /// free spheres, balancing bodies (0.8 each, a free sphere counting as one) and clump spheres
@@ -465,9 +465,9 @@ pub const TEAM_MIN_STEPS: u64 = 8;
 /// overlap all but a few boundary spheres when the spheres are in spatial order, so most of
 /// what a thread reads stays in its own cache.
 ///
-/// The pairs of thread k whose sphere j belongs to a later thread's kernel range are its ahead
-/// pairs (`ahead[ahead_at[k]..ahead_at[k + 1]]`, all in pair order, their spheres i in
-/// `ahead_first`); `incoming[incoming_at[u]..incoming_at[u + 1]]` are the indices into `ahead`
+/// The pairs of thread k whose sphere j belongs to an earlier thread's kernel range are its
+/// behind pairs (`behind[behind_at[k]..behind_at[k + 1]]`, all in pair order, their spheres i in
+/// `behind_first`); `incoming[incoming_at[u]..incoming_at[u + 1]]` are the indices into `behind`
 /// of those whose j belongs to thread u.
 struct TeamParts {
     /// Kernel cuts (sphere indices).
@@ -475,12 +475,12 @@ struct TeamParts {
     bodies: Vec<usize>,
     free: Vec<usize>,
     pairs: Vec<usize>,
-    ahead: Vec<u32>,
-    ahead_first: Vec<u32>,
-    ahead_at: Vec<usize>,
+    behind: Vec<u32>,
+    behind_first: Vec<u32>,
+    behind_at: Vec<usize>,
     incoming: Vec<u32>,
     incoming_at: Vec<usize>,
-    /// Position in `incoming` of each ahead pair.
+    /// Position in `incoming` of each behind pair.
     incoming_slot: Vec<u32>,
 }
 
@@ -508,39 +508,35 @@ fn balanced_cuts(n: usize, threads: usize, cost: impl Fn(usize) -> f64, align: i
     cuts
 }
 
-/// The pairs of each kernel range (`spheres` cuts) whose sphere j lies past it, in pair order
+/// The pairs of each kernel range (`spheres` cuts) whose sphere j lies before it, in pair order
 /// with their spheres i and each range's start in them; then, per range u, the indices into
 /// those of the ones whose j lies in u (see [`TeamParts`]).
 #[allow(clippy::type_complexity)]
-fn ahead_and_incoming(spheres: &[usize], rows: &[u32], j: &[u32]) -> ((Vec<u32>, Vec<u32>, Vec<usize>), (Vec<u32>, Vec<usize>)) {
+fn behind_and_incoming(spheres: &[usize], rows: &[u32], j: &[u32]) -> ((Vec<u32>, Vec<u32>, Vec<usize>), (Vec<u32>, Vec<usize>)) {
     let threads = spheres.len() - 1;
-    let (mut ahead, mut ahead_first, mut ahead_at) = (Vec::new(), Vec::new(), vec![0]);
+    let (mut behind, mut behind_first, mut behind_at) = (Vec::new(), Vec::new(), vec![0]);
     for k in 0..threads {
-        let hi = spheres[k + 1] as u32;
+        let lo = spheres[k] as u32;
         for i in spheres[k]..spheres[k + 1] {
-            let row = rows[i] as usize..rows[i + 1] as usize;
-            // A row is sorted by j: only a row whose last j is past the range has ahead pairs
-            // (most rows have none; scanning every pair was 130 us a rebuild on the paper
-            // scene).
-            if row.is_empty() || j[row.end - 1] < hi {
-                continue;
-            }
-            for p in row {
-                if j[p] >= hi {
-                    ahead.push(p as u32);
-                    ahead_first.push(i as u32);
+            // A row is sorted by j: its behind pairs are a prefix of it (most rows have none;
+            // scanning every pair was 130 us a rebuild on the paper scene).
+            for p in rows[i] as usize..rows[i + 1] as usize {
+                if j[p] >= lo {
+                    break;
                 }
+                behind.push(p as u32);
+                behind_first.push(i as u32);
             }
         }
-        ahead_at.push(ahead.len());
+        behind_at.push(behind.len());
     }
     let (mut incoming, mut incoming_at) = (Vec::new(), vec![0]);
     for u in 0..threads {
         let (lo, hi) = (spheres[u] as u32, spheres[u + 1] as u32);
-        incoming.extend(ahead.iter().enumerate().filter(|(_, &p)| (lo..hi).contains(&j[p as usize])).map(|(e, _)| e as u32));
+        incoming.extend(behind.iter().enumerate().filter(|(_, &p)| (lo..hi).contains(&j[p as usize])).map(|(e, _)| e as u32));
         incoming_at.push(incoming.len());
     }
-    ((ahead, ahead_first, ahead_at), (incoming, incoming_at))
+    ((behind, behind_first, behind_at), (incoming, incoming_at))
 }
 
 impl TeamParts {
@@ -554,13 +550,14 @@ impl TeamParts {
         let per = |share: f64, count: usize| if count > 0 { share / count as f64 } else { 0.0 };
         let (w_pair, w_sphere) = (per(0.94, np), per(0.06, ns));
         let j = &sim.list.j;
-        // The kernel cuts, twice: a range also evaluates its incoming pairs again (an earlier
-        // range's pairs that reach its spheres; on the paper scene ~440 of 25,800, nearly all the bottom
-        // wall's contacts, whose spheres are stored last), so the second cut gives each range
-        // its first cut's incoming pairs as extra work.
+        // The kernel cuts, twice: a range also evaluates its incoming pairs again (a later
+        // range's pairs that reach its spheres; on the paper scene 450-480 of 25,000 at 2
+        // threads, nearly all the bottom wall's contacts: the wall's spheres are stored last, so
+        // their rows are the last range's, and the grains they touch are the first range's), so
+        // the second cut gives each range its first cut's incoming pairs as extra work.
         let kernel_cost = |s: usize| w_sphere + w_pair * (rows[s + 1] - rows[s]) as f64;
         let first_cut = balanced_cuts(ns, threads, kernel_cost, |s| s, &vec![0.0; threads]);
-        let (_, (_, incoming_at)) = ahead_and_incoming(&first_cut, rows, j);
+        let (_, (_, incoming_at)) = behind_and_incoming(&first_cut, rows, j);
         let extra: Vec<f64> = incoming_at.windows(2).map(|w| w_pair * (w[1] - w[0]) as f64).collect();
         let spheres = balanced_cuts(ns, threads, kernel_cost, |s| s, &extra);
         let movers = sim.bodies.len() + sim.free.len();
@@ -578,15 +575,15 @@ impl TeamParts {
         debug_assert!(sim.free.windows(2).all(|w| w[0] < w[1]), "free spheres out of order");
         let free = mover_cuts.iter().map(|&c| sim.free.partition_point(|&f| (f as usize) < c)).collect();
         let pairs: Vec<usize> = spheres.iter().map(|&c| rows[c] as usize).collect();
-        let ((ahead, ahead_first, ahead_at), (incoming, incoming_at)) = ahead_and_incoming(&spheres, rows, j);
-        let mut incoming_slot = vec![0u32; ahead.len()];
+        let ((behind, behind_first, behind_at), (incoming, incoming_at)) = behind_and_incoming(&spheres, rows, j);
+        let mut incoming_slot = vec![0u32; behind.len()];
         for (m, &e) in incoming.iter().enumerate() {
             incoming_slot[e as usize] = m as u32;
         }
-        Self { spheres, bodies, free, pairs, ahead, ahead_first, ahead_at, incoming, incoming_at, incoming_slot }
+        Self { spheres, bodies, free, pairs, behind, behind_first, behind_at, incoming, incoming_at, incoming_slot }
     }
-    fn ahead_range(&self, k: usize) -> std::ops::Range<usize> {
-        self.ahead_at[k]..self.ahead_at[k + 1]
+    fn behind_range(&self, k: usize) -> std::ops::Range<usize> {
+        self.behind_at[k]..self.behind_at[k + 1]
     }
     fn incoming_range(&self, k: usize) -> std::ops::Range<usize> {
         self.incoming_at[k]..self.incoming_at[k + 1]

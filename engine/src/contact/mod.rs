@@ -189,7 +189,7 @@ impl<'a> PairIndex<'a> {
     }
 }
 
-/// The pairs of earlier rows whose sphere j a sweep sums (on a team: pairs between an earlier
+/// The pairs of later rows whose sphere j a sweep sums (on a team: pairs between a later
 /// thread's sphere i and this thread's j). The sweep evaluates each again for its j side, from a
 /// copy of the pair's stretch taken before the owner of row i advances it, so both sides see
 /// the same force bit for bit and only the owner writes the stretch. `order` indexes `pairs`
@@ -212,8 +212,8 @@ pub struct Sweep<'a> {
     /// Force and torque of the spheres `lo..hi`, overwritten.
     pub f: &'a mut [DVec3],
     pub t: &'a mut [DVec3],
-    /// Pairs of earlier rows whose sphere j is in `lo..hi` (they precede every pair of these
-    /// rows). Pairs of these rows whose j is at or past `hi` add to sphere i only.
+    /// Pairs of later rows whose sphere j is in `lo..hi` (they follow every pair of these
+    /// rows). Pairs of these rows whose j is before `lo` add to sphere i only.
     pub incoming: Incoming<'a>,
     /// Append every touching pair of these rows here (an observation step).
     pub record: Option<&'a mut Vec<Contact>>,
@@ -223,12 +223,14 @@ pub struct Sweep<'a> {
 /// torques are added to both spheres at once.
 ///
 /// Sum order (thread-count independence): every sphere's force and torque are summed over its
-/// pairs in ascending pair order, starting from zero. A serial sweep over all rows does exactly
-/// that. A team splits the spheres into contiguous ranges: each range starts its spheres from
-/// zero, adds the pairs of earlier ranges that reach them ([`Incoming`], all of which precede
-/// its own rows, evaluated again there), and sweeps its rows in order, adding a pair whose j
-/// lies in a later range to i only; so each addition happens in the same order and the bits do
-/// not depend on the split.
+/// pairs in ascending pair order, starting from zero. A row lists the partners stored before
+/// its sphere (`neighbor`), so a sphere's first pairs are its own row's: a serial sweep starts
+/// each sphere's sums at its row (in registers, stored once at the row's end; no pass zeroes the
+/// sums first), and the later rows add to it, in ascending pair order. A team splits the
+/// spheres into contiguous ranges: each range sweeps its rows in order, adding a pair whose j
+/// lies in an earlier range to i only, then adds the pairs of later ranges that reach its
+/// spheres ([`Incoming`], all of which follow its own rows, evaluated again there); so each
+/// addition happens in the same order and the bits do not depend on the split.
 /// The torque on sphere s from pair p is -c_s (e_n x F_t) with c_s = r_s - delta_p/2.
 pub trait ForceKernel: Send + Sync {
     /// Every listed pair, serially, into `f` and `t` (all spheres, overwritten), advancing the
@@ -327,18 +329,6 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
     fn sweep_rows<const RECORD: bool>(&self, kin: &SphereKin, idx: PairIndex, s: Sweep, dt: f64) {
         let Sweep { lo, hi, xi, f, t, incoming, mut record } = s;
         let (f, t) = (&mut f[..hi - lo], &mut t[..hi - lo]);
-        f.fill(DVec3::ZERO);
-        t.fill(DVec3::ZERO);
-        for (&e, xi_e) in incoming.order.iter().zip(incoming.xi.iter_mut()) {
-            let e = e as usize;
-            let (p, i) = (incoming.pairs[e] as usize, incoming.firsts[e] as usize);
-            let j = idx.j[p] as usize;
-            debug_assert!(i < lo && (lo..hi).contains(&j), "incoming pair {p} ({i}, {j}) does not reach {lo}..{hi} from before");
-            if let Some(c) = self.pair(kin, i, j, idx.shift[p], xi_e, dt) {
-                f[j - lo] -= c.f;
-                t[j - lo] += -c.cj * c.tor;
-            }
-        }
         let base = idx.rows[lo] as usize;
         let xi = &mut xi[..idx.rows[hi] as usize - base];
         // One length for every column, so that one bounds test per j stands for all of them.
@@ -346,15 +336,17 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
         assert!(kin.v.len() == n && kin.w.len() == n && kin.r.len() == n && kin.m.len() == n, "sphere columns of unequal length");
         assert!(idx.shift.len() == idx.j.len(), "image counts and pairs of unequal length");
         for i in lo..hi {
-            let k = i - lo;
             let (x_i, r_i) = (kin.x[i], kin.r[i]);
+            // Sphere i's sums start at its row: no earlier row lists it (their partners come
+            // before them), so nothing has been added to it yet.
+            let (mut f_i, mut t_i) = (DVec3::ZERO, DVec3::ZERO);
             for p in idx.rows[i] as usize..idx.rows[i + 1] as usize {
                 let j = idx.j[p] as usize;
                 if let Some(c) = self.pair_from(kin, i, x_i, r_i, j, idx.shift[p], &mut xi[p - base], dt) {
-                    f[k] += c.f;
-                    t[k] += -c.ci * c.tor;
-                    // A j past `hi` is summed by a later sweep (its incoming pair).
-                    if j < hi {
+                    f_i += c.f;
+                    t_i += -c.ci * c.tor;
+                    // A j before `lo` is summed by an earlier range's sweep (its incoming pair).
+                    if j >= lo {
                         f[j - lo] -= c.f;
                         t[j - lo] += -c.cj * c.tor;
                     }
@@ -362,6 +354,20 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
                         record.as_mut().unwrap().push(Contact { pair: p as u32, f: c.f });
                     }
                 }
+            }
+            f[i - lo] = f_i;
+            t[i - lo] = t_i;
+        }
+        // The pairs of later ranges' rows that reach these spheres: they follow every pair of
+        // these rows in pair order.
+        for (&e, xi_e) in incoming.order.iter().zip(incoming.xi.iter_mut()) {
+            let e = e as usize;
+            let (p, i) = (incoming.pairs[e] as usize, incoming.firsts[e] as usize);
+            let j = idx.j[p] as usize;
+            debug_assert!(i >= hi && (lo..hi).contains(&j), "incoming pair {p} ({i}, {j}) does not reach {lo}..{hi} from a later row");
+            if let Some(c) = self.pair(kin, i, j, idx.shift[p], xi_e, dt) {
+                f[j - lo] -= c.f;
+                t[j - lo] += -c.cj * c.tor;
             }
         }
     }
