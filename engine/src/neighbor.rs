@@ -11,8 +11,9 @@
 //! that come *before* its sphere in storage: a sweep over the rows then reads and adds to
 //! spheres it has just passed (still in cache), and a sphere's sums start at its own row, so no
 //! pass zeroes them first. (The other way round, partners after the row, every partner is a
-//! line the sweep has not reached yet: at 1e6 spheres the force kernel cost 87-88 ns per
-//! sphere-step against 65-71 this way, BENCHMARKS.md, thirteenth session.)
+//! line the sweep has not reached yet: at 1e6 spheres the force kernel cost 121 and 165 ns per
+//! sphere-step against 89 and 118 this way, alternating on one vCPU, BENCHMARKS.md, thirteenth
+//! session.)
 use crate::domain::{Boundary, BoundaryKind, Domain};
 use crate::state::{Motion, Spheres};
 use glam::DVec3;
