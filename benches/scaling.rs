@@ -58,6 +58,9 @@ fn main() {
     if sort_every > 0 {
         println!("sorted in space at set-up and every {sort_every} steps");
     }
+    if let Some(rounds) = std::env::var("SCALING_ROUNDS").ok().map(|s| s.trim().parse::<usize>().expect("SCALING_ROUNDS: a round count")) {
+        return interleaved(&sizes, order, sort_every, rounds);
+    }
     println!("| spheres | contacts/sphere | steps | 1 thread (sphere-steps/s) | 2 threads | speed-up | live bytes/sphere | peak bytes/sphere |");
     println!("|---|---|---|---|---|---|---|---|");
     for k in sizes {
@@ -111,4 +114,54 @@ fn main() {
             println!("|   phases, 1 thread, ns per sphere-step: {} ({} rebuilds) | | | | | | | |", line.join(", "), p.rebuilds);
         }
     }
+}
+
+/// `SCALING_ROUNDS=R`: every size's state is built first; then R rounds, each timing one repeat
+/// (about 2e7 sphere-steps) of every size at 1 thread, the sizes taken small to large and large
+/// to small in turn. Each round's fastest over slowest rate is the target's measure taken within
+/// one window of this host, whose speed drifts by up to 1.5x from minute to minute (BENCHMARKS.md,
+/// thirteenth and fourteenth sessions); the medians over the rounds are printed with the range.
+fn interleaved(sizes: &[usize], order: common::Order, sort_every: u64, rounds: usize) {
+    let base = common::rods_small();
+    let tpl = common::template(0.6);
+    let mut sims: Vec<(usize, u64, granalign::engine::Simulation)> = sizes
+        .iter()
+        .map(|&k| {
+            let mut sim = common::tiled_in_order(&base, &tpl, k, order);
+            sim.sort_every = sort_every;
+            sim.setup().unwrap();
+            sim.run(3).unwrap();
+            let n = sim.spheres.len();
+            (n, ((2e7 / n as f64) as u64).max(3), sim)
+        })
+        .collect();
+    let pool = common::pool(1);
+    let mut rates = vec![Vec::new(); sims.len()];
+    let mut spreads = Vec::new();
+    println!("| round | {} | fastest / slowest |", sims.iter().map(|(n, ..)| format!("{n} spheres")).collect::<Vec<_>>().join(" | "));
+    println!("|---|{}---|", "---|".repeat(sims.len()));
+    for round in 0..rounds {
+        let mut this = vec![0.0; sims.len()];
+        let ks: Vec<usize> = if round % 2 == 0 { (0..sims.len()).collect() } else { (0..sims.len()).rev().collect() };
+        for k in ks {
+            let (n, steps, sim) = &mut sims[k];
+            this[k] = pool.install(|| {
+                let t0 = Instant::now();
+                sim.run(*steps).unwrap();
+                (*n as u64 * *steps) as f64 / t0.elapsed().as_secs_f64()
+            });
+            rates[k].push(this[k]);
+        }
+        let spread = this.iter().cloned().fold(0.0, f64::max) / this.iter().cloned().fold(f64::INFINITY, f64::min);
+        spreads.push(spread);
+        println!("| {round} | {} | {spread:.2} |", this.iter().map(|r| format!("{r:.3e}")).collect::<Vec<_>>().join(" | "));
+    }
+    let range = |v: &[f64]| (v.iter().cloned().fold(f64::INFINITY, f64::min), v.iter().cloned().fold(0.0, f64::max));
+    println!(
+        "| median | {} | **{:.2}** ({:.2}-{:.2}) |",
+        rates.iter().map(|r| format!("{:.3e}", median(r.clone()))).collect::<Vec<_>>().join(" | "),
+        median(spreads.clone()),
+        range(&spreads).0,
+        range(&spreads).1
+    );
 }
