@@ -11,7 +11,16 @@
 //! The order: the bodies and free spheres (the units that move by forces; a body's spheres stay
 //! contiguous, in their order) by the cell of their centre on a grid of edge h = 2 r_max + skin
 //! (the neighbour list's cutoff, so the list build then bins them almost in storage order), z
-//! slowest, then y, then x. A team's contiguous ranges are then slabs across z, whose pairs
+//! slowest, then y, then x. A state of more than [`BRICK_SPHERES`] spheres is first cut into
+//! cubic bricks of cells holding about that many spheres, stored brick after brick (z, y, x)
+//! and each brick in that cell order: the kernel reads a pair's partner where the list stored it
+//! (its rows list the partners stored before their sphere, `neighbor`), and in the plain cell
+//! order of a 1e6-sphere state the partners one cell layer down lie 16k-64k spheres back, out of
+//! the last-level cache; within a brick a layer holds a few thousand spheres. Measured on the
+//! 1e6-sphere tiled bench state sorted by the engine (BENCHMARKS.md, fourteenth session): whole
+//! steps at 1 thread 2.02-2.05 times slower than at 1008 spheres in the plain order, 1.60-1.67
+//! in bricks of 65536 (1.67-1.78 in bricks of 1024 to 16384 and of 262144), 1.72-1.76 in the
+//! bench's own tiles (two runs of 15 interleaved rounds, the host in a slow window). A team's contiguous ranges are then slabs across z, whose pairs
 //! cross between threads only at the slab faces; a sphere's partners lie in its own cell layer
 //! or the next, so the kernel reads them as a second stream one layer behind. (Measured against
 //! cubic blocks of ~1000 spheres, the order of the tiled bench scenes: at 27,216 spheres 8.5% of
@@ -41,8 +50,15 @@ enum Unit {
     Free(u32),
 }
 
-/// The sort key of each unit (cell z, y, x) from the units' centres `y` and the cell edge `h` (m).
-fn keys(y: &[DVec3], h: f64) -> Vec<[u32; 3]> {
+/// Spheres per brick that the order aims at (see the module doc); a state of at most this many
+/// spheres is one brick, i.e. the plain cell order.
+pub const BRICK_SPHERES: usize = 65536;
+
+/// The sort key of each unit from the units' centres `y` and the cell edge `h` (m), for `spheres`
+/// spheres in all: (brick z, y, x, cell z, y, x), the cells of edge `h` counted from the lowest
+/// centre and grouped into cubic bricks of b cells a side, b = ceil(cbrt(BRICK_SPHERES / spheres
+/// per cell)) (one brick when `spheres` <= [`BRICK_SPHERES`] or b reaches across the extent).
+fn keys(y: &[DVec3], h: f64, spheres: usize) -> Vec<[u32; 6]> {
     let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
     for p in y {
         lo = lo.min(*p);
@@ -51,10 +67,15 @@ fn keys(y: &[DVec3], h: f64) -> Vec<[u32; 3]> {
     // Cells per axis over the units' extent (at least one; far below u32::MAX for any box the
     // list can bin).
     let cells = (((hi - lo) / h).floor() + 1.0).clamp(DVec3::ONE, DVec3::splat(f64::from(u32::MAX / 2)));
+    let per_cell = spheres as f64 / (cells.x * cells.y * cells.z);
+    let b = (BRICK_SPHERES as f64 / per_cell).cbrt().ceil().max(1.0);
+    // One brick (the plain cell order) for a small state, or when a brick spans the extent.
+    let b = if spheres <= BRICK_SPHERES || b >= cells.max_element() { f64::from(u32::MAX / 2) } else { b };
     y.iter()
         .map(|p| {
             let c = ((*p - lo) / h).floor().clamp(DVec3::ZERO, cells - 1.0);
-            [c.z as u32, c.y as u32, c.x as u32]
+            let k = (c / b).floor();
+            [k.z as u32, k.y as u32, k.x as u32, c.z as u32, c.y as u32, c.x as u32]
         })
         .collect()
 }
@@ -95,7 +116,7 @@ pub fn sort(sim: &mut Simulation) -> bool {
     let y: Vec<DVec3> = units.iter().map(centre).collect();
     let rmax = sp.radius.iter().cloned().fold(0.0, f64::max);
     let h = (2.0 * rmax + sim.list.skin).max(f64::MIN_POSITIVE);
-    let key = keys(&y, h);
+    let key = keys(&y, h, n);
     let mut order: Vec<u32> = (0..units.len() as u32).collect();
     // Stable: ties keep the stored order.
     order.sort_by_key(|&u| key[u as usize]);
@@ -203,13 +224,34 @@ mod tests {
 
     #[test]
     fn keys_are_cells_z_slowest_over_the_extent() {
-        // Centres on a unit lattice from 0.5 to 7.5: cells of edge 1 from the lowest centre.
+        // Centres on a unit lattice from 0.5 to 7.5: cells of edge 1 from the lowest centre; a
+        // small state is one brick.
         let y: Vec<DVec3> = (0..512).map(|k| DVec3::new((k % 8) as f64, ((k / 8) % 8) as f64, (k / 64) as f64) + 0.5).collect();
-        assert_eq!(keys(&y, 1.0)[1 + 8 * 2 + 64 * 3], [3, 2, 1]);
+        assert_eq!(keys(&y, 1.0, 512)[1 + 8 * 2 + 64 * 3], [0, 0, 0, 3, 2, 1]);
         // Cells of edge 2.5: (1.5, 2.5, 3.5) is 1, 2, 3 above the lowest centre.
-        assert_eq!(keys(&y, 2.5)[1 + 8 * 2 + 64 * 3], [1, 0, 0]);
+        assert_eq!(keys(&y, 2.5, 512)[1 + 8 * 2 + 64 * 3], [0, 0, 0, 1, 0, 0]);
         // One cell for everything when the cell is larger than the extent.
-        assert!(keys(&y, 100.0).iter().all(|k| *k == [0, 0, 0]));
+        assert!(keys(&y, 100.0, 512).iter().all(|k| *k == [0; 6]));
+    }
+
+    #[test]
+    fn a_large_state_is_ordered_in_bricks() {
+        use super::BRICK_SPHERES;
+        // 96^3 unit cells, 2 spheres per cell: bricks of b = ceil(cbrt(BRICK_SPHERES / 2)) cells.
+        let m = 96usize;
+        let y: Vec<DVec3> = (0..m * m * m).map(|k| DVec3::new((k % m) as f64, ((k / m) % m) as f64, (k / (m * m)) as f64) + 0.5).collect();
+        let spheres = 2 * y.len();
+        let b = (BRICK_SPHERES as f64 / 2.0).cbrt().ceil() as usize;
+        assert!(b < m, "the test wants several bricks per axis");
+        let at = |x: usize, yy: usize, z: usize| x + m * yy + m * m * z;
+        let k = keys(&y, 1.0, spheres);
+        assert_eq!(k[at(b, 1, 2)], [0, 0, 1, 2, 1, b as u32]);
+        // The whole first brick (all its cell layers) comes before the next brick along x.
+        assert!(k[at(b - 1, b - 1, b - 1)] < k[at(b, 0, 0)]);
+        // The same centres as a state of one brick's spheres keep the plain cell order.
+        let plain = keys(&y, 1.0, BRICK_SPHERES);
+        assert_eq!(plain[at(b, 1, 2)], [0, 0, 0, 2, 1, b as u32]);
+        assert!(plain[at(b, 0, 0)] < plain[at(b - 1, b - 1, b - 1)]);
     }
 
     #[test]
