@@ -67,17 +67,29 @@ fn keys(y: &[DVec3], h: f64, spheres: usize) -> Vec<[u32; 6]> {
     // Cells per axis over the units' extent (at least one; far below u32::MAX for any box the
     // list can bin).
     let cells = (((hi - lo) / h).floor() + 1.0).clamp(DVec3::ONE, DVec3::splat(f64::from(u32::MAX / 2)));
-    let per_cell = spheres as f64 / (cells.x * cells.y * cells.z);
-    let b = (BRICK_SPHERES as f64 / per_cell).cbrt().ceil().max(1.0);
-    // One brick (the plain cell order) for a small state, or when a brick spans the extent.
-    let b = if spheres <= BRICK_SPHERES || b >= cells.max_element() { f64::from(u32::MAX / 2) } else { b };
+    let b = brick_edge(cells, spheres);
     y.iter()
         .map(|p| {
             let c = ((*p - lo) / h).floor().clamp(DVec3::ZERO, cells - 1.0);
-            let k = (c / b).floor();
-            [k.z as u32, k.y as u32, k.x as u32, c.z as u32, c.y as u32, c.x as u32]
+            cell_key([c.x as u32, c.y as u32, c.z as u32], b)
         })
         .collect()
+}
+
+/// The edge b (in cells) of the bricks that `spheres` spheres on a grid of `cells` cells per axis
+/// are stored in, b = ceil(cbrt(BRICK_SPHERES / spheres per cell)); `None` (one brick, the plain
+/// cell order) when `spheres` <= [`BRICK_SPHERES`] or a brick would reach across the grid.
+pub fn brick_edge(cells: DVec3, spheres: usize) -> Option<u32> {
+    let per_cell = spheres as f64 / (cells.x * cells.y * cells.z);
+    let b = (BRICK_SPHERES as f64 / per_cell).cbrt().ceil().max(1.0);
+    (spheres > BRICK_SPHERES && b < cells.max_element()).then_some(b as u32)
+}
+
+/// The storage key of the cell with integer coordinates `c` (x, y, z) for bricks of edge `b`
+/// ([`brick_edge`]): (brick z, y, x, cell z, y, x). Also the order of a shear cell's lattice.
+pub fn cell_key(c: [u32; 3], b: Option<u32>) -> [u32; 6] {
+    let b = b.unwrap_or(u32::MAX);
+    [c[2] / b, c[1] / b, c[0] / b, c[2], c[1], c[0]]
 }
 
 /// Store the state in spatial order (see the module doc). Returns whether anything moved (a

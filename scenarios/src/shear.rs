@@ -16,6 +16,7 @@ use granalign_engine::domain::Domain;
 use granalign_engine::glam::{DQuat, DVec3};
 use granalign_engine::integrate::RotationScheme;
 use granalign_engine::observe;
+use granalign_engine::order;
 use granalign_engine::shape::ClumpTemplate;
 use granalign_engine::Simulation;
 use rand::{RngExt, SeedableRng};
@@ -431,19 +432,19 @@ pub fn prepare(spec: &ShearSpec, law: LawSpec, rotation: RotationScheme, skin: f
     // grains into contiguous ranges, gets slabs across the gap that share little data (the grains
     // move little in z during shear). The draws are those of the shuffled order, so the packing
     // is the same whatever the storage order.
-    let mut grains: Vec<([usize; 3], DQuat, DVec3)> = sites
+    let mut grains: Vec<([usize; 3], (DQuat, DVec3))> = sites
         .iter()
         .take(n)
         .map(|site| {
             let q = random_rotation(&mut rng);
             let v = DVec3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * v_th;
-            (*site, q, v)
+            (*site, (q, v))
         })
         .collect();
     if spec.grain_order == GrainOrder::Lattice {
-        grains.sort_by_key(|(site, _, _)| [site[2], site[1], site[0]]);
+        sort_sites(&mut grains, c, n * tpl.spheres.len());
     }
-    for (site, q, v) in grains {
+    for (site, (q, v)) in grains {
         let x = (DVec3::new(site[0] as f64, site[1] as f64, site[2] as f64) + 0.5) * spacing;
         sim.add_clump(&shape, x, v, DVec3::ZERO, q);
     }
@@ -568,4 +569,54 @@ pub fn add_walls(sim: &mut Simulation, spec: &ShearSpec, density: f64) -> (usize
     let b = sim.add_wall(&bottom_c, rw, density, mass, load);
     let t = sim.add_wall(&top_c, rw, density, mass, -load);
     (b, t)
+}
+
+/// Store the grains drawn on lattice sites (`c` sites per axis, `spheres` spheres in all) in
+/// lattice order, z, then y, then x; a cell of more than [`order::BRICK_SPHERES`] spheres in
+/// bricks of sites, brick after brick, as the engine's sort stores a large state
+/// (engine/src/order.rs). Stable, so equal sites keep the draw order.
+fn sort_sites<T>(grains: &mut [([usize; 3], T)], c: [usize; 3], spheres: usize) {
+    let b = order::brick_edge(DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64), spheres);
+    grains.sort_by_key(|(site, _)| order::cell_key([site[0] as u32, site[1] as u32, site[2] as u32], b));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sort_sites;
+    use granalign_engine::order::BRICK_SPHERES;
+
+    fn sites(c: [usize; 3]) -> Vec<([usize; 3], ())> {
+        let mut v: Vec<_> = (0..c[0]).flat_map(|i| (0..c[1]).flat_map(move |j| (0..c[2]).map(move |k| ([i, j, k], ())))).collect();
+        v.reverse();
+        v
+    }
+
+    #[test]
+    fn a_small_cell_is_stored_in_lattice_order() {
+        let c = [6, 5, 8];
+        let mut g = sites(c);
+        let spheres = 7 * g.len();
+        sort_sites(&mut g, c, spheres);
+        let order: Vec<[usize; 3]> = g.iter().map(|(s, _)| *s).collect();
+        let mut want = order.clone();
+        want.sort_by_key(|s| [s[2], s[1], s[0]]);
+        assert_eq!(order, want);
+    }
+
+    #[test]
+    fn a_large_cell_is_stored_in_bricks() {
+        // 7-sphere grains on 48^3 sites: bricks of ceil(cbrt(BRICK_SPHERES / 7)) sites a side.
+        let c = [48, 48, 48];
+        let mut g = sites(c);
+        let spheres = 7 * g.len();
+        assert!(spheres > BRICK_SPHERES);
+        let b = (BRICK_SPHERES as f64 / 7.0).cbrt().ceil() as usize;
+        assert!(b < 48);
+        sort_sites(&mut g, c, spheres);
+        let pos = |s: [usize; 3]| g.iter().position(|(t, _)| *t == s).unwrap();
+        // The whole first brick comes before the first site of the next brick along x, which the
+        // plain lattice order would put in the first z layer.
+        assert!(pos([b - 1, b - 1, b - 1]) < pos([b, 0, 0]));
+        assert_eq!(pos([0, 0, 0]), 0);
+    }
 }
