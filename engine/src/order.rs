@@ -20,7 +20,9 @@
 //! 1e6-sphere tiled bench state sorted by the engine (BENCHMARKS.md, fourteenth session): whole
 //! steps at 1 thread 2.02-2.05 times slower than at 1008 spheres in the plain order, 1.60-1.67
 //! in bricks of 65536 (1.67-1.78 in bricks of 1024 to 16384 and of 262144), 1.72-1.76 in the
-//! bench's own tiles (two runs of 15 interleaved rounds, the host in a slow window). A team's contiguous ranges are then slabs across z, whose pairs
+//! bench's own tiles (two runs of 15 interleaved rounds, the host in a slow window).
+//!
+//! A team's contiguous ranges are then slabs across z (of bricks, in a large state), whose pairs
 //! cross between threads only at the slab faces; a sphere's partners lie in its own cell layer
 //! or the next, so the kernel reads them as a second stream one layer behind. (Measured against
 //! cubic blocks of ~1000 spheres, the order of the tiled bench scenes: at 27,216 spheres 8.5% of
