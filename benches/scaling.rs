@@ -16,6 +16,8 @@
 mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use granalign::engine::shape::ClumpTemplate;
+use granalign::engine::Simulation;
 use std::time::Instant;
 
 struct Counting;
@@ -59,7 +61,7 @@ fn main() {
         println!("sorted in space at set-up and every {sort_every} steps");
     }
     if let Some(rounds) = std::env::var("SCALING_ROUNDS").ok().map(|s| s.trim().parse::<usize>().expect("SCALING_ROUNDS: a round count")) {
-        return interleaved(&sizes, order, sort_every, rounds);
+        return interleaved(&base, &tpl, &sizes, order, sort_every, rounds);
     }
     println!("| spheres | contacts/sphere | steps | 1 thread (sphere-steps/s) | 2 threads | speed-up | live bytes/sphere | peak bytes/sphere |");
     println!("|---|---|---|---|---|---|---|---|");
@@ -85,21 +87,12 @@ fn main() {
             });
             println!("reach |j-i| <256, <2k, <16k, <64k, <256k, more: {:?} of {tot} pairs ({:.2}/sphere)", h.map(|c| format!("{:.3}", c as f64 / tot as f64)), tot as f64 / n as f64);
         }
-        // About 2e7 sphere-steps per repeat, at least 3 steps.
-        let steps = ((2e7 / n as f64) as u64).max(3);
+        let steps = repeat_steps(n);
         let mut rate = [0.0; 2];
         for (ti, threads) in [1usize, 2].into_iter().enumerate() {
             let pool = common::pool(threads);
             let mut s = common::copy(&sim);
-            let reps: Vec<f64> = (0..5)
-                .map(|_| {
-                    pool.install(|| {
-                        let t0 = Instant::now();
-                        s.run(steps).unwrap();
-                        (n as u64 * steps) as f64 / t0.elapsed().as_secs_f64()
-                    })
-                })
-                .collect();
+            let reps: Vec<f64> = (0..5).map(|_| timed(&pool, &mut s, steps)).collect();
             rate[ti] = median(reps);
         }
         println!("| {n} | {contacts:.2} | {steps} x 5 | {:.3e} | {:.3e} | {:.2} | {:.0} | {:.0} |", rate[0], rate[1], rate[1] / rate[0], live as f64 / n as f64, peak as f64 / n as f64);
@@ -116,52 +109,59 @@ fn main() {
     }
 }
 
+/// About 2e7 sphere-steps per repeat of a state of `n` spheres, at least 3 steps.
+fn repeat_steps(n: usize) -> u64 {
+    ((2e7 / n as f64) as u64).max(3)
+}
+
+/// Sphere-steps per second of `steps` steps of `sim` on `pool`.
+fn timed(pool: &rayon::ThreadPool, sim: &mut Simulation, steps: u64) -> f64 {
+    let n = sim.spheres.len() as u64;
+    pool.install(|| {
+        let t0 = Instant::now();
+        sim.run(steps).unwrap();
+        (n * steps) as f64 / t0.elapsed().as_secs_f64()
+    })
+}
+
 /// `SCALING_ROUNDS=R`: every size's state is built first; then R rounds, each timing one repeat
-/// (about 2e7 sphere-steps) of every size at 1 thread, the sizes taken small to large and large
-/// to small in turn. Each round's fastest over slowest rate is the target's measure taken within
-/// one window of this host, whose speed drifts by up to 1.5x from minute to minute (BENCHMARKS.md,
-/// thirteenth and fourteenth sessions); the medians over the rounds are printed with the range.
-fn interleaved(sizes: &[usize], order: common::Order, sort_every: u64, rounds: usize) {
-    let base = common::rods_small();
-    let tpl = common::template(0.6);
-    let mut sims: Vec<(usize, u64, granalign::engine::Simulation)> = sizes
+/// ([`repeat_steps`]) of every size at 1 thread, the sizes taken small to large and large to
+/// small in turn, so that every round sees one window of this host, whose speed drifts by up to
+/// 1.8x within minutes (BENCHMARKS.md, fourteenth session). Printed: each round's rates and its
+/// fastest over slowest (biased upwards by the drift within the round), and the medians over the
+/// rounds, whose largest over smallest is the target's measure.
+fn interleaved(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: common::Order, sort_every: u64, rounds: usize) {
+    let mut sims: Vec<(u64, Simulation)> = sizes
         .iter()
         .map(|&k| {
-            let mut sim = common::tiled_in_order(&base, &tpl, k, order);
+            let mut sim = common::tiled_in_order(base, tpl, k, order);
             sim.sort_every = sort_every;
             sim.setup().unwrap();
             sim.run(3).unwrap();
-            let n = sim.spheres.len();
-            (n, ((2e7 / n as f64) as u64).max(3), sim)
+            (repeat_steps(sim.spheres.len()), sim)
         })
         .collect();
     let pool = common::pool(1);
     let mut rates = vec![Vec::new(); sims.len()];
     let mut spreads = Vec::new();
-    println!("| round | {} | fastest / slowest |", sims.iter().map(|(n, ..)| format!("{n} spheres")).collect::<Vec<_>>().join(" | "));
+    println!("| round | {} | fastest / slowest |", sims.iter().map(|(_, sim)| format!("{} spheres", sim.spheres.len())).collect::<Vec<_>>().join(" | "));
     println!("|---|{}---|", "---|".repeat(sims.len()));
     for round in 0..rounds {
         let mut this = vec![0.0; sims.len()];
         let ks: Vec<usize> = if round % 2 == 0 { (0..sims.len()).collect() } else { (0..sims.len()).rev().collect() };
         for k in ks {
-            let (n, steps, sim) = &mut sims[k];
-            this[k] = pool.install(|| {
-                let t0 = Instant::now();
-                sim.run(*steps).unwrap();
-                (*n as u64 * *steps) as f64 / t0.elapsed().as_secs_f64()
-            });
+            let (steps, sim) = &mut sims[k];
+            this[k] = timed(&pool, sim, *steps);
             rates[k].push(this[k]);
         }
         let spread = this.iter().cloned().fold(0.0, f64::max) / this.iter().cloned().fold(f64::INFINITY, f64::min);
         spreads.push(spread);
         println!("| {round} | {} | {spread:.2} |", this.iter().map(|r| format!("{r:.3e}")).collect::<Vec<_>>().join(" | "));
     }
-    let range = |v: &[f64]| (v.iter().cloned().fold(f64::INFINITY, f64::min), v.iter().cloned().fold(0.0, f64::max));
+    let (least, most) = (spreads.iter().cloned().fold(f64::INFINITY, f64::min), spreads.iter().cloned().fold(0.0, f64::max));
     println!(
-        "| median | {} | **{:.2}** ({:.2}-{:.2}) |",
+        "| median | {} | **{:.2}** ({least:.2}-{most:.2}) |",
         rates.iter().map(|r| format!("{:.3e}", median(r.clone()))).collect::<Vec<_>>().join(" | "),
-        median(spreads.clone()),
-        range(&spreads).0,
-        range(&spreads).1
+        median(spreads)
     );
 }

@@ -195,9 +195,10 @@ impl NeighborList {
     /// fixed chunks of [`ROW_CHUNK`] spheres: for sphere i each of the 27 surrounding cells
     /// whose first (lowest) sphere index is below i has every record tested without an early
     /// exit (the j < i test alone would mispredict half the time), the survivors sorted, and
-    /// each given its image counts and carried stretch. Skipping the cells wholly on the wrong side of i took
-    /// 13% off a build of the peers scene (3948 -> 3417 instructions per sphere); testing that
-    /// against one stored highest index per cell, summing a neighbour's flat index from offsets
+    /// each given its image counts and carried stretch. Skipping the cells wholly on the wrong
+    /// side of i took 13% off a build of the peers scene (3948 -> 3417 instructions per sphere);
+    /// testing that
+    /// against one stored lowest index per cell, summing a neighbour's flat index from offsets
     /// stored per axis, and keeping each sphere's cell coordinates and wrapped position from the
     /// binning (no integer divisions, one wrap less) took it to 2872, and 2882 with the
     /// finiteness test and the extent in one pass (which reads x once instead of three times).
