@@ -60,7 +60,7 @@ fn kernels(c: &mut Criterion) {
         }
         sim.domain = Domain::new(sim.domain.lo - 0.5 * l, sim.domain.hi + 0.5 * l, [true; 3]);
         let mut sim = ready(sim, common::law());
-        assert!(sim.list.shift.iter().all(|s| *s == [0, 0, 0]));
+        assert!(sim.list.partners.iter().all(|p| p.shift == [0, 0, 0]));
         let dt = sim.dt;
         for (label, kind) in [("image-periodic", sim.domain.boundary()), ("image-open", BoundaryKind::Open(Open))] {
             let k = sim.law.kernel(kind);

@@ -91,7 +91,7 @@ fn main() {
                         let (i, j) = (i as usize, j as usize);
                         let (bi, bj) = (sim.spheres.body[i], sim.spheres.body[j]);
                         if let (true, Some((delta, f))) = (bodies.contains(&bi) || bodies.contains(&bj), tf.get(&p)) {
-                            println!("step {} pair atoms {} {} bodies {} {} delta {:e} f {:?} xi {:?} shift {:?}", sim.step, i + 1, j + 1, bi as i64 + 1, bj as i64 + 1, delta, f, sim.list.xi[p], sim.list.shift[p]);
+                            println!("step {} pair atoms {} {} bodies {} {} delta {:e} f {:?} xi {:?} shift {:?}", sim.step, i + 1, j + 1, bi as i64 + 1, bj as i64 + 1, delta, f, sim.list.xi[p], sim.list.partners[p].shift);
                         }
                     }
                 }
@@ -124,7 +124,7 @@ fn main() {
                 let (i, j) = sim.list.pair(p);
                 if (i, j) == (ai, aj) || (i, j) == (aj, ai) {
                     let (delta, f) = tf.get(&p).copied().unwrap_or((0.0, DVec3::ZERO));
-                    let sh = sim.list.shift[p];
+                    let sh = sim.list.partners[p].shift;
                     let d = sim.spheres.x[i as usize] - sim.spheres.x[j as usize] - DVec3::new(l.x * sh[0] as f64, l.y * sh[1] as f64, 0.0);
                     let n = d.normalize();
                     let fnv = f.dot(n) * n;
@@ -166,10 +166,10 @@ fn main() {
                         now.insert((i, j));
                         if sim.step > 0 && !prev.contains(&(i, j)) && sim.spheres.body[i as usize] != sim.spheres.body[j as usize] {
                             let d = sim.spheres.x[i as usize] - sim.spheres.x[j as usize];
-                            let n = (d - DVec3::new(sim.domain.length().x * sim.list.shift[p][0] as f64, sim.domain.length().y * sim.list.shift[p][1] as f64, 0.0)).normalize();
+                            let n = (d - DVec3::new(sim.domain.length().x * sim.list.partners[p].shift[0] as f64, sim.domain.length().y * sim.list.partners[p].shift[1] as f64, 0.0)).normalize();
                             let fn_ = f.dot(n);
                             let ft = (f - fn_ * n).length();
-                            println!("step {} new contact {} {} delta {:.3e} |Ft|/(mu Fn) = {:.6} shift {:?}", sim.step, i + 1, j + 1, delta, ft / (0.5 * fn_.abs()), sim.list.shift[p]);
+                            println!("step {} new contact {} {} delta {:.3e} |Ft|/(mu Fn) = {:.6} shift {:?}", sim.step, i + 1, j + 1, delta, ft / (0.5 * fn_.abs()), sim.list.partners[p].shift);
                         }
                     }
                 }

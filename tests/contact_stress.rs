@@ -28,7 +28,7 @@ fn contact_stress_does_not_depend_on_the_order_of_the_records() {
         let mut s = 0.0f64;
         for c in contacts {
             let (i, j) = sim.list.pair(c.pair as usize);
-            let sh = sim.list.shift[c.pair as usize];
+            let sh = sim.list.partners[c.pair as usize].shift;
             let d = sim.spheres.x[i as usize] - sim.spheres.x[j as usize] - glam::DVec3::new(sh[0] as f64, sh[1] as f64, sh[2] as f64) * l;
             s += c.f.x * d.z + c.f.y * d.x + c.f.z * d.y;
         }

@@ -73,11 +73,11 @@ fn check(domain: Domain, n: usize, seed: u64) {
     let mut got = Vec::new();
     list.for_each_pair(|p, i, j| {
         got.push((i as u32, j as u32));
-        assert_eq!(list.shift[p], image_counts(&domain, sp.x[i] - sp.x[j]), "pair ({i}, {j}): image counts");
+        assert_eq!(list.partners[p].shift, image_counts(&domain, sp.x[i] - sp.x[j]), "pair ({i}, {j}): image counts");
     });
     let rows = list.row_starts();
     for i in 0..sp.len() {
-        let r = &list.j[rows[i] as usize..rows[i + 1] as usize];
+        let r: Vec<u32> = list.partners[rows[i] as usize..rows[i + 1] as usize].iter().map(|q| q.j).collect();
         assert!(r.windows(2).all(|w| w[0] < w[1]), "row {i} not strictly ascending: {r:?}");
     }
     let want = brute_force(&sp, &domain, skin);

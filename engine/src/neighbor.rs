@@ -29,20 +29,29 @@ pub fn past_limit(d2: f64, lim2: f64) -> bool {
     !(d2 <= lim2)
 }
 
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct NeighborList {
-    /// Second member j of each pair (the first, i > j, is the row: see `row_starts`).
-    pub j: Vec<u32>,
-    /// Tangential stretch per pair (m), as seen from i.
-    pub xi: Vec<DVec3>,
-    /// Image counts of each pair at the build, `round((x_i - x_j) / L)` per periodic axis: the
+/// The second sphere of a listed pair and its image counts, in 8 bytes: the force kernel reads
+/// both for every pair, so they share one column (and one cache line), which made the kernel
+/// 3-4% faster than two columns (BENCHMARKS.md, fifteenth session).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(C)]
+pub struct Partner {
+    /// Second member j of the pair (the first, i > j, is the row: see `row_starts`).
+    pub j: u32,
+    /// Image counts of the pair at the build, `round((x_i - x_j) / L)` per periodic axis: the
     /// kernels use `x_i - x_j - n L` instead of rounding every step. Between rebuilds every
     /// sphere moves less than skin/2 and the box is at least twice the cutoff 2 r_max + skin
     /// long, so for any pair that can touch (|d| < r_i + r_j) the counts stay the rounding's
     /// (two images of one pair are L apart, and L >= 2 cutoff > (cutoff + skin) + 2 r_max)
     /// and the separation is bit for bit the minimum image.
-    #[serde(default)]
-    pub shift: Vec<[i8; 3]>,
+    pub shift: [i8; 3],
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct NeighborList {
+    /// Second member and image counts of each pair, rows in order (see `row_starts`).
+    pub partners: Vec<Partner>,
+    /// Tangential stretch per pair (m), as seen from i.
+    pub xi: Vec<DVec3>,
     /// First pair of sphere i in (i, j): pairs of i are `start[i]..start[i+1]`.
     start: Vec<u32>,
     /// Positions at the last build.
@@ -81,29 +90,29 @@ impl NeighborList {
     }
 
     pub fn len(&self) -> usize {
-        self.j.len()
+        self.partners.len()
     }
     pub fn is_empty(&self) -> bool {
-        self.j.is_empty()
+        self.partners.is_empty()
     }
 
     /// The pairs for a force kernel to read, and their stretch to advance.
     pub fn split_stretch(&mut self) -> (crate::contact::PairIndex<'_>, &mut [DVec3]) {
-        (crate::contact::PairIndex { rows: &self.start, j: &self.j, shift: &self.shift }, &mut self.xi)
+        (crate::contact::PairIndex { rows: &self.start, partners: &self.partners }, &mut self.xi)
     }
 
     /// The spheres (i, j) of pair p (a binary search of the rows: for observers, not loops
     /// over every pair; those use [`NeighborList::for_each_pair`]).
     pub fn pair(&self, p: usize) -> (u32, u32) {
         let i = self.start.partition_point(|&r| r as usize <= p) - 1;
-        (i as u32, self.j[p])
+        (i as u32, self.partners[p].j)
     }
 
     /// Call `f(p, i, j)` for every pair in order.
     pub fn for_each_pair(&self, mut f: impl FnMut(usize, usize, usize)) {
         for i in 0..self.start.len().saturating_sub(1) {
             for p in self.start[i] as usize..self.start[i + 1] as usize {
-                f(p, i, self.j[p] as usize);
+                f(p, i, self.partners[p].j as usize);
             }
         }
     }
@@ -130,11 +139,11 @@ impl NeighborList {
         if self.start.len() != n + 1 || self.x_ref.len() != n {
             return;
         }
-        let mut pairs: Vec<(u32, u32, [i8; 3], DVec3)> = Vec::with_capacity(self.j.len());
+        let mut pairs: Vec<(u32, u32, [i8; 3], DVec3)> = Vec::with_capacity(self.len());
         for i in 0..n {
             for p in self.start[i] as usize..self.start[i + 1] as usize {
-                let (a, b) = (new_of_old[i], new_of_old[self.j[p] as usize]);
-                let sh = self.shift.get(p).copied().unwrap_or([0; 3]);
+                let Partner { j, shift: sh } = self.partners[p];
+                let (a, b) = (new_of_old[i], new_of_old[j as usize]);
                 pairs.push(if a > b { (a, b, sh, self.xi[p]) } else { (b, a, sh.map(|c| -c), -self.xi[p]) });
             }
         }
@@ -147,10 +156,8 @@ impl NeighborList {
         for i in 0..n {
             start[i + 1] += start[i];
         }
-        let has_shift = self.shift.len() == self.j.len();
-        self.j = pairs.iter().map(|q| q.1).collect();
+        self.partners = pairs.iter().map(|q| Partner { j: q.1, shift: q.2 }).collect();
         self.xi = pairs.iter().map(|q| q.3).collect();
-        self.shift = if has_shift { pairs.iter().map(|q| q.2).collect() } else { Vec::new() };
         self.start = start;
         let mut x_ref = vec![DVec3::ZERO; n];
         for (old, &new) in new_of_old.iter().enumerate() {
@@ -249,7 +256,7 @@ impl NeighborList {
                 Binned { x: domain.wrap(sp.x[s]), r: sp.radius[s], sphere: s as u32, grain: sp.grain[s], prescribed: sp.motion[s] == Motion::Prescribed }
             })
             .collect();
-        let old = (!self.xi.is_empty() && self.start.len() == n + 1).then_some(OldRows { start: &self.start, j: &self.j, xi: &self.xi });
+        let old = (!self.xi.is_empty() && self.start.len() == n + 1).then_some(OldRows { start: &self.start, partners: &self.partners, xi: &self.xi });
         let first: Vec<u32> = (0..grid.cells()).map(|c| if cstart[c + 1] > cstart[c] { members[cstart[c] as usize] } else { u32::MAX }).collect();
         let scan = Scan { sp, domain, grid: &grid, coords: &coords, slot: &slot, cstart: &cstart, first: &first, bins: &bins, skin: self.skin, old };
         let chunks: Vec<Rows> = match domain.boundary() {
@@ -258,21 +265,19 @@ impl NeighborList {
             BoundaryKind::General(b) => scan.all(b),
         };
         // Concatenate the chunks in order.
-        let npairs: usize = chunks.iter().map(|c| c.j.len()).sum();
+        let npairs: usize = chunks.iter().map(|c| c.partners.len()).sum();
         let mut start = Vec::with_capacity(n + 1);
         start.push(0u32);
-        let (mut j, mut shift, mut xi) = (Vec::with_capacity(npairs), Vec::with_capacity(npairs), Vec::with_capacity(npairs));
+        let (mut partners, mut xi) = (Vec::with_capacity(npairs), Vec::with_capacity(npairs));
         for c in &chunks {
             for &k in &c.count {
                 start.push(start.last().unwrap() + k);
             }
-            j.extend_from_slice(&c.j);
-            shift.extend_from_slice(&c.shift);
+            partners.extend_from_slice(&c.partners);
             xi.extend_from_slice(&c.xi);
         }
-        self.j = j;
+        self.partners = partners;
         self.xi = xi;
-        self.shift = shift;
         self.start = start;
         self.x_ref.clear();
         self.x_ref.extend_from_slice(&sp.x);
@@ -401,17 +406,16 @@ struct Binned {
 #[derive(Clone, Copy)]
 struct OldRows<'a> {
     start: &'a [u32],
-    j: &'a [u32],
+    partners: &'a [Partner],
     xi: &'a [DVec3],
 }
 
-/// One chunk's rows: the pair count of each of its spheres, and per pair j, image counts and
-/// carried stretch.
+/// One chunk's rows: the pair count of each of its spheres, and per pair j and image counts,
+/// and carried stretch.
 #[derive(Default)]
 struct Rows {
     count: Vec<u32>,
-    j: Vec<u32>,
-    shift: Vec<[i8; 3]>,
+    partners: Vec<Partner>,
     xi: Vec<DVec3>,
 }
 
@@ -493,13 +497,12 @@ impl Scan<'_> {
             }
             found.sort_unstable_by_key(|f| f.0);
             out.count.push(found.len() as u32);
-            let olds = self.old.map(|o| (&o.j[o.start[i] as usize..o.start[i + 1] as usize], &o.xi[o.start[i] as usize..]));
+            let olds = self.old.map(|o| (&o.partners[o.start[i] as usize..o.start[i + 1] as usize], &o.xi[o.start[i] as usize..]));
             for &(j, n, d2) in &found {
-                out.j.push(j);
-                out.shift.push(n);
+                out.partners.push(Partner { j, shift: n });
                 let mut h = DVec3::ZERO;
-                if let Some((old_j, old_xi)) = olds {
-                    if let Ok(q) = old_j.binary_search(&j) {
+                if let Some((old, old_xi)) = olds {
+                    if let Ok(q) = old.binary_search_by_key(&j, |o| o.j) {
                         let rsum = ri + sp.radius[j as usize];
                         if d2 < rsum * rsum {
                             h = old_xi[q];

@@ -10,7 +10,7 @@
 //! 5. `integrate`: body force sums and second half kicks; `wall`: second half kick.
 use crate::domain::Domain;
 use crate::integrate::{self, RotationScheme};
-use crate::neighbor::NeighborError;
+use crate::neighbor::{NeighborError, Partner};
 use crate::simulation::Simulation;
 use crate::state::Motion;
 use crate::{contact, timestep};
@@ -256,8 +256,6 @@ impl Simulation {
         use std::sync::atomic::{AtomicBool, Ordering};
         let (dt, g, scheme) = (self.dt, self.gravity, self.rotation);
         let ns = self.spheres.len();
-        let np = self.list.len();
-        assert_eq!(self.list.shift.len(), np, "neighbour list without image counts");
         let parts = TeamParts::new(self, threads);
         let first_step = self.step;
         let record_every = self.record_every;
@@ -512,7 +510,7 @@ fn balanced_cuts(n: usize, threads: usize, cost: impl Fn(usize) -> f64, align: i
 /// with their spheres i and each range's start in them; then, per range u, the indices into
 /// those of the ones whose j lies in u (see [`TeamParts`]).
 #[allow(clippy::type_complexity)]
-fn behind_and_incoming(spheres: &[usize], rows: &[u32], j: &[u32]) -> ((Vec<u32>, Vec<u32>, Vec<usize>), (Vec<u32>, Vec<usize>)) {
+fn behind_and_incoming(spheres: &[usize], rows: &[u32], j: &[Partner]) -> ((Vec<u32>, Vec<u32>, Vec<usize>), (Vec<u32>, Vec<usize>)) {
     let threads = spheres.len() - 1;
     let (mut behind, mut behind_first, mut behind_at) = (Vec::new(), Vec::new(), vec![0]);
     for k in 0..threads {
@@ -521,7 +519,7 @@ fn behind_and_incoming(spheres: &[usize], rows: &[u32], j: &[u32]) -> ((Vec<u32>
             // A row is sorted by j: its behind pairs are a prefix of it (most rows have none;
             // scanning every pair was 130 us a rebuild on the paper scene).
             for p in rows[i] as usize..rows[i + 1] as usize {
-                if j[p] >= lo {
+                if j[p].j >= lo {
                     break;
                 }
                 behind.push(p as u32);
@@ -533,7 +531,7 @@ fn behind_and_incoming(spheres: &[usize], rows: &[u32], j: &[u32]) -> ((Vec<u32>
     let (mut incoming, mut incoming_at) = (Vec::new(), vec![0]);
     for u in 0..threads {
         let (lo, hi) = (spheres[u] as u32, spheres[u + 1] as u32);
-        incoming.extend(behind.iter().enumerate().filter(|(_, &p)| (lo..hi).contains(&j[p as usize])).map(|(e, _)| e as u32));
+        incoming.extend(behind.iter().enumerate().filter(|(_, &p)| (lo..hi).contains(&j[p as usize].j)).map(|(e, _)| e as u32));
         incoming_at.push(incoming.len());
     }
     ((behind, behind_first, behind_at), (incoming, incoming_at))
@@ -549,7 +547,7 @@ impl TeamParts {
         let (body, motion) = (&sim.spheres.body, &sim.spheres.motion);
         let per = |share: f64, count: usize| if count > 0 { share / count as f64 } else { 0.0 };
         let (w_pair, w_sphere) = (per(0.94, np), per(0.06, ns));
-        let j = &sim.list.j;
+        let j = &sim.list.partners;
         // The kernel cuts, twice: a range also evaluates its incoming pairs again (a later
         // range's pairs that reach its spheres; on the paper scene 450-480 of 25,000 at 2
         // threads, nearly all the bottom wall's contacts: the wall's spheres are stored last, so

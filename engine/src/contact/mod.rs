@@ -20,7 +20,7 @@ pub use tangential::{Frictionless, Project, ProjectLiggghts, ProjectReset, Rotat
 
 use crate::domain::{Boundary, BoundaryKind};
 use crate::lanes::F2;
-use crate::neighbor::NeighborList;
+use crate::neighbor::{NeighborList, Partner};
 use crate::state::Spheres;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -175,17 +175,16 @@ pub fn records_at(every: u64, step: u64) -> bool {
 }
 
 /// The listed pairs a kernel reads: row starts (the pairs of sphere i are
-/// `rows[i]..rows[i + 1]`), second sphere, image counts; all pairs.
+/// `rows[i]..rows[i + 1]`), and each pair's second sphere and image counts; all pairs.
 #[derive(Clone, Copy)]
 pub struct PairIndex<'a> {
     pub rows: &'a [u32],
-    pub j: &'a [u32],
-    pub shift: &'a [[i8; 3]],
+    pub partners: &'a [Partner],
 }
 
 impl<'a> PairIndex<'a> {
     pub fn of(list: &'a NeighborList) -> Self {
-        Self { rows: list.row_starts(), j: &list.j, shift: &list.shift }
+        Self { rows: list.row_starts(), partners: &list.partners }
     }
 }
 
@@ -238,7 +237,6 @@ pub trait ForceKernel: Send + Sync {
     /// the touching pairs are appended to `record` when given.
     fn compute(&self, kin: &SphereKin, list: &mut NeighborList, f: &mut [DVec3], t: &mut [DVec3], record: Option<&mut Vec<Contact>>, dt: f64) {
         let n = kin.x.len();
-        assert_eq!(list.shift.len(), list.len(), "neighbour list without image counts");
         let (idx, xi) = list.split_stretch();
         if idx.rows.is_empty() {
             f.fill(DVec3::ZERO);
@@ -334,15 +332,18 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
         // One length for every column, so that one bounds test per j stands for all of them.
         let n = kin.x.len();
         assert!(kin.v.len() == n && kin.w.len() == n && kin.r.len() == n && kin.m.len() == n, "sphere columns of unequal length");
-        assert!(idx.shift.len() == idx.j.len(), "image counts and pairs of unequal length");
         for i in lo..hi {
             let (x_i, r_i) = (kin.x[i], kin.r[i]);
             // Sphere i's sums start at its row: no earlier row lists it (their partners come
             // before them), so nothing has been added to it yet.
             let (mut f_i, mut t_i) = (DVec3::ZERO, DVec3::ZERO);
-            for p in idx.rows[i] as usize..idx.rows[i + 1] as usize {
-                let j = idx.j[p] as usize;
-                if let Some(c) = self.pair_from(kin, i, x_i, r_i, j, idx.shift[p], &mut xi[p - base], dt) {
+            // The row's pairs and stretch as slices, walked together: one bounds test per row
+            // instead of two per pair (3% of the kernel, BENCHMARKS.md fifteenth session).
+            let (a, b) = (idx.rows[i] as usize, idx.rows[i + 1] as usize);
+            let row = idx.partners[a..b].iter().zip(&mut xi[a - base..b - base]);
+            for (q, (&Partner { j, shift: sh }, xi_p)) in row.enumerate() {
+                let j = j as usize;
+                if let Some(c) = self.pair_from(kin, i, x_i, r_i, j, sh, xi_p, dt) {
                     f_i += c.f;
                     t_i += -c.ci * c.tor;
                     // A j before `lo` is summed by an earlier range's sweep (its incoming pair).
@@ -351,7 +352,7 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
                         t[j - lo] += -c.cj * c.tor;
                     }
                     if RECORD {
-                        record.as_mut().unwrap().push(Contact { pair: p as u32, f: c.f });
+                        record.as_mut().unwrap().push(Contact { pair: (a + q) as u32, f: c.f });
                     }
                 }
             }
@@ -363,9 +364,10 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
         for (&e, xi_e) in incoming.order.iter().zip(incoming.xi.iter_mut()) {
             let e = e as usize;
             let (p, i) = (incoming.pairs[e] as usize, incoming.firsts[e] as usize);
-            let j = idx.j[p] as usize;
+            let Partner { j, shift: sh } = idx.partners[p];
+            let j = j as usize;
             debug_assert!(i >= hi && (lo..hi).contains(&j), "incoming pair {p} ({i}, {j}) does not reach {lo}..{hi} from a later row");
-            if let Some(c) = self.pair(kin, i, j, idx.shift[p], xi_e, dt) {
+            if let Some(c) = self.pair(kin, i, j, sh, xi_e, dt) {
                 f[j - lo] -= c.f;
                 t[j - lo] += -c.cj * c.tor;
             }
