@@ -137,7 +137,7 @@ fn bench_json_without_liggghts_omits_its_keys() {
     for key in ["ratio_1", "ratio_2", "liggghts_speedup_2"] {
         assert!(v.get(key).is_none(), "{key} present without LIGGGHTS: {text}");
     }
-    for key in ["scene", "runs", "speedup_2", "machine_speedup_2"] {
+    for key in ["scene", "runs", "speedup_2", "machine_speedup_2", "machine_stream_speedup_2"] {
         assert!(v.get(key).is_some(), "{key} missing: {text}");
     }
     no_work_dir_left(&tmp);

@@ -149,8 +149,8 @@ fn bench_refuses_scenes_it_cannot_run_with_the_field() {
 
 /// `bench --json` (granalign only, the quick cell, 20 steps): the fields, each run's rate
 /// from its own wall time, the speed-up from the two medians, and the machine's own two-thread
-/// speed-up on the 2-thread run only, equal to the report's (one repeat) and no more than two
-/// threads can give (2, plus the timing's scatter).
+/// speed-ups (arithmetic and streaming) on the 2-thread run only, each equal to the report's
+/// (one repeat) and no more than two threads can give (2, plus the timing's scatter).
 #[test]
 fn bench_json_reports_rates_speed_up_and_the_machines_own() {
     let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["bench", "--quick", "--json", "--steps", "20"]).output().unwrap();
@@ -165,14 +165,16 @@ fn bench_json_reports_rates_speed_up_and_the_machines_own() {
         assert!(n > 1000.0 && wall > 0.0, "{r}");
         let s = r["sphere_steps_per_s"].as_f64().unwrap();
         assert!((s - n * steps / wall).abs() <= 1e-9 * s, "{r}");
-        (s, r.get("machine_speedup_2").and_then(|m| m.as_f64()))
+        (s, ["machine_speedup_2", "machine_stream_speedup_2"].map(|k| r.get(k).and_then(|m| m.as_f64())))
     };
     let ((g1, m1), (g2, m2)) = (rate(1), rate(2));
     assert!((v["speedup_2"].as_f64().unwrap() - g2 / g1).abs() < 1e-12);
-    assert!(m1.is_none(), "the machine's speed-up is measured before 2-thread runs only");
-    let m = m2.expect("the 2-thread run carries the machine's speed-up");
-    assert!(m > 0.0 && m <= 2.5, "machine speed-up {m}");
-    assert_eq!(v["machine_speedup_2"].as_f64(), Some(m));
+    for (k, key) in ["machine_speedup_2", "machine_stream_speedup_2"].iter().enumerate() {
+        assert!(m1[k].is_none(), "{key}: the machine's speed-up is measured before 2-thread runs only");
+        let m = m2[k].unwrap_or_else(|| panic!("the 2-thread run carries {key}"));
+        assert!(m > 0.0 && m <= 2.5, "{key} {m}");
+        assert_eq!(v[*key].as_f64(), Some(m), "{key}");
+    }
     assert!(v["ratio_1"].is_null() && v["ratio_2"].is_null());
 }
 

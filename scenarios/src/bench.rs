@@ -90,6 +90,9 @@ pub struct BenchRun {
     /// granalign at 2 threads: [`machine_speedup_2`] measured just before this run.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub machine_speedup_2: Option<f64>,
+    /// granalign at 2 threads: [`machine_stream_speedup_2`] measured just before this run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub machine_stream_speedup_2: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -111,6 +114,10 @@ pub struct BenchReport {
     /// see [`machine_speedup_2`]. On a quiet host with two free cores it is about 2; on a
     /// shared VM it moves from run to run, and granalign's `speedup_2` moves with it.
     pub machine_speedup_2: f64,
+    /// The same for streaming a cache-sized buffer per thread (median): see
+    /// [`machine_stream_speedup_2`]. Where two cores share the last-level cache's bandwidth it is
+    /// well under 2 even when the arithmetic's is 2 (this host: 1.4-1.6 against 1.9-2.0).
+    pub machine_stream_speedup_2: f64,
 }
 
 /// The work of one [`machine_speedup_2`] loop: 8 independent chains of multiply-adds and one of
@@ -128,32 +135,69 @@ fn arithmetic(n: u64) -> f64 {
     x.iter().sum::<f64>() + y
 }
 
-/// Speed-up the machine gives two threads at this moment: the same fixed arithmetic
-/// ([`arithmetic`]) run alone and then on two threads at once, each best of three;
-/// 2 t_alone / t_both. It bounds what any two-thread program can gain at that moment, so a
-/// bench run reports it next to granalign's own speed-up (a slow window on a shared host slows
-/// both threads of a team alike, with little waiting: see BENCHMARKS.md).
-pub fn machine_speedup_2() -> f64 {
-    const N: u64 = 4_000_000;
+/// Bytes of the buffer each thread of [`machine_stream_speedup_2`] streams: past a 512 KiB L2,
+/// and two of them well inside an 8 MiB L3 (this host's), as the paper scene's state (~4 MB)
+/// is.
+const STREAM_BYTES: usize = 2 << 20;
+
+/// The work of one [`machine_stream_speedup_2`] loop: `passes` integer sums over `buf` (vectorised,
+/// so the loads, not the adds, bound it), ~40 ms on this host.
+fn stream(buf: &[u64], passes: usize) -> u64 {
+    let mut s = 0u64;
+    for _ in 0..passes {
+        s = s.wrapping_add(std::hint::black_box(buf).iter().fold(0u64, |a, &x| a.wrapping_add(x)));
+    }
+    s
+}
+
+/// 2 t_alone / t_both for `work` (given its thread's index; whatever it needs is set up before the
+/// call): run alone, then on two threads started together, each best of three.
+fn two_thread_speedup(work: impl Fn(usize) + Sync) -> f64 {
     let time = |threads: usize| {
         let start = std::sync::Barrier::new(threads);
         std::thread::scope(|s| {
             let hs: Vec<_> = (0..threads)
-                .map(|_| {
-                    s.spawn(|| {
+                .map(|k| {
+                    let (start, work) = (&start, &work);
+                    s.spawn(move || {
                         start.wait();
                         let t = Instant::now();
-                        std::hint::black_box(arithmetic(std::hint::black_box(N)));
+                        work(k);
                         t.elapsed().as_secs_f64()
                     })
                 })
                 .collect();
-            hs.into_iter().map(|h| h.join().expect("arithmetic thread")).fold(0.0, f64::max)
+            hs.into_iter().map(|h| h.join().expect("probe thread")).fold(0.0, f64::max)
         })
     };
     let best = |threads: usize| (0..3).map(|_| time(threads)).fold(f64::INFINITY, f64::min);
     let alone = best(1);
     2.0 * alone / best(2)
+}
+
+/// Speed-up the machine gives two threads at this moment: the same fixed arithmetic
+/// ([`arithmetic`]) run alone and then on two threads at once, each best of three;
+/// 2 t_alone / t_both. It bounds what any two-thread program of pure arithmetic can gain at
+/// that moment, so a bench run reports it next to granalign's own speed-up (a slow window on a
+/// shared host slows both threads of a team alike, with little waiting: see BENCHMARKS.md).
+pub fn machine_speedup_2() -> f64 {
+    const N: u64 = 4_000_000;
+    two_thread_speedup(|_| {
+        std::hint::black_box(arithmetic(std::hint::black_box(N)));
+    })
+}
+
+/// As [`machine_speedup_2`], for streaming: each thread sums its own [`STREAM_BYTES`] buffer
+/// (filled before the timing) over and over. A step streams its state through the cache
+/// hierarchy several times, so where two cores share the bandwidth of the last-level cache
+/// this, not the arithmetic's figure, bounds a team's speed-up (BENCHMARKS.md, fifteenth
+/// session: this host's L3 gave two cores 1.4-1.6 times one core's bandwidth).
+pub fn machine_stream_speedup_2() -> f64 {
+    const PASSES: usize = 400;
+    let bufs: Vec<Vec<u64>> = (0..2).map(|k| (0..STREAM_BYTES / 8).map(|i| (i as u64) ^ k).collect()).collect();
+    two_thread_speedup(|k| {
+        std::hint::black_box(stream(&bufs[k], PASSES));
+    })
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -283,7 +327,7 @@ fn run_granalign(state: &BoxState, sort_every: u64, rotation: RotationScheme, th
         sim.run(steps).map_err(|e| SceneError(format!("granalign run: {e}")))?;
         let wall_s = t.elapsed().as_secs_f64();
         let spheres = sim.spheres.len();
-        Ok(BenchRun { engine: "granalign".into(), threads, spheres, steps, wall_s, sphere_steps_per_s: spheres as f64 * steps as f64 / wall_s, phases: sim.profile.take(), machine_speedup_2: None })
+        Ok(BenchRun { engine: "granalign".into(), threads, spheres, steps, wall_s, sphere_steps_per_s: spheres as f64 * steps as f64 / wall_s, phases: sim.profile.take(), machine_speedup_2: None, machine_stream_speedup_2: None })
     })
 }
 
@@ -380,7 +424,7 @@ fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<Bench
     if !(wall_s > 0.0) {
         return Err(SceneError(format!("{what}: loop time {wall_s} s in {}: no rate to measure (raise --steps)", log_p.display())));
     }
-    Ok(BenchRun { engine: "liggghts".into(), threads: ranks, spheres: atoms, steps, wall_s, sphere_steps_per_s: atoms as f64 * steps as f64 / wall_s, phases: None, machine_speedup_2: None })
+    Ok(BenchRun { engine: "liggghts".into(), threads: ranks, spheres: atoms, steps, wall_s, sphere_steps_per_s: atoms as f64 * steps as f64 / wall_s, phases: None, machine_speedup_2: None, machine_stream_speedup_2: None })
 }
 
 /// The bench's working directory, removed when dropped (a failed bench too).
@@ -441,13 +485,15 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
         }
     }
     let mut runs = Vec::new();
-    let mut machine = Vec::new();
+    let (mut machine, mut machine_stream) = (Vec::new(), Vec::new());
     for _ in 0..repeats {
         for threads in [1, 2] {
             let m = (threads == 2).then(machine_speedup_2);
+            let ms = (threads == 2).then(machine_stream_speedup_2);
             let mut r = run_granalign(&state, sort_every, rotation, threads, steps, args.phases)?;
-            r.machine_speedup_2 = m;
+            (r.machine_speedup_2, r.machine_stream_speedup_2) = (m, ms);
             machine.extend(m);
+            machine_stream.extend(ms);
             if r.spheres != spheres_of(&state) {
                 return Err(SceneError(format!("granalign built {} spheres, the state has {}", r.spheres, spheres_of(&state))));
             }
@@ -464,7 +510,7 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
         }
     }
     drop(work);
-    let mut rep = BenchReport { scene, runs, ratio_1: None, ratio_2: None, speedup_2: f64::NAN, liggghts_speedup_2: None, machine_speedup_2: median(machine) };
+    let mut rep = BenchReport { scene, runs, ratio_1: None, ratio_2: None, speedup_2: f64::NAN, liggghts_speedup_2: None, machine_speedup_2: median(machine), machine_stream_speedup_2: median(machine_stream) };
     let g1 = rep.median("granalign", 1).unwrap_or(f64::NAN);
     let g2 = rep.median("granalign", 2).unwrap_or(f64::NAN);
     rep.speedup_2 = g2 / g1;
@@ -489,7 +535,10 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
     let json = args.json;
     let rep = measure(args, |r| {
         if !json {
-            let machine = r.machine_speedup_2.map_or(String::new(), |m| format!(" (machine's 2-thread speed-up just before: {m:.2})"));
+            let machine = match (r.machine_speedup_2, r.machine_stream_speedup_2) {
+                (Some(m), Some(ms)) => format!(" (machine's 2-thread speed-up just before: arithmetic {m:.2}, streaming {ms:.2})"),
+                _ => String::new(),
+            };
             eprintln!("granalign bench: {:<9} {} thread(s): {:.3} s, {:.3e} sphere-steps/s{machine}", r.engine, r.threads, r.wall_s, r.sphere_steps_per_s);
             if let Some(p) = &r.phases {
                 eprintln!("  {}", phase_line(p, r.wall_s));
@@ -513,7 +562,13 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
             None => println!("median at {t}: granalign {g:.3e} sphere-steps/s"),
         }
     }
-    println!("granalign speed-up 1 -> 2 threads: {:.2} (the machine's own just before each 2-thread run: {:.2}, two independent arithmetic loops)", rep.speedup_2, rep.machine_speedup_2);
+    println!(
+        "granalign speed-up 1 -> 2 threads: {:.2} (the machine's own just before each 2-thread run: {:.2} for two independent arithmetic loops, {:.2} for two streaming {} MiB each)",
+        rep.speedup_2,
+        rep.machine_speedup_2,
+        rep.machine_stream_speedup_2,
+        STREAM_BYTES >> 20
+    );
     let min = granalign_engine::step::PARALLEL_MIN_SPHERES;
     if let Some(r) = rep.runs.iter().find(|r| r.engine == "granalign" && r.spheres < min) {
         println!("note: {} spheres is below parallel_min_spheres ({min}): granalign steps on one thread at '2 threads' too (only its list build uses the second)", r.spheres);
