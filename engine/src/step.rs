@@ -510,7 +510,7 @@ fn balanced_cuts(n: usize, threads: usize, cost: impl Fn(usize) -> f64, align: i
 /// with their spheres i and each range's start in them; then, per range u, the indices into
 /// those of the ones whose j lies in u (see [`TeamParts`]).
 #[allow(clippy::type_complexity)]
-fn behind_and_incoming(spheres: &[usize], rows: &[u32], j: &[Partner]) -> ((Vec<u32>, Vec<u32>, Vec<usize>), (Vec<u32>, Vec<usize>)) {
+fn behind_and_incoming(spheres: &[usize], rows: &[u32], partners: &[Partner]) -> ((Vec<u32>, Vec<u32>, Vec<usize>), (Vec<u32>, Vec<usize>)) {
     let threads = spheres.len() - 1;
     let (mut behind, mut behind_first, mut behind_at) = (Vec::new(), Vec::new(), vec![0]);
     for k in 0..threads {
@@ -519,7 +519,7 @@ fn behind_and_incoming(spheres: &[usize], rows: &[u32], j: &[Partner]) -> ((Vec<
             // A row is sorted by j: its behind pairs are a prefix of it (most rows have none;
             // scanning every pair was 130 us a rebuild on the paper scene).
             for p in rows[i] as usize..rows[i + 1] as usize {
-                if j[p].j >= lo {
+                if partners[p].j >= lo {
                     break;
                 }
                 behind.push(p as u32);
@@ -531,7 +531,7 @@ fn behind_and_incoming(spheres: &[usize], rows: &[u32], j: &[Partner]) -> ((Vec<
     let (mut incoming, mut incoming_at) = (Vec::new(), vec![0]);
     for u in 0..threads {
         let (lo, hi) = (spheres[u] as u32, spheres[u + 1] as u32);
-        incoming.extend(behind.iter().enumerate().filter(|(_, &p)| (lo..hi).contains(&j[p as usize].j)).map(|(e, _)| e as u32));
+        incoming.extend(behind.iter().enumerate().filter(|(_, &p)| (lo..hi).contains(&partners[p as usize].j)).map(|(e, _)| e as u32));
         incoming_at.push(incoming.len());
     }
     ((behind, behind_first, behind_at), (incoming, incoming_at))
@@ -547,7 +547,7 @@ impl TeamParts {
         let (body, motion) = (&sim.spheres.body, &sim.spheres.motion);
         let per = |share: f64, count: usize| if count > 0 { share / count as f64 } else { 0.0 };
         let (w_pair, w_sphere) = (per(0.94, np), per(0.06, ns));
-        let j = &sim.list.partners;
+        let partners = &sim.list.partners;
         // The kernel cuts, twice: a range also evaluates its incoming pairs again (a later
         // range's pairs that reach its spheres; on the paper scene 450-480 of 25,000 at 2
         // threads, nearly all the bottom wall's contacts: the wall's spheres are stored last, so
@@ -555,7 +555,7 @@ impl TeamParts {
         // the second cut gives each range its first cut's incoming pairs as extra work.
         let kernel_cost = |s: usize| w_sphere + w_pair * (rows[s + 1] - rows[s]) as f64;
         let first_cut = balanced_cuts(ns, threads, kernel_cost, |s| s, &vec![0.0; threads]);
-        let (_, (_, incoming_at)) = behind_and_incoming(&first_cut, rows, j);
+        let (_, (_, incoming_at)) = behind_and_incoming(&first_cut, rows, partners);
         let extra: Vec<f64> = incoming_at.windows(2).map(|w| w_pair * (w[1] - w[0]) as f64).collect();
         let spheres = balanced_cuts(ns, threads, kernel_cost, |s| s, &extra);
         let movers = sim.bodies.len() + sim.free.len();
@@ -573,7 +573,7 @@ impl TeamParts {
         debug_assert!(sim.free.windows(2).all(|w| w[0] < w[1]), "free spheres out of order");
         let free = mover_cuts.iter().map(|&c| sim.free.partition_point(|&f| (f as usize) < c)).collect();
         let pairs: Vec<usize> = spheres.iter().map(|&c| rows[c] as usize).collect();
-        let ((behind, behind_first, behind_at), (incoming, incoming_at)) = behind_and_incoming(&spheres, rows, j);
+        let ((behind, behind_first, behind_at), (incoming, incoming_at)) = behind_and_incoming(&spheres, rows, partners);
         let mut incoming_slot = vec![0u32; behind.len()];
         for (m, &e) in incoming.iter().enumerate() {
             incoming_slot[e as usize] = m as u32;

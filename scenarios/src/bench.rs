@@ -488,12 +488,14 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
     let (mut machine, mut machine_stream) = (Vec::new(), Vec::new());
     for _ in 0..repeats {
         for threads in [1, 2] {
-            let m = (threads == 2).then(machine_speedup_2);
-            let ms = (threads == 2).then(machine_stream_speedup_2);
+            // Both of the machine's own speed-ups, just before a 2-thread run.
+            let probes = (threads == 2).then(|| (machine_speedup_2(), machine_stream_speedup_2()));
             let mut r = run_granalign(&state, sort_every, rotation, threads, steps, args.phases)?;
-            (r.machine_speedup_2, r.machine_stream_speedup_2) = (m, ms);
-            machine.extend(m);
-            machine_stream.extend(ms);
+            (r.machine_speedup_2, r.machine_stream_speedup_2) = (probes.map(|p| p.0), probes.map(|p| p.1));
+            if let Some((m, ms)) = probes {
+                machine.push(m);
+                machine_stream.push(ms);
+            }
             if r.spheres != spheres_of(&state) {
                 return Err(SceneError(format!("granalign built {} spheres, the state has {}", r.spheres, spheres_of(&state))));
             }
