@@ -128,8 +128,9 @@ fn timed(pool: &rayon::ThreadPool, sim: &mut Simulation, steps: u64) -> f64 {
 /// ([`repeat_steps`]) of every size at 1 thread, the sizes taken small to large and large to
 /// small in turn, so that every round sees one window of this host, whose speed drifts by up to
 /// 1.8x within minutes (BENCHMARKS.md, fourteenth session). Printed: each round's rates and its
-/// fastest over slowest (biased upwards by the drift within the round), and the medians over the
-/// rounds, whose largest over smallest is the target's measure.
+/// fastest over slowest (biased upwards by the drift within the round), the medians over the
+/// rounds, and their largest over smallest: the target's measure (the last line; until the
+/// sixteenth session the bold figure was the median of the rounds' spreads instead).
 fn interleaved(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: common::Order, sort_every: u64, rounds: usize) {
     let mut sims: Vec<(u64, Simulation)> = sizes
         .iter()
@@ -146,6 +147,8 @@ fn interleaved(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: c
     let mut spreads = Vec::new();
     println!("| round | {} | fastest / slowest |", sims.iter().map(|(_, sim)| format!("{} spheres", sim.spheres.len())).collect::<Vec<_>>().join(" | "));
     println!("|---|{}---|", "---|".repeat(sims.len()));
+    // The target's measure is the largest over the smallest of the sizes' medians (bold below);
+    // the rounds' own spreads are printed beside it, their median and range.
     for round in 0..rounds {
         let mut this = vec![0.0; sims.len()];
         let ks: Vec<usize> = if round % 2 == 0 { (0..sims.len()).collect() } else { (0..sims.len()).rev().collect() };
@@ -159,9 +162,12 @@ fn interleaved(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: c
         println!("| {round} | {} | {spread:.2} |", this.iter().map(|r| format!("{r:.3e}")).collect::<Vec<_>>().join(" | "));
     }
     let (least, most) = (spreads.iter().cloned().fold(f64::INFINITY, f64::min), spreads.iter().cloned().fold(0.0, f64::max));
+    let medians: Vec<f64> = rates.iter().map(|r| median(r.clone())).collect();
+    let flatness = medians.iter().cloned().fold(0.0, f64::max) / medians.iter().cloned().fold(f64::INFINITY, f64::min);
     println!(
-        "| median | {} | **{:.2}** ({least:.2}-{most:.2}) |",
-        rates.iter().map(|r| format!("{:.3e}", median(r.clone()))).collect::<Vec<_>>().join(" | "),
+        "| median | {} | per round {:.2} ({least:.2}-{most:.2}) |",
+        medians.iter().map(|r| format!("{r:.3e}")).collect::<Vec<_>>().join(" | "),
         median(spreads)
     );
+    println!("largest over smallest median rate: **{flatness:.2}** (target: at most 1.20)");
 }

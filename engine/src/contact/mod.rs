@@ -290,7 +290,12 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
         let rsum = r_i + r[j];
         let d2 = d.length_squared();
         if d2 >= rsum * rsum {
-            if T::HAS_HISTORY && !T::HISTORY_OUTLIVES_CONTACT {
+            // Written only when not already +0 in every bit (the same state as an unconditional
+            // store): most apart pairs have been apart since the last rebuild, and a store to
+            // each would dirty their stretch lines every step (two thirds of the listed pairs
+            // are apart). Paired in one process, pinned: the 1e6-sphere step 1.03-1.07 times
+            // faster (19 of 26 pairs), 1008 spheres unchanged (BENCHMARKS.md, sixteenth session).
+            if T::HAS_HISTORY && !T::HISTORY_OUTLIVES_CONTACT && (xi.x.to_bits() | xi.y.to_bits() | xi.z.to_bits()) != 0 {
                 *xi = DVec3::ZERO;
             }
             return None;
