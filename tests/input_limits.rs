@@ -235,3 +235,40 @@ fn absurd_particle_speeds_and_sizes_are_refused_naming_the_particle() {
     // The speeds the scenes use pass.
     Scene::from_toml(&plain().replace("v = [0.25, 0.0, 0.0]", "v = [50.0, 0.0, 0.0]")).unwrap().build().unwrap();
 }
+
+/// Under gravity the step is checked at the speed of a fall through the box, sqrt(2 |g| h), not
+/// only at the particles' start speeds: a sphere at rest in a box 1 m tall reaches 4.43 m/s,
+/// whose Hertz contact time is (4.43 / 0.1)^(1/5) = 2.13 times shorter than at the 0.1 m/s floor
+/// it was checked at before (a dt of 0.8 t_c/10 at the floor then passed, 1.7 times the real
+/// limit).
+#[test]
+fn gravity_adds_the_fall_through_the_box_to_the_step_check() {
+    let scene = |g: f64, time: &str| {
+        format!(
+            "[domain]\nlo = [-0.01, -0.01, -0.5]\nhi = [0.01, 0.01, 0.5]\ngravity = [0.0, 0.0, {g:?}]\n[contact]\nlaw = \"paper\"\n[time]\nsteps = 10\n{time}\n[output]\nevery = 10\n[[particle]]\nradius = 7.5e-4\nx = [0.0, 0.0, 0.4]\n"
+        )
+    };
+    let build = |g: f64, time: &str| Scene::from_toml(&scene(g, time)).unwrap().build().map(|(_, c)| c).map_err(|e| e.to_string());
+    let calm = build(0.0, "").unwrap();
+    let fall = build(-9.81, "").unwrap();
+    let v_fall = (2.0f64 * 9.81 * 1.0).sqrt();
+    assert_eq!(calm.v_ref, granalign::engine::timestep::MIN_V_REF, "a sphere at rest, no gravity: the floor");
+    assert!((fall.v_ref - v_fall).abs() <= 1e-12 * v_fall, "v_ref {} against sqrt(2 g h) = {v_fall}", fall.v_ref);
+    // t_c ~ v_ref^(-1/5) (the chosen step follows it at the same steps per contact).
+    let expect = (v_fall / calm.v_ref).powf(0.2);
+    assert!((calm.t_c / fall.t_c - expect).abs() <= 1e-9 * expect, "t_c ratio {} against {expect}", calm.t_c / fall.t_c);
+    assert!((calm.dt / fall.dt - expect).abs() <= 1e-9 * expect, "dt ratio {}", calm.dt / fall.dt);
+    // A dt between the two limits: accepted without gravity, refused with it, naming the fall.
+    let dt = format!("dt = {:e}", 0.8 * calm.t_c / 10.0);
+    build(0.0, &dt).unwrap();
+    let e = build(-9.81, &dt).unwrap_err();
+    assert!(e.contains("past the stability limit") && e.contains("domain.gravity") && e.contains("h = 1 m"), "{e}");
+    // A given v_ref below the fall's speed is refused, naming it; one above it is taken.
+    let e = build(-9.81, "v_ref = 1.0").unwrap_err();
+    assert!(e.contains("time.v_ref = 1 m/s") && e.contains("domain.gravity"), "{e}");
+    assert_eq!(build(-9.81, "v_ref = 5.0").unwrap().v_ref, 5.0);
+    // Gravity along x, across a 2 cm box: the drop is the box's extent along g.
+    let sideways = Scene::from_toml(&scene(0.0, "").replace("gravity = [0.0, 0.0, 0.0]", "gravity = [-9.81, 0.0, 0.0]")).unwrap().build().unwrap().1;
+    let v_side = (2.0f64 * 9.81 * 0.02).sqrt();
+    assert!((sideways.v_ref - v_side).abs() <= 1e-12 * v_side, "{} against {v_side}", sideways.v_ref);
+}
