@@ -728,8 +728,9 @@ impl Scene {
         // and no drop inside the box is longer than its extent along g, h = sum_k |g_k|/|g| L_k
         // (along a periodic axis a fall has no end; its period is taken as the drop). An impact
         // is then at most vmax + v_fall. Without it a scene of grains at rest under gravity was
-        // checked at the floor speed: a 1 m fall arrives at 4.4 m/s, whose contact time is half
-        // the floor's (t_c ~ v^(-1/5)), so a dt twice the real stability limit passed.
+        // checked at the floor speed: a 1 m fall arrives at 4.4 m/s, whose contact time is 2.13
+        // times shorter than the floor's (t_c ~ v^(-1/5)), so a dt up to that far past the real
+        // stability limit passed.
         let (drop, v_fall) = {
             let g = sim.gravity.length();
             let l = domain.hi - domain.lo;
@@ -737,11 +738,11 @@ impl Scene {
             (h, (2.0 * g * h).sqrt())
         };
         let speed = vmax + v_fall;
-        let what = if v_fall > 0.0 {
-            format!("the fastest particle surface's speed, |v| + |w| x reach, {vmax} m/s, plus the speed of a fall through the box under domain.gravity, sqrt(2 |g| h) = {v_fall} m/s for h = {drop} m")
-        } else {
-            "the fastest particle surface's speed, |v| + |w| x reach".to_string()
-        };
+        let fall = (v_fall > 0.0).then(|| format!("the speed of a fall through the box under domain.gravity, sqrt(2 |g| h) = {v_fall} m/s for h = {drop} m"));
+        let mut what = "the fastest particle surface's speed, |v| + |w| x reach".to_string();
+        if let Some(fall) = &fall {
+            what += &format!(", {vmax} m/s, plus {fall}");
+        }
         let v_ref = self.v_ref_or(speed, &what, (2.0 * vmax).max(speed).max(self.shear.as_ref().map(|s| s.velocity).unwrap_or(0.0)).max(granalign_engine::timestep::MIN_V_REF))?;
         if let Some(dt) = self.time.dt {
             positive("time.dt", dt)?;
@@ -754,12 +755,9 @@ impl Scene {
         if sim.spheres.motion.iter().all(|m| *m == Motion::Prescribed) {
             return err(format!("particle: all {} particles are frozen or prescribed, so nothing would move; give at least one motion = \"free\" (the default) or a clump", self.particles.len()));
         }
-        let choice = sim.choose_dt(v_ref, self.time.dt, self.time.steps_per_contact).map_err(|e| {
-            if v_fall > 0.0 {
-                SceneError(format!("{e} (v_ref includes the speed of a fall through the box under domain.gravity: sqrt(2 |g| h) = {v_fall} m/s for h = {drop} m)"))
-            } else {
-                SceneError(e)
-            }
+        let choice = sim.choose_dt(v_ref, self.time.dt, self.time.steps_per_contact).map_err(|e| match &fall {
+            Some(fall) => SceneError(format!("{e} (v_ref includes {fall})")),
+            None => SceneError(e),
         })?;
         Ok((sim, choice))
     }
