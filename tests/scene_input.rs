@@ -48,7 +48,7 @@ fn quick_rods() -> String {
 #[test]
 fn a_tiny_v_ref_cannot_defeat_the_stability_check() {
     let e = shear_err(&edit(&quick_rods(), "dt = 1.5e-5", "dt = 1e-3\nv_ref = 1e-9"));
-    assert!(e.contains("time.v_ref = 0.000000001") && e.contains("at least 0.38 m/s") && e.contains("shear.velocity"), "{e}");
+    assert!(e.contains("time.v_ref = 1e-9") && e.contains("at least 0.38 m/s") && e.contains("shear.velocity"), "{e}");
     // At the floor the stability check bites.
     let e = shear_err(&edit(&quick_rods(), "dt = 1.5e-5", "dt = 1e-3\nv_ref = 0.38"));
     assert!(e.contains("time.dt") && e.contains("stability limit"), "{e}");
@@ -274,7 +274,7 @@ fn cells_too_small_for_the_neighbour_list_name_the_shear_fields() {
     assert!(e.contains("shear.wall_sphere_diameter = 0.1 m must be at most") && e.contains("3.6213e-3 m"), "{e}");
     // Wall spheres so small that a wall's sphere count explodes (1e-7 m exhausted the memory).
     let e = shear_err(&edit(&q, "wall_spacing = 1.3", "wall_spacing = 1.3\nwall_sphere_diameter = 1e-7"));
-    assert!(e.contains("shear.wall_sphere_diameter = 0.0000001 m must be at least") && e.contains("1.5000e-4 m"), "{e}");
+    assert!(e.contains("shear.wall_sphere_diameter = 1e-7 m must be at least") && e.contains("1.5000e-4 m"), "{e}");
     // Large wall spheres (allowed) need a longer cell: 2 (d_w + skin) in x and y.
     let e = shear_err(&edit(&edit(&q, "wall_spacing = 1.3", "wall_spacing = 1.0\nwall_sphere_diameter = 3.5e-3"), "cell = [12.0, 8.0]", "cell = [12.0, 4.0]"));
     assert!(e.contains("shear.cell[1] = 4 is too small") && e.contains("at least 7.4000e-3 m"), "{e}");
@@ -325,7 +325,7 @@ fn template_names_and_run_lengths_are_checked() {
     let ok = format!("{head_on}\n[[template]]\nname = \"rod_0-6\"\nshape_ratio = 0.6\n");
     Scene::from_toml(&ok).unwrap().build().unwrap();
     let e = plain_err(&edit(&head_on, "steps = 1000", "steps = 9000000000000000000"));
-    assert!(e.contains("time.steps = 9000000000000000000") && e.contains("1e12"), "{e}");
+    assert!(e.contains("time.steps = 9e18") && e.contains("1e12"), "{e}");
     for (key, line) in [("strain_forward", "strain_forward = 16.0"), ("strain_reverse", "strain_reverse = 10.0")] {
         let e = shear_err(&edit(&quick_rods(), line, &format!("{key} = 1e15")));
         assert!(e.contains(&format!("shear.{key} = 1000000000000000")) && e.contains("1e4"), "{e}");
@@ -343,4 +343,22 @@ fn a_scene_without_free_particles_is_named() {
     let frozen = head_on.replace("v = [0.25, 0.0, 0.0]", "motion = \"frozen\"").replace("v = [-0.25, 0.0, 0.0]", "motion = \"prescribed\"\nv = [-0.25, 0.0, 0.0]");
     let e = plain_err(&frozen);
     assert!(e.contains("all 2 particles are frozen or prescribed"), "{e}");
+}
+
+/// Values far from 1 come back in the exponent form they were given in: Rust's `{}` of an f64
+/// never uses an exponent (1e300 was echoed as 301 digits, 5e-324 as 324 decimals).
+#[test]
+fn extreme_values_are_echoed_in_exponent_form() {
+    use granalign::scenarios::scene::tidy_numbers;
+    let head_on = file("validation/cases/head_on.toml");
+    let e = plain_err(&edit(&head_on, "lo = [-0.01, -0.01, -0.01]", "lo = [-0.01, -0.01, 1e300]"));
+    assert!(e.contains("domain.lo[2] = 1e300") && e.len() < 200, "{e}");
+    let e = plain_err(&edit(&head_on, "dt = 1e-6", "dt = 5e-324"));
+    assert!(e.contains("time.dt = 5e-324") && !e.contains("0.0000"), "{e}");
+    // Exactly the f64 `{}` would have printed, and only such numerals.
+    assert_eq!(tidy_numbers(&format!("x = {} and {} and -{}", 1e300, 2.5e-7, 1e17)), "x = 1e300 and 2.5e-7 and -1e17");
+    // Moderate values, integers no f64 holds, numerals inside names or exponents, and versions: unchanged.
+    for s in ["r = 0.0005 m, 81000 N, 9007199254740992", "n = 9007199254740993", "99999999999999999 rows", "abc1000000000000000000", "1.5e-3", "LIGGGHTS 3.8.0"] {
+        assert_eq!(tidy_numbers(s), s);
+    }
 }

@@ -306,13 +306,56 @@ pub(crate) mod exact {
     }
 }
 
-/// A scene error: the field path and what is wrong with it.
+/// A scene error: the field path and what is wrong with it. Displayed with [`tidy_numbers`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneError(pub String);
 impl std::fmt::Display for SceneError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        f.write_str(&tidy_numbers(&self.0))
     }
+}
+
+/// `text` with every decimal numeral that `{}` made of an f64 far from 1 written in exponent
+/// form instead: Rust's `Display` for f64 never uses an exponent, so a value given as 1e300
+/// came back as 301 digits, and 5e-324 as 324 decimals. A numeral is rewritten only if it is the
+/// `Display` of an f64 of magnitude at least 1e16 or below 1e-4 (so `{:e}` of that f64, the
+/// shortest form that reads back to it, names the same value; an integer that no f64 holds
+/// exactly is left alone), and only where it stands on its own (not after a letter, digit, `_`
+/// or `.`, not before an exponent). Everything else is copied unchanged.
+pub fn tidy_numbers(text: &str) -> String {
+    let b = text.as_bytes();
+    let mut out = String::with_capacity(text.len());
+    let (mut i, mut copied) = (0, 0);
+    while i < b.len() {
+        let starts = b[i].is_ascii_digit() && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_' || b[i - 1] == b'.'));
+        if !starts {
+            i += 1;
+            continue;
+        }
+        let lo = if i > 0 && b[i - 1] == b'-' { i - 1 } else { i };
+        let mut end = i;
+        while end < b.len() && b[end].is_ascii_digit() {
+            end += 1;
+        }
+        if end + 1 < b.len() && b[end] == b'.' && b[end + 1].is_ascii_digit() {
+            end += 1;
+            while end < b.len() && b[end].is_ascii_digit() {
+                end += 1;
+            }
+        }
+        let standalone = end == b.len() || !(b[end].is_ascii_alphanumeric() || b[end] == b'_');
+        let token = &text[lo..end];
+        if let (true, Ok(v)) = (standalone, token.parse::<f64>()) {
+            if v != 0.0 && (v.abs() >= 1e16 || v.abs() < 1e-4) && format!("{v}") == token {
+                out.push_str(&text[copied..lo]);
+                out.push_str(&format!("{v:e}"));
+                copied = end;
+            }
+        }
+        i = end;
+    }
+    out.push_str(&text[copied..]);
+    out
 }
 impl std::error::Error for SceneError {}
 
