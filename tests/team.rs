@@ -2,7 +2,8 @@
 //! (clumps, two load-controlled walls, periodic x and y, list rebuilds during the run) run step
 //! by step on one thread, as one team run on 1 thread (the fused passes) and on 2 threads, and as
 //! an observed run on 3 threads ends in the same state, and the observer sees every step. The
-//! cell is below the default `parallel_min_spheres`, which the tests lower to 0.
+//! cell is below the default `parallel_min_spheres`, which the tests lower to 0. Asleep pairs
+//! (engine/src/neighbor.rs) must not change a bit either, and must be apart whenever asleep.
 use granalign::engine::integrate::RotationScheme;
 use granalign::engine::Simulation;
 use granalign::scenarios::shear::GrainOrder;
@@ -134,4 +135,79 @@ fn set_up_after_steps_sees_end_of_step_velocities() {
         let (f, g): (Vec<u64>, Vec<u64>) = (sim.spheres.f.iter().flat_map(|x| x.to_array().map(f64::to_bits)).collect(), want.spheres.f.iter().flat_map(|x| x.to_array().map(f64::to_bits)).collect());
         assert!(f == g, "{scheme:?}: set-up forces differ from those at the end-of-step velocities");
     }
+}
+
+/// Asleep pairs (engine/src/neighbor.rs) change no bit: the cell run with them, step by step
+/// and as team runs on 1 and 2 threads, ends exactly where a kernel testing every pair ends.
+/// The walls slide at +-1 m/s, so the lists are rebuilt several times and their pairs go from
+/// asleep to awake within each list's life.
+#[test]
+fn asleep_pairs_change_no_bit() {
+    let awake = in_pool(1, || {
+        let mut sim = cell();
+        sim.list.asleep_pairs = false;
+        sim.list.partners.iter_mut().for_each(|p| p.wake = 0);
+        sim.run(STEPS).unwrap();
+        fingerprint(&sim)
+    });
+    let (serial, slept) = in_pool(1, || {
+        let mut sim = cell();
+        let mut slept = 0;
+        for _ in 0..STEPS {
+            sim.step().unwrap();
+            slept = slept.max(sim.list.partners.iter().filter(|p| p.wake > 0).count());
+        }
+        (fingerprint(&sim), slept)
+    });
+    assert!(slept > 0, "no pair was ever asleep: the test tests nothing");
+    assert!(serial == awake, "single steps with asleep pairs differ from a kernel testing every pair");
+    for threads in [1, 2] {
+        let team = in_pool(threads, || {
+            let mut sim = cell();
+            sim.run(STEPS).unwrap();
+            fingerprint(&sim)
+        });
+        assert!(team == awake, "a {threads}-thread team run with asleep pairs differs from a kernel testing every pair");
+    }
+}
+
+/// Every pair asleep at a step is apart then: at each step of a 2-thread observed run, the
+/// level of the largest displacement since the build is taken again from the positions, and
+/// every pair whose byte is above it is measured (the image the kernel takes, x_i - x_j - n L).
+#[test]
+fn asleep_pairs_are_apart() {
+    let (checked, asleep, touching) = in_pool(2, || {
+        let mut sim = cell();
+        // Recorded, not asserted, inside the observer: a panic there would leave the other
+        // thread of the team waiting at its barrier.
+        let (mut checked, mut asleep, mut touching) = (0u64, 0u64, None);
+        sim.run_with(STEPS, |s| {
+            let (x, r, list) = (&s.spheres.x, &s.spheres.radius, &s.list);
+            let d2 = x.iter().zip(list.reference_positions()).map(|(a, b)| (*a - *b).length_squared()).fold(0.0, f64::max);
+            let level = list.level_of(d2);
+            let l = s.domain.length();
+            let per = s.domain.periodic.map(|p| if p { 1.0 } else { 0.0 });
+            let rows = list.row_starts();
+            for i in 0..x.len() {
+                for p in rows[i] as usize..rows[i + 1] as usize {
+                    let q = list.partners[p];
+                    checked += 1;
+                    if q.wake <= level {
+                        continue;
+                    }
+                    asleep += 1;
+                    let j = q.j as usize;
+                    let n = granalign::engine::glam::DVec3::new(q.shift[0] as f64 * per[0], q.shift[1] as f64 * per[1], q.shift[2] as f64 * per[2]);
+                    let d = x[i] - x[j] - n * l;
+                    if d.length() <= r[i] + r[j] && touching.is_none() {
+                        touching = Some(format!("step {}: pair {p} ({i}, {j}) asleep (byte {} over level {level}) but touching", s.step, q.wake));
+                    }
+                }
+            }
+        })
+        .unwrap();
+        (checked, asleep, touching)
+    });
+    assert!(touching.is_none(), "{}", touching.unwrap());
+    assert!(asleep > checked / 10, "only {asleep} of {checked} pair-steps asleep");
 }

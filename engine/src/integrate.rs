@@ -479,12 +479,13 @@ pub unsafe fn kick_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>
 
 /// First half kick, drift and rotation of bodies `r` (four or two at a time, see
 /// [`bodies_first_half_lanes`]) and the placing of their spheres (see [`place_body`]); returns
-/// whether a sphere moved more than sqrt(`lim2`) from its place in `x_ref`.
+/// the largest squared displacement of their spheres from their places in `x_ref` (m^2, a NaN
+/// kept: [`crate::neighbor::farther`]).
 /// # Safety
 /// `r` within `b`; these bodies and their spheres are written by this caller alone.
 #[allow(clippy::too_many_arguments)]
-pub unsafe fn drift_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>, dt: f64, gravity: DVec3, scheme: RotationScheme, x_ref: &[DVec3], lim2: f64) -> bool {
-    let mut moved = false;
+pub unsafe fn drift_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>, dt: f64, gravity: DVec3, scheme: RotationScheme, x_ref: &[DVec3]) -> f64 {
+    let mut far = 0.0;
     for (k, w) in lane_runs(r) {
         match w {
             4 => bodies_first_half_lanes::<F4>(b, k, dt, gravity, scheme),
@@ -492,10 +493,10 @@ pub unsafe fn drift_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize
             _ => body_first_half(b, k, dt, gravity, scheme),
         }
         for i in k..k + w {
-            moved |= place_body(b, sp, i, x_ref, lim2);
+            far = crate::neighbor::farther(far, place_body(b, sp, i, x_ref));
         }
     }
-    moved
+    far
 }
 
 /// First half kick, drift and rotation of every body. Each body on its own, so the result does
@@ -506,9 +507,9 @@ pub fn bodies_first_half(b: &mut Bodies, dt: f64, gravity: DVec3, scheme: Rotati
     each_body(c.len(), |k| unsafe { body_first_half(c, k, dt, gravity, scheme) });
 }
 
-/// Place the spheres of body k: x = x_b + R d, v = v_b + w x (R d), spin w. Returns whether
-/// one of them moved more than sqrt(`lim2`) from its place in `x_ref` (pass an empty `x_ref`
-/// to skip the test).
+/// Place the spheres of body k: x = x_b + R d, v = v_b + w x (R d), spin w. Returns the largest
+/// squared displacement of its spheres from their places in `x_ref` (m^2, a NaN kept; pass an
+/// empty `x_ref` to skip the test, which returns 0).
 ///
 /// Two spheres at a time in two f64 lanes ([`crate::lanes`]), each lane the scalar
 /// [`rigid_motion`] to the last bit, an odd last sphere on its own: about half the instructions
@@ -518,15 +519,16 @@ pub fn bodies_first_half(b: &mut Bodies, dt: f64, gravity: DVec3, scheme: Rotati
 /// `k < b.len()`; body k's spheres are written by this caller alone; `x_ref` is empty or
 /// covers them.
 #[inline]
-pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3], lim2: f64) -> bool {
+pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3]) -> f64 {
+    use crate::neighbor::farther;
     use crate::lanes::Rotor;
     let (q, xb, vb, wb) = (b.q.get(k), b.x.get(k), b.v.get(k), b.w.get(k));
     let spheres = b.spheres(k);
     let test = !x_ref.is_empty();
     debug_assert!(!test || x_ref.len() >= spheres.end, "x_ref does not cover body {k}");
-    let mut moved = false;
+    let mut far = 0.0;
     let rot = Rotor::new(q);
-    let (xb2, vb2, wb2, lim) = (V2::splat(xb), V2::splat(vb), V2::splat(wb), F2::splat(lim2));
+    let (xb2, vb2, wb2) = (V2::splat(xb), V2::splat(vb), V2::splat(wb));
     let mut s = spheres.start;
     while s + 2 <= spheres.end {
         let r = rot.turn(V2::new(b.offset(k, s), b.offset(k, s + 1)));
@@ -540,7 +542,8 @@ pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3],
         sp.w.set(s + 1, wb);
         if test {
             let e = x - V2::new(x_ref[s], x_ref[s + 1]);
-            moved |= e.dot(e).any_not_le(lim);
+            let d2 = e.dot(e);
+            far = farther(farther(far, d2.a()), d2.b());
         }
         s += 2;
     }
@@ -551,10 +554,10 @@ pub unsafe fn place_body(b: BodyCols, sp: SphereCols, k: usize, x_ref: &[DVec3],
         sp.v.set(s, v);
         sp.w.set(s, wb);
         if test {
-            moved |= crate::neighbor::past_limit((x - x_ref[s]).length_squared(), lim2);
+            far = farther(far, (x - x_ref[s]).length_squared());
         }
     }
-    moved
+    far
 }
 
 /// Place each clump sphere from its body (see [`place_body`]; the bodies are only read).
@@ -563,7 +566,7 @@ pub fn place_body_spheres(b: &mut Bodies, sp: &mut Spheres) {
     let s = SphereCols::new(sp);
     // SAFETY: iteration k writes body k's spheres only (ranges checked by BodyCols).
     each_body(c.len(), |k| unsafe {
-        place_body(c, s, k, &[], 0.0);
+        place_body(c, s, k, &[]);
     });
 }
 

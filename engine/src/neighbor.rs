@@ -14,6 +14,16 @@
 //! line the sweep has not reached yet: at 1e6 spheres the force kernel cost 121 and 165 ns per
 //! sphere-step against 89 and 118 this way, alternating on one vCPU, BENCHMARKS.md, thirteenth
 //! session.)
+//!
+//! Asleep pairs: a pair listed at a gap g_0 = |d| - r_i - r_j > 0 cannot touch while every sphere
+//! has moved less than g_0/2 since the build (the Verlet argument itself: |d| shrinks by at most
+//! the two displacements). The build stores g_0/2 in units of skin/510 in the pair's spare byte
+//! ([`Partner::wake`]), rounded down after a margin for round-off; each step's rebuild test
+//! measures the largest displacement D since the build (it measured it anyway, as a flag) and
+//! turns it into a level in the same units, rounded up after the same margin ([`NeighborList::level_of`]);
+//! the kernel skips a pair whose byte is above the level. So it skips only pairs whose own test
+//! would have found them apart, and the forces, the stretch and every bit of a run are those of
+//! a kernel that tests every pair. Nothing is written per step: the byte is the build's.
 use crate::domain::{Boundary, BoundaryKind, Domain};
 use crate::state::{Motion, Spheres};
 use glam::DVec3;
@@ -29,9 +39,24 @@ pub fn past_limit(d2: f64, lim2: f64) -> bool {
     !(d2 <= lim2)
 }
 
-/// The second sphere of a listed pair and its image counts, in 8 bytes: the force kernel reads
-/// both for every pair, so they share one column (and one cache line), which made the kernel
-/// 3-4% faster than two columns (BENCHMARKS.md, fifteenth session).
+/// The larger of two squared displacements, a NaN in either kept (so that a blown-up state
+/// still reaches [`past_limit`]): order-free, so a maximum over any split is the same.
+#[inline(always)]
+pub fn farther(m: f64, d2: f64) -> f64 {
+    if d2 > m || d2.is_nan() {
+        d2
+    } else {
+        m
+    }
+}
+
+/// Levels of displacement per half skin of the asleep-pair bytes (see the module doc): one level
+/// is skin/510.
+const LEVELS: f64 = 255.0;
+
+/// The second sphere of a listed pair, its image counts and its asleep byte, in 8 bytes: the
+/// force kernel reads them for every pair, so they share one column (and one cache line), which
+/// made the kernel 3-4% faster than two columns (BENCHMARKS.md, fifteenth session).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[repr(C)]
 pub struct Partner {
@@ -44,7 +69,15 @@ pub struct Partner {
     /// (two images of one pair are L apart, and L >= 2 cutoff > (cutoff + skin) + 2 r_max)
     /// and the separation is bit for bit the minimum image.
     pub shift: [i8; 3],
+    /// Asleep until the level of the step passes this (see the module doc): g_0/2 at the build
+    /// in units of skin/510, 0 for a pair touching then (or built with asleep pairs off). Not
+    /// serialised: a read-back list has every pair awake until its next build.
+    #[serde(skip)]
+    pub wake: u8,
 }
+
+// The asleep byte lives in what was padding: a pair still costs 8 bytes.
+const _: () = assert!(std::mem::size_of::<Partner>() == 8);
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct NeighborList {
@@ -60,6 +93,22 @@ pub struct NeighborList {
     pub skin: f64,
     /// Number of builds so far.
     pub builds: u64,
+    /// Whether the build lets pairs sleep (see the module doc; off only for the tests and the
+    /// benchmark that compare against a kernel testing every pair).
+    #[serde(skip, default = "yes")]
+    pub asleep_pairs: bool,
+    /// The margin for round-off in the bytes and levels (m): 1e-13 times the largest coordinate or
+    /// box length at the build, far above the few ulps the distances and displacements carry.
+    #[serde(skip)]
+    margin: f64,
+    /// The level of the last rebuild test ([`NeighborList::level_of`] of its largest
+    /// displacement): pairs whose byte is above it are asleep.
+    #[serde(skip)]
+    pub(crate) level: u8,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// Why a list cannot be built.
@@ -86,7 +135,7 @@ impl std::fmt::Display for NeighborError {
 
 impl NeighborList {
     pub fn new(skin: f64) -> Self {
-        Self { skin, ..Default::default() }
+        Self { skin, asleep_pairs: true, ..Default::default() }
     }
 
     pub fn len(&self) -> usize {
@@ -98,7 +147,7 @@ impl NeighborList {
 
     /// The pairs for a force kernel to read, and their stretch to advance.
     pub fn split_stretch(&mut self) -> (crate::contact::PairIndex<'_>, &mut [DVec3]) {
-        (crate::contact::PairIndex { rows: &self.start, partners: &self.partners }, &mut self.xi)
+        (crate::contact::PairIndex { rows: &self.start, partners: &self.partners, level: self.level }, &mut self.xi)
     }
 
     /// The spheres (i, j) of pair p (a binary search of the rows: for observers, not loops
@@ -139,12 +188,12 @@ impl NeighborList {
         if self.start.len() != n + 1 || self.x_ref.len() != n {
             return;
         }
-        let mut pairs: Vec<(u32, u32, [i8; 3], DVec3)> = Vec::with_capacity(self.len());
+        let mut pairs: Vec<(u32, u32, [i8; 3], DVec3, u8)> = Vec::with_capacity(self.len());
         for i in 0..n {
             for p in self.start[i] as usize..self.start[i + 1] as usize {
-                let Partner { j, shift: sh } = self.partners[p];
+                let Partner { j, shift: sh, wake } = self.partners[p];
                 let (a, b) = (new_of_old[i], new_of_old[j as usize]);
-                pairs.push(if a > b { (a, b, sh, self.xi[p]) } else { (b, a, sh.map(|c| -c), -self.xi[p]) });
+                pairs.push(if a > b { (a, b, sh, self.xi[p], wake) } else { (b, a, sh.map(|c| -c), -self.xi[p], wake) });
             }
         }
         // Pairs are distinct, so the order is total.
@@ -156,7 +205,8 @@ impl NeighborList {
         for i in 0..n {
             start[i + 1] += start[i];
         }
-        self.partners = pairs.iter().map(|q| Partner { j: q.1, shift: q.2 }).collect();
+        // A renumbering moves nobody: each pair keeps its gap at the build, and its byte.
+        self.partners = pairs.iter().map(|q| Partner { j: q.1, shift: q.2, wake: q.4 }).collect();
         self.xi = pairs.iter().map(|q| q.3).collect();
         self.start = start;
         let mut x_ref = vec![DVec3::ZERO; n];
@@ -172,21 +222,33 @@ impl NeighborList {
     }
 
     /// True when the list must be rebuilt: a size change, or a displacement above skin/2 or
-    /// not a number (a blown-up state then reaches the build, which reports it).
-    pub fn needs_rebuild(&self, x: &[DVec3]) -> bool {
+    /// not a number (a blown-up state then reaches the build, which reports it). Otherwise the
+    /// level of the largest displacement is kept for the kernel ([`NeighborList::level_of`]).
+    pub fn needs_rebuild(&mut self, x: &[DVec3]) -> bool {
         if self.x_ref.len() != x.len() {
             return true;
         }
-        let lim2 = self.displacement_limit2();
-        // max is exact and order-free, so this is thread-count independent.
-        // Chunks of 16384 spheres (~10 us, worth a thread wake-up), each a plain loop: rayon's
-        // per-item `any` checks a shared flag at every sphere (27 instructions a sphere, callgrind).
+        // The maximum is exact and order-free ([`farther`]), so this is thread-count independent.
+        // Chunks of 16384 spheres (~10 us, worth a thread wake-up), each a plain loop.
         const CHUNK: usize = 16384;
-        let moved = |a: &[DVec3], b: &[DVec3]| a.iter().zip(b).fold(false, |m, (a, b)| m | past_limit((*a - *b).length_squared(), lim2));
-        if x.len() <= CHUNK {
-            return moved(x, &self.x_ref);
+        let far = |a: &[DVec3], b: &[DVec3]| a.iter().zip(b).fold(0.0, |m, (a, b)| farther(m, (*a - *b).length_squared()));
+        let d2 = if x.len() <= CHUNK { far(x, &self.x_ref) } else { x.par_chunks(CHUNK).zip(self.x_ref.par_chunks(CHUNK)).map(|(a, b)| far(a, b)).reduce(|| 0.0, farther) };
+        if past_limit(d2, self.displacement_limit2()) {
+            return true;
         }
-        x.par_chunks(CHUNK).zip(self.x_ref.par_chunks(CHUNK)).any(|(a, b)| moved(a, b))
+        self.level = self.level_of(d2);
+        false
+    }
+
+    /// The level of a step whose largest squared displacement since the build is `d2` (m^2,
+    /// at most (skin/2)^2): (D + margin) in units of skin/510, rounded up (255 past the limit or
+    /// for a NaN). A pair whose byte, (g_0/2 - margin) in those units rounded down, is above it
+    /// has g_0 > 2 D + 4 margin: its spheres cannot have closed the gap (module doc).
+    pub fn level_of(&self, d2: f64) -> u8 {
+        if !(d2 <= self.displacement_limit2()) {
+            return u8::MAX;
+        }
+        ((d2.sqrt() + self.margin) * (2.0 * LEVELS / self.skin)).ceil().min(LEVELS) as u8
     }
 
     /// Rebuild from scratch, carrying the stretch of pairs present before and after that overlap
@@ -227,6 +289,10 @@ impl NeighborList {
             return Err(NeighborError::NonFinite { sphere: s });
         }
         let rmax = sp.radius.iter().cloned().fold(0.0, f64::max);
+        let l = domain.length();
+        let scale = [lo.abs().max_element(), hi.abs().max_element(), l.max_element()].into_iter().filter(|v| v.is_finite()).fold(0.0, f64::max);
+        self.margin = 1e-13 * scale;
+        let wake_per_metre = if self.asleep_pairs { 2.0 * LEVELS / self.skin } else { 0.0 };
         let cutoff = (2.0 * rmax + self.skin).max(f64::MIN_POSITIVE);
         let grid = Grid::new(n, (lo, hi), domain, cutoff)?;
         // Counting sort of spheres into cells (stable: ascending sphere index within a cell).
@@ -258,7 +324,7 @@ impl NeighborList {
             .collect();
         let old = (!self.xi.is_empty() && self.start.len() == n + 1).then_some(OldRows { start: &self.start, partners: &self.partners, xi: &self.xi });
         let first: Vec<u32> = (0..grid.cells()).map(|c| if cstart[c + 1] > cstart[c] { members[cstart[c] as usize] } else { u32::MAX }).collect();
-        let scan = Scan { sp, domain, grid: &grid, coords: &coords, slot: &slot, cstart: &cstart, first: &first, bins: &bins, skin: self.skin, old };
+        let scan = Scan { sp, domain, grid: &grid, coords: &coords, slot: &slot, cstart: &cstart, first: &first, bins: &bins, skin: self.skin, old, margin: self.margin, wake_per_metre };
         let chunks: Vec<Rows> = match domain.boundary() {
             BoundaryKind::Open(b) => scan.all(b),
             BoundaryKind::PeriodicXY(b) => scan.all(b),
@@ -282,6 +348,7 @@ impl NeighborList {
         self.x_ref.clear();
         self.x_ref.extend_from_slice(&sp.x);
         self.builds += 1;
+        self.level = 0;
         Ok(())
     }
 }
@@ -433,6 +500,9 @@ struct Scan<'a> {
     bins: &'a [Binned],
     skin: f64,
     old: Option<OldRows<'a>>,
+    /// [`NeighborList`]'s margin, and levels per metre of gap (g_0/2 in units of skin/510; 0: no pair sleeps).
+    margin: f64,
+    wake_per_metre: f64,
 }
 
 impl Scan<'_> {
@@ -499,11 +569,14 @@ impl Scan<'_> {
             out.count.push(found.len() as u32);
             let olds = self.old.map(|o| (&o.partners[o.start[i] as usize..o.start[i + 1] as usize], &o.xi[o.start[i] as usize..]));
             for &(j, n, d2) in &found {
-                out.partners.push(Partner { j, shift: n });
+                let rsum = ri + sp.radius[j as usize];
+                // g_0/2 less the margin, in levels, rounded down: 0 (awake) when touching, as a
+                // NaN or a negative casts to 0; at most 255.
+                let wake = ((0.5 * (d2.sqrt() - rsum) - self.margin) * self.wake_per_metre).floor() as u8;
+                out.partners.push(Partner { j, shift: n, wake });
                 let mut h = DVec3::ZERO;
                 if let Some((old, old_xi)) = olds {
                     if let Ok(q) = old.binary_search_by_key(&j, |o| o.j) {
-                        let rsum = ri + sp.radius[j as usize];
                         if d2 < rsum * rsum {
                             h = old_xi[q];
                         }

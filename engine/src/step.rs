@@ -253,7 +253,8 @@ impl Simulation {
     ///    thread's phase 1 reads only what its own phases 2 and 3 wrote.
     fn team_steps<'b>(&mut self, n: u64, at_forces: bool, threads: usize, mut after_step: Option<&mut (dyn FnMut(&Simulation) + 'b)>) -> (u64, bool) {
         use crate::team::{Col, SpinBarrier};
-        use std::sync::atomic::{AtomicBool, Ordering};
+        use std::sync::atomic::{AtomicU64, Ordering};
+        use crate::neighbor::farther;
         let (dt, g, scheme) = (self.dt, self.gravity, self.rotation);
         let ns = self.spheres.len();
         let parts = TeamParts::new(self, threads);
@@ -273,29 +274,30 @@ impl Simulation {
         // whole state through this pointer, never while another thread could touch them.
         let sim: *mut Simulation = self;
         let barrier = SpinBarrier::new(threads);
-        let moved: Vec<AtomicBool> = (0..threads).map(|_| AtomicBool::new(false)).collect();
+        // Each thread's largest squared displacement since the build (f64 bits), for the rebuild
+        // test and the asleep pairs' level after the drift's barrier.
+        let moved: Vec<AtomicU64> = (0..threads).map(|_| AtomicU64::new(0)).collect();
         let list = &self.list;
         let (free, prescribed) = (&self.free[..], &self.prescribed[..]);
         let kernel: &dyn contact::ForceKernel = self.kernel.as_deref().expect("kernel chosen in setup");
         let lim2 = list.displacement_limit2();
         let observed = after_step.is_some();
-        // Phase 1 for thread k (thread 0's extra duties are in its own loop). Returns whether a
-        // sphere it moved went past the rebuild limit.
+        // Phase 1 for thread k (thread 0's extra duties are in its own loop). Returns the largest
+        // squared displacement since the build of the spheres it moved (a NaN kept).
         // SAFETY (all phases): thread k writes only its parts (free spheres, bodies and their
         // spheres, pairs) and, for thread 0, the walls and prescribed spheres;
         // each phase reads only what earlier phases wrote before a barrier, or its own writes.
-        let drift = |k: usize| -> bool {
+        let drift = |k: usize| -> f64 {
             let x_ref = list.reference_positions();
-            let mut m = false;
+            let mut m = 0.0;
             for &s in &free[parts.free(k)] {
                 let s = s as usize;
                 unsafe {
                     integrate::free_first_half_one(sc, s, dt, g);
-                    m |= crate::neighbor::past_limit((sc.x.get(s) - x_ref[s]).length_squared(), lim2);
+                    m = farther(m, (sc.x.get(s) - x_ref[s]).length_squared());
                 }
             }
-            m |= unsafe { integrate::drift_bodies(bc, sc, parts.bodies(k), dt, g, scheme, x_ref, lim2) };
-            m
+            farther(m, unsafe { integrate::drift_bodies(bc, sc, parts.bodies(k), dt, g, scheme, x_ref) })
         };
         let kin = || unsafe { contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: sc.mass.all() } };
         // Thread k's copies of the stretch of its behind pairs (rows it owns, stable since its
@@ -305,7 +307,7 @@ impl Simulation {
                 unsafe { incoming_xi.set(parts.incoming_slot[e] as usize, xi.get(parts.behind[e] as usize)) };
             }
         };
-        let forces = |k: usize, record: bool| {
+        let forces = |k: usize, record: bool, level: u8| {
             let r = parts.pairs(k);
             let sr = parts.spheres(k);
             unsafe {
@@ -323,7 +325,7 @@ impl Simulation {
                     incoming: contact::Incoming { order: parts.incoming(k), pairs: &parts.behind, firsts: &parts.behind_first, xi: incoming_xi.range_mut(parts.incoming_range(k)) },
                     record,
                 };
-                kernel.sweep(&kin(), contact::PairIndex::of(list), sweep, dt);
+                kernel.sweep(&kin(), contact::PairIndex { level, ..contact::PairIndex::of(list) }, sweep, dt);
             }
         };
         let kick = |k: usize| {
@@ -333,28 +335,31 @@ impl Simulation {
             }
         };
         // One member's steps; `lead` runs thread 0's duties through `on_lead`.
-        let member = |k: usize, mut on_lead: Option<&mut dyn FnMut(Duty) -> bool>| -> (u64, bool) {
-            let mut lead = |d: Duty| on_lead.as_mut().is_some_and(|f| f(d));
+        let member = |k: usize, mut on_lead: Option<&mut dyn FnMut(Duty) -> f64>| -> (u64, bool) {
+            let mut lead = |d: Duty| on_lead.as_mut().map_or(0.0, |f| f(d));
             for step in 0..n {
                 // The stretch is as the last sweep left it, so the copies can be taken first.
                 snapshot(k);
+                // A step resumed at the forces after a rebuild has nobody moved since the build.
+                let mut level = 0;
                 if !(step == 0 && at_forces) {
-                    let mut m = drift(k);
-                    m |= lead(Duty::Drift);
-                    moved[k].store(m, Ordering::Relaxed);
+                    let m = farther(drift(k), lead(Duty::Drift));
+                    moved[k].store(m.to_bits(), Ordering::Relaxed);
                     lead(Duty::Lap(Phase::Drift));
                     barrier.wait();
                     lead(Duty::Lap(Phase::Wait));
-                    if moved.iter().any(|f| f.load(Ordering::Relaxed)) {
+                    let d2 = moved.iter().fold(0.0, |m, f| farther(m, f64::from_bits(f.load(Ordering::Relaxed))));
+                    if crate::neighbor::past_limit(d2, lim2) {
                         return (step, true);
                     }
+                    level = list.level_of(d2);
                 } else {
                     // Resumed at the forces after a rebuild: the copies must be visible.
                     barrier.wait();
                 }
                 let step_no = first_step + step + 1;
                 let record = contact::records_at(record_every, step_no);
-                forces(k, record);
+                forces(k, record, level);
                 lead(Duty::Lap(Phase::Kernel));
                 barrier.wait();
                 lead(Duty::Lap(Phase::Wait));
@@ -375,11 +380,11 @@ impl Simulation {
             }
             // SAFETY: only thread 0 touches walls, counters and profile.
             let mut clock = PhaseClock::start(unsafe { (*sim).profile.is_some() });
-            let mut duties = |d: Duty| -> bool {
+            let mut duties = |d: Duty| -> f64 {
                 match d {
                     Duty::Drift => {
                         let walls = unsafe { &mut (*sim).walls };
-                        let mut m = false;
+                        let mut m = 0.0;
                         let x_ref = list.reference_positions();
                         for w in walls.iter_mut() {
                             unsafe { w.half_kick_velocities(sc.v.range_mut(w.spheres()), dt) };
@@ -387,17 +392,18 @@ impl Simulation {
                         for &s in prescribed {
                             let s = s as usize;
                             let x = unsafe { integrate::prescribed_drift_one(sc, s, dt) };
-                            m |= crate::neighbor::past_limit((x - x_ref[s]).length_squared(), lim2);
+                            m = farther(m, (x - x_ref[s]).length_squared());
                         }
                         m
                     }
+
                     Duty::Lap(p) => {
                         clock.lap(unsafe { &mut (*sim).profile }, |q| match p {
                             Phase::Drift => &mut q.first_half,
                             Phase::Kernel => &mut q.kernel,
                             Phase::Wait => &mut q.team_wait,
                         });
-                        false
+                        0.0
                     }
                     Duty::Kick(recorded) => {
                         if recorded.is_some() {
@@ -418,7 +424,7 @@ impl Simulation {
                             q.steps += 1;
                             &mut q.second_half
                         });
-                        false
+                        0.0
                     }
                     Duty::Observe => {
                         if let Some(f) = after_step.as_mut() {
@@ -427,7 +433,7 @@ impl Simulation {
                             f(unsafe { &*sim });
                         }
                         clock.restart();
-                        false
+                        0.0
                     }
                 }
             };
@@ -708,7 +714,7 @@ fn wrap_into_box(sim: &mut Simulation) {
             let y = d.wrap(x);
             if y != x {
                 bc.x.set(k, y);
-                integrate::place_body(bc, sc, k, &[], 0.0);
+                integrate::place_body(bc, sc, k, &[]);
             }
         }
     }

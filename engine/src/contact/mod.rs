@@ -175,16 +175,19 @@ pub fn records_at(every: u64, step: u64) -> bool {
 }
 
 /// The listed pairs a kernel reads: row starts (the pairs of sphere i are
-/// `rows[i]..rows[i + 1]`), and each pair's second sphere and image counts; all pairs.
+/// `rows[i]..rows[i + 1]`), and each pair's second sphere and image counts; all pairs; and the
+/// step's level, below which pairs sleep (`neighbor`'s module doc).
 #[derive(Clone, Copy)]
 pub struct PairIndex<'a> {
     pub rows: &'a [u32],
     pub partners: &'a [Partner],
+    pub level: u8,
 }
 
 impl<'a> PairIndex<'a> {
+    /// The list's pairs at the level of its last rebuild test.
     pub fn of(list: &'a NeighborList) -> Self {
-        Self { rows: list.row_starts(), partners: &list.partners }
+        Self { rows: list.row_starts(), partners: &list.partners, level: list.level }
     }
 }
 
@@ -346,7 +349,14 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
             // instead of two per pair (3% of the kernel, BENCHMARKS.md fifteenth session).
             let (a, b) = (idx.rows[i] as usize, idx.rows[i + 1] as usize);
             let row = idx.partners[a..b].iter().zip(&mut xi[a - base..b - base]);
-            for (q, (&Partner { j, shift: sh }, xi_p)) in row.enumerate() {
+            for (q, (&Partner { j, shift: sh, wake }, xi_p)) in row.enumerate() {
+                // Asleep: apart at the build by more than the spheres can have moved since, so
+                // `pair_from` would find it apart (and its stretch zero already: a pair apart at
+                // the build carries none). About half the apart pairs: steps 4-12% faster at 1008
+                // to 64512 spheres, paired (BENCHMARKS.md, seventeenth session).
+                if wake > idx.level {
+                    continue;
+                }
                 let j = j as usize;
                 if let Some(c) = self.pair_from(kin, i, x_i, r_i, j, sh, xi_p, dt) {
                     f_i += c.f;
@@ -369,7 +379,7 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
         for (&e, xi_e) in incoming.order.iter().zip(incoming.xi.iter_mut()) {
             let e = e as usize;
             let (p, i) = (incoming.pairs[e] as usize, incoming.firsts[e] as usize);
-            let Partner { j, shift: sh } = idx.partners[p];
+            let Partner { j, shift: sh, .. } = idx.partners[p];
             let j = j as usize;
             debug_assert!(i >= hi && (lo..hi).contains(&j), "incoming pair {p} ({i}, {j}) does not reach {lo}..{hi} from a later row");
             if let Some(c) = self.pair(kin, i, j, sh, xi_e, dt) {
