@@ -178,8 +178,8 @@ fn asleep_pairs_change_no_bit() {
 fn asleep_pairs_are_apart() {
     let (checked, asleep, touching) = in_pool(2, || {
         let mut sim = cell();
-        // Recorded, not asserted, inside the observer: a panic there would leave the other
-        // thread of the team waiting at its barrier.
+        // Recorded inside the observer and asserted after the run, so that the message names
+        // the first violation.
         let (mut checked, mut asleep, mut touching) = (0u64, 0u64, None);
         sim.run_with(STEPS, |s| {
             let (x, r, list) = (&s.spheres.x, &s.spheres.radius, &s.list);
@@ -210,4 +210,31 @@ fn asleep_pairs_are_apart() {
     });
     assert!(touching.is_none(), "{}", touching.unwrap());
     assert!(asleep > checked / 10, "only {asleep} of {checked} pair-steps asleep");
+}
+
+/// A panic in the observer (thread 0's duty, while the other threads wait at a barrier) must end
+/// the whole team run and reach the caller with its own message, not leave the other thread
+/// spinning at the barrier for ever (`team::BreakOnUnwind`). The run is on its own thread, so
+/// that a hang fails this test after the timeout instead of stopping the suite.
+#[test]
+fn a_panic_in_the_observer_ends_the_team_run() {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            in_pool(2, || {
+                let mut sim = cell();
+                let mut seen = 0;
+                let _ = sim.run_with(STEPS, |_| {
+                    seen += 1;
+                    if seen == 5 {
+                        panic!("the observer gives up");
+                    }
+                });
+            })
+        }));
+        let message = caught.err().map(|e| e.downcast_ref::<&str>().map_or_else(|| "a panic with another payload".to_string(), |m| m.to_string()));
+        let _ = tx.send(message);
+    });
+    let got = rx.recv_timeout(std::time::Duration::from_secs(60)).expect("the team run neither returned nor panicked within 60 s: a thread still waits at its barrier");
+    assert_eq!(got.as_deref(), Some("the observer gives up"), "the observer's panic must reach the caller");
 }

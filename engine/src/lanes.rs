@@ -43,12 +43,6 @@ mod imp {
         pub fn b(self) -> f64 {
             unsafe { _mm_cvtsd_f64(_mm_unpackhi_pd(self.0, self.0)) }
         }
-        /// Whether `!(self <= o)` in either lane: `self > o`, or a NaN (as the scalar
-        /// `!(a <= b)`: a displacement test that must not let a blown-up state pass).
-        #[inline(always)]
-        pub fn any_not_le(self, o: F2) -> bool {
-            unsafe { _mm_movemask_pd(_mm_cmpnle_pd(self.0, o.0)) != 0 }
-        }
         /// The correctly rounded square root of each lane (as `f64::sqrt`).
         #[inline(always)]
         pub fn sqrt(self) -> F2 {
@@ -127,10 +121,6 @@ mod imp {
             self.0[1]
         }
         #[inline(always)]
-        pub fn any_not_le(self, o: F2) -> bool {
-            !(self.0[0] <= o.0[0]) || !(self.0[1] <= o.0[1])
-        }
-        #[inline(always)]
         pub fn sqrt(self) -> F2 {
             F2([self.0[0].sqrt(), self.0[1].sqrt()])
         }
@@ -190,8 +180,6 @@ pub trait Lanes: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = S
     /// Lane i (a constant `i` folds the choice away).
     fn lane(self, i: usize) -> f64;
     fn sqrt(self) -> Self;
-    /// Whether `!(self <= o)` in any lane (`self > o`, or a NaN).
-    fn any_not_le(self, o: Self) -> bool;
     /// Whether |lane| < `limit` in every lane (false for NaN).
     fn all_abs_lt(self, limit: f64) -> bool;
 }
@@ -218,10 +206,6 @@ impl Lanes for F2 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         F2::sqrt(self)
-    }
-    #[inline(always)]
-    fn any_not_le(self, o: Self) -> bool {
-        F2::any_not_le(self, o)
     }
     #[inline(always)]
     fn all_abs_lt(self, limit: f64) -> bool {
@@ -281,10 +265,6 @@ impl Lanes for F4 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         F4 { lo: self.lo.sqrt(), hi: self.hi.sqrt() }
-    }
-    #[inline(always)]
-    fn any_not_le(self, o: Self) -> bool {
-        self.lo.any_not_le(o.lo) || self.hi.any_not_le(o.hi)
     }
     #[inline(always)]
     fn all_abs_lt(self, limit: f64) -> bool {
@@ -580,14 +560,5 @@ mod tests {
         assert!(!F2::new(-0.7, 0.5).all_abs_lt(0.6));
         assert!(!F2::new(0.1, f64::NAN).all_abs_lt(0.6));
         assert!(!F2::new(0.6, 0.1).all_abs_lt(0.6));
-    }
-
-    #[test]
-    fn any_not_le_is_the_scalar_test_in_either_lane() {
-        assert!(!F2::new(1.0, 0.5).any_not_le(F2::splat(1.0)), "1 <= 1 and 0.5 <= 1");
-        assert!(F2::new(1.0, 2.0).any_not_le(F2::splat(1.5)));
-        assert!(F2::new(2.0, 1.0).any_not_le(F2::splat(1.5)));
-        assert!(F2::new(1.0, f64::NAN).any_not_le(F2::splat(1.0)), "a NaN is never within the limit");
-        assert!(F2::new(f64::NAN, 0.0).any_not_le(F2::splat(1.0)));
     }
 }

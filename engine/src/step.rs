@@ -252,7 +252,7 @@ impl Simulation {
     ///    thread 0, and a barrier. Phase 1 of the next step needs no barrier before it: each
     ///    thread's phase 1 reads only what its own phases 2 and 3 wrote.
     fn team_steps<'b>(&mut self, n: u64, at_forces: bool, threads: usize, mut after_step: Option<&mut (dyn FnMut(&Simulation) + 'b)>) -> (u64, bool) {
-        use crate::team::{Col, SpinBarrier};
+        use crate::team::{BreakOnUnwind, Col, SpinBarrier};
         use std::sync::atomic::{AtomicU64, Ordering};
         use crate::neighbor::farther;
         let (dt, g, scheme) = (self.dt, self.gravity, self.rotation);
@@ -276,7 +276,7 @@ impl Simulation {
         let barrier = SpinBarrier::new(threads);
         // Each thread's largest squared displacement since the build (f64 bits), for the rebuild
         // test and the asleep pairs' level after the drift's barrier.
-        let moved: Vec<AtomicU64> = (0..threads).map(|_| AtomicU64::new(0)).collect();
+        let farthest2: Vec<AtomicU64> = (0..threads).map(|_| AtomicU64::new(0)).collect();
         let list = &self.list;
         let (free, prescribed) = (&self.free[..], &self.prescribed[..]);
         let kernel: &dyn contact::ForceKernel = self.kernel.as_deref().expect("kernel chosen in setup");
@@ -336,6 +336,7 @@ impl Simulation {
         };
         // One member's steps; `lead` runs thread 0's duties through `on_lead`.
         let member = |k: usize, mut on_lead: Option<&mut dyn FnMut(Duty) -> f64>| -> (u64, bool) {
+            let _guard = BreakOnUnwind(&barrier);
             let mut lead = |d: Duty| on_lead.as_mut().map_or(0.0, |f| f(d));
             for step in 0..n {
                 // The stretch is as the last sweep left it, so the copies can be taken first.
@@ -344,11 +345,11 @@ impl Simulation {
                 let mut level = 0;
                 if !(step == 0 && at_forces) {
                     let m = farther(drift(k), lead(Duty::Drift));
-                    moved[k].store(m.to_bits(), Ordering::Relaxed);
+                    farthest2[k].store(m.to_bits(), Ordering::Relaxed);
                     lead(Duty::Lap(Phase::Drift));
                     barrier.wait();
                     lead(Duty::Lap(Phase::Wait));
-                    let d2 = moved.iter().fold(0.0, |m, f| farther(m, f64::from_bits(f.load(Ordering::Relaxed))));
+                    let d2 = farthest2.iter().fold(0.0, |m, f| farther(m, f64::from_bits(f.load(Ordering::Relaxed))));
                     if crate::neighbor::past_limit(d2, lim2) {
                         return (step, true);
                     }

@@ -15,7 +15,7 @@
 //! Data the threads share are reached through [`Col`], a raw column pointer: the step's phase
 //! structure (see `step::Simulation::run_with`) guarantees that within one phase an element is
 //! written by at most one thread and then read by no other.
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// A barrier for a fixed number of threads that spins, then yields: a waiting thread never
 /// sleeps in the kernel, so the last arrival releases the others within a microsecond, and
@@ -24,6 +24,9 @@ pub struct SpinBarrier {
     n: usize,
     count: AtomicUsize,
     generation: AtomicUsize,
+    /// Set when a member unwinds (a panic in its phase, or in the run's observer on thread 0):
+    /// it will never arrive, so the waiters must not wait for it.
+    broken: AtomicBool,
 }
 
 /// How long a waiter spins before it starts yielding its time slice on every check (a pause
@@ -34,11 +37,21 @@ const SPIN_BEFORE_YIELD: std::time::Duration = std::time::Duration::from_micros(
 
 impl SpinBarrier {
     pub fn new(n: usize) -> Self {
-        Self { n, count: AtomicUsize::new(0), generation: AtomicUsize::new(0) }
+        Self { n, count: AtomicUsize::new(0), generation: AtomicUsize::new(0), broken: AtomicBool::new(false) }
+    }
+
+    /// Tell the waiters, present and future, that a member will not arrive.
+    pub fn break_off(&self) {
+        self.broken.store(true, Ordering::Release);
     }
 
     /// Wait until all `n` threads have called `wait` for this generation. Writes made before
     /// `wait` by any thread are visible after it to all (release on arrival, acquire on leave).
+    ///
+    /// # Panics
+    /// When the barrier was broken off ([`SpinBarrier::break_off`], by a member's
+    /// [`BreakOnUnwind`]) while this thread waits: the member that panicked never arrives, so
+    /// the waiter unwinds too and the team's scope can end and pass the first panic on.
     pub fn wait(&self) {
         let gen = self.generation.load(Ordering::Acquire);
         if self.count.fetch_add(1, Ordering::AcqRel) + 1 == self.n {
@@ -54,10 +67,25 @@ impl SpinBarrier {
                 std::hint::spin_loop();
                 continue;
             }
+            if self.broken.load(Ordering::Acquire) {
+                panic!("a thread of this team panicked, so this one stops waiting for it");
+            }
             let t0 = *since.get_or_insert_with(std::time::Instant::now);
             if t0.elapsed() > SPIN_BEFORE_YIELD {
                 std::thread::yield_now();
             }
+        }
+    }
+}
+
+/// Held by each member of a team for the length of its run: if the member unwinds, the barrier
+/// is broken off, so the others stop waiting for it instead of spinning for ever.
+pub struct BreakOnUnwind<'a>(pub &'a SpinBarrier);
+
+impl Drop for BreakOnUnwind<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.break_off();
         }
     }
 }
