@@ -28,13 +28,26 @@ struct Scene {
 }
 
 fn scene(tangential: TangentialSpec) -> Scene {
+    scene_at(tangential, -OVERLAP, false)
+}
+
+/// The scene with the slider's gap to the base sphere `gap` (m; negative: overlapping), and with
+/// `crowd` 576 more spheres at rest, apart from each other and from the rest, below them (enough
+/// for `Simulation::run` to step on a team).
+fn scene_at(tangential: TangentialSpec, gap: f64, crowd: bool) -> Scene {
     let law = LawSpec { stiffness: StiffnessSpec::Paper(PaperHertz { kn: 81e3, kt: 86e3, gamma_n: 0.0, gamma_t: 0.0 }), tangential, mu: 0.5, clip_tensile: true };
     let mut sim = Simulation::new(Domain::new(DVec3::splat(-0.01), DVec3::splat(0.01), [false; 3]), law, RotationScheme::NoSquish, SKIN);
     // A base sphere so heavy that the contact does not move it measurably.
     sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, R, 1e12, Motion::Free);
-    let slider = sim.add_sphere(DVec3::new(0.0, 0.0, 2.0 * R - OVERLAP), DVec3::new(VT, 0.0, 0.0), DVec3::ZERO, R, 2500.0, Motion::Prescribed);
+    let slider = sim.add_sphere(DVec3::new(0.0, 0.0, 2.0 * R + gap), DVec3::new(VT, 0.0, 0.0), DVec3::ZERO, R, 2500.0, Motion::Prescribed);
     // A free sphere far away: moving it by more than skin/2 forces a list rebuild.
     let far = sim.add_sphere(DVec3::new(5e-3, 5e-3, 5e-3), DVec3::ZERO, DVec3::ZERO, R, 2500.0, Motion::Free);
+    if crowd {
+        for k in 0..12 * 12 * 4 {
+            let c = DVec3::new((k % 12) as f64, ((k / 12) % 12) as f64, (k / 144) as f64);
+            sim.add_sphere(DVec3::splat(-9.5e-3) + 2.2 * R * c, DVec3::ZERO, DVec3::ZERO, R, 2500.0, Motion::Free);
+        }
+    }
     sim.dt = DT;
     sim.setup().unwrap();
     Scene { sim, slider, far }
@@ -104,5 +117,61 @@ fn granalign_parts_reset_the_stretch_at_separation() {
             assert!(before > 9.0 * FRESH, "{t:?}: the stretch did not build up ({before:e})");
             assert_fresh(after, &format!("{t:?}, rebuild while apart: {rebuild}"));
         }
+    }
+}
+
+/// A pair asleep at the build (gap g_0 = 2e-5 m, so asleep while every sphere has moved less
+/// than g_0/2 since: engine/src/neighbor.rs) is woken by the slider's move into contact, slides
+/// for 10 steps, is moved back to where it was at the build (the largest displacement since the
+/// build now only the 5e-7 m slid along x, far under g_0/2) and parts there for one step, then
+/// touches again. The level that wakes pairs must not fall back between builds: if it did, the
+/// pair would sleep through the step it parted in, keep the stretch granalign's parts reset at
+/// separation, and resume with it.
+#[test]
+fn a_pair_that_parts_where_it_slept_resets_its_stretch() {
+    const GAP: f64 = 2e-5;
+    for t in [TangentialSpec::Rotate, TangentialSpec::ProjectReset] {
+        let mut s = scene_at(t, GAP, false);
+        let builds = s.sim.list.builds;
+        let p = (0..s.sim.list.len()).find(|&p| s.sim.list.pair(p) == (s.slider as u32, 0)).expect("the slider's pair is listed");
+        let wake = s.sim.list.partners[p].wake;
+        assert!(wake > 0, "{t:?}: the pair is asleep at the build (byte {wake})");
+        s.lift(-(GAP + OVERLAP));
+        s.steps(10);
+        let before = s.stretch();
+        assert!(before > 9.0 * FRESH, "{t:?}: the stretch did not build up ({before:e})");
+        s.lift(GAP + OVERLAP);
+        let d2 = s.sim.spheres.x.iter().zip(s.sim.list.reference_positions()).map(|(a, b)| (*a - *b).length_squared()).fold(0.0, f64::max);
+        assert!(wake > s.sim.list.level_of(d2), "{t:?}: the scene must bring the displacement since the build back under the pair's gap");
+        s.steps(1);
+        s.lift(-(GAP + OVERLAP));
+        s.steps(1);
+        assert_eq!(s.sim.list.builds, builds, "{t:?}: no rebuild in between");
+        assert_fresh(s.stretch(), &format!("{t:?}, parted where it slept"));
+    }
+}
+
+/// The same on a team of two threads, whose steps keep their own level
+/// (`Simulation::team_steps`): 10 steps sliding, 8 parted where the pair slept, 8 touching.
+#[test]
+fn a_team_run_keeps_the_level_between_builds_too() {
+    const GAP: f64 = 2e-5;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    for t in [TangentialSpec::Rotate, TangentialSpec::ProjectReset] {
+        let mut s = scene_at(t, GAP, true);
+        s.sim.parallel_min_spheres = 0;
+        let builds = s.sim.list.builds;
+        pool.install(|| {
+            s.lift(-(GAP + OVERLAP));
+            s.sim.run(10).unwrap();
+            s.lift(GAP + OVERLAP);
+            s.sim.run(8).unwrap();
+            s.lift(-(GAP + OVERLAP));
+            s.sim.run(8).unwrap();
+        });
+        assert_eq!(s.sim.list.builds, builds, "{t:?}: no rebuild in between");
+        let got = s.stretch();
+        // The slider has slid 1.3e-6 m by then: e_n tilts by 9e-4 rad, 4e-7 of the stretch.
+        assert!((got - 8.0 * FRESH).abs() < 1e-6 * 8.0 * FRESH, "{t:?}: stretch {got:e} m after 8 steps touching again, expected a fresh 8 v_t dt = {:e} m", 8.0 * FRESH);
     }
 }

@@ -21,9 +21,14 @@
 //! ([`Partner::wake`]), rounded down after a margin for round-off; each step's rebuild test
 //! measures the largest displacement D since the build (it measured it anyway, as a flag) and
 //! turns it into a level in the same units, rounded up after the same margin ([`NeighborList::level_of`]);
-//! the kernel skips a pair whose byte is above the level. So it skips only pairs whose own test
-//! would have found them apart, and the forces, the stretch and every bit of a run are those of
-//! a kernel that tests every pair. Nothing is written per step: the byte is the build's.
+//! the level is the largest of these since the build, and the kernel skips a pair whose byte is
+//! above it. So a pair asleep now has been asleep since the build (its stretch still the zero of
+//! a pair apart there) and its own test would find it apart now, and the forces, the stretch and
+//! every bit of a run are those of a kernel that tests every pair. (With this step's level
+//! instead, a pair that touched while the spheres were far from their build positions and parted
+//! after they came back would sleep through its parting and keep the stretch that granalign's
+//! tangential parts reset there: `tests/history_lifetime.rs`.) Nothing is written per step: the
+//! byte is the build's.
 use crate::domain::{Boundary, BoundaryKind, Domain};
 use crate::state::{Motion, Spheres};
 use glam::DVec3;
@@ -101,8 +106,8 @@ pub struct NeighborList {
     /// box length at the build, far above the few ulps the distances and displacements carry.
     #[serde(skip)]
     margin: f64,
-    /// The level of the last rebuild test ([`NeighborList::level_of`] of its largest
-    /// displacement): pairs whose byte is above it are asleep.
+    /// The largest level of the rebuild tests since the build ([`NeighborList::level_of`] of
+    /// their largest displacements): pairs whose byte is above it are asleep.
     #[serde(skip)]
     pub(crate) level: u8,
 }
@@ -223,7 +228,8 @@ impl NeighborList {
 
     /// True when the list must be rebuilt: a size change, or a displacement above skin/2 or
     /// not a number (a blown-up state then reaches the build, which reports it). Otherwise the
-    /// level of the largest displacement is kept for the kernel ([`NeighborList::level_of`]).
+    /// level of the largest displacement raises the kernel's level if above it
+    /// ([`NeighborList::level_of`]).
     pub fn needs_rebuild(&mut self, x: &[DVec3]) -> bool {
         if self.x_ref.len() != x.len() {
             return true;
@@ -236,7 +242,9 @@ impl NeighborList {
         if past_limit(d2, self.displacement_limit2()) {
             return true;
         }
-        self.level = self.level_of(d2);
+        // The largest level since the build, not this step's: a pair asleep now has then been
+        // asleep since the build, so its stretch is still the build's zero (module doc).
+        self.level = self.level.max(self.level_of(d2));
         false
     }
 

@@ -335,14 +335,18 @@ impl Simulation {
             }
         };
         // One member's steps; `lead` runs thread 0's duties through `on_lead`.
-        let member = |k: usize, mut on_lead: Option<&mut dyn FnMut(Duty) -> f64>| -> (u64, bool) {
+        // One member's steps; `lead` runs thread 0's duties through `on_lead`. Returns the steps
+        // done, whether the list must be rebuilt, and the asleep pairs' level reached.
+        let member = |k: usize, mut on_lead: Option<&mut dyn FnMut(Duty) -> f64>| -> (u64, bool, u8) {
             let _guard = BreakOnUnwind(&barrier);
             let mut lead = |d: Duty| on_lead.as_mut().map_or(0.0, |f| f(d));
+            // The level never falls between builds (`NeighborList::needs_rebuild`); a step resumed
+            // at the forces after a rebuild has nobody moved since the build, and the list's
+            // level is 0 then.
+            let mut level = list.level;
             for step in 0..n {
                 // The stretch is as the last sweep left it, so the copies can be taken first.
                 snapshot(k);
-                // A step resumed at the forces after a rebuild has nobody moved since the build.
-                let mut level = 0;
                 if !(step == 0 && at_forces) {
                     let m = farther(drift(k), lead(Duty::Drift));
                     farthest2[k].store(m.to_bits(), Ordering::Relaxed);
@@ -351,9 +355,9 @@ impl Simulation {
                     lead(Duty::Lap(Phase::Wait));
                     let d2 = farthest2.iter().fold(0.0, |m, f| farther(m, f64::from_bits(f.load(Ordering::Relaxed))));
                     if crate::neighbor::past_limit(d2, lim2) {
-                        return (step, true);
+                        return (step, true, level);
                     }
-                    level = list.level_of(d2);
+                    level = level.max(list.level_of(d2));
                 } else {
                     // Resumed at the forces after a rebuild: the copies must be visible.
                     barrier.wait();
@@ -372,9 +376,9 @@ impl Simulation {
                     barrier.wait();
                 }
             }
-            (n, false)
+            (n, false, level)
         };
-        std::thread::scope(|scope| {
+        let (done, rebuild, level) = std::thread::scope(|scope| {
             for k in 1..threads {
                 let member = &member;
                 scope.spawn(move || member(k, None));
@@ -439,7 +443,9 @@ impl Simulation {
                 }
             };
             member(0, Some(&mut duties))
-        })
+        });
+        self.list.level = level;
+        (done, rebuild)
     }
 
     pub fn rotation_scheme(&self) -> RotationScheme {
