@@ -21,62 +21,57 @@ use crate::params::{paper_lambda, paper_psi, Params, PAPER_RG_EXTRAPOLATED};
 use crate::steady::steady_shear;
 use crate::tensor::Tensor;
 use crate::transient::shear_reversal;
-use clap::Subcommand;
+use clap::{Args, Subcommand};
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 use std::path::PathBuf;
+
+/// The grain shape and the model's parameters, as `steady`, `reversal` and `run` take them.
+#[derive(Args, Debug, Clone, Copy, PartialEq)]
+pub struct Shape {
+    /// Shape ratio r_g = (l-d)/(l+d), -1 < r_g < 1; sets lambda(r_g), psi(r_g).
+    #[arg(long, allow_negative_numbers = true)]
+    pub rg: f64,
+    /// Override lambda (|lambda| <= 1).
+    #[arg(long, allow_negative_numbers = true)]
+    pub lambda: Option<f64>,
+    /// Override psi (0 <= psi <= 1000).
+    #[arg(long, allow_negative_numbers = true)]
+    pub psi: Option<f64>,
+}
 
 /// The model's subcommands.
 #[derive(Subcommand, Debug, Clone, PartialEq)]
 pub enum ModelCommand {
     /// Steady state of simple shear (gamma_dot > 0): A, zeta, zeta1, alpha.
     Steady {
-        /// Shape ratio r_g = (l-d)/(l+d), -1 < r_g < 1; sets lambda(r_g), psi(r_g).
-        #[arg(long, allow_negative_numbers = true)]
-        rg: f64,
-        /// Override lambda (|lambda| <= 1).
-        #[arg(long, allow_negative_numbers = true)]
-        lambda: Option<f64>,
-        /// Override psi (0 <= psi <= 1000).
-        #[arg(long, allow_negative_numbers = true)]
-        psi: Option<f64>,
+        #[command(flatten)]
+        shape: Shape,
         /// Print JSON {"rg","lambda","psi","A","zeta","zeta1","alpha_deg"}.
         #[arg(long)]
         json: bool,
     },
     /// Shear reversal from the steady state at t_hat = 0 (t_hat = t |gamma_dot|); CSV output.
     Reversal {
-        #[arg(long, allow_negative_numbers = true)]
-        rg: f64,
+        #[command(flatten)]
+        shape: Shape,
         /// Last t_hat (always the last row, also when --every does not divide it).
         #[arg(long, allow_negative_numbers = true)]
         until: f64,
         /// Output interval in t_hat (rows at 0, every, 2 every, ... below --until, then --until).
         #[arg(long, allow_negative_numbers = true)]
         every: f64,
-        /// Override lambda (|lambda| <= 1).
-        #[arg(long, allow_negative_numbers = true)]
-        lambda: Option<f64>,
-        /// Override psi (0 <= psi <= 1000).
-        #[arg(long, allow_negative_numbers = true)]
-        psi: Option<f64>,
     },
     /// Integrate from A = I/3 under a constant velocity gradient L (L_ij = dv_i/dx_j).
     Run {
         /// L11,L12,L13,L21,L22,L23,L31,L32,L33 (row-major, 1/time).
         #[arg(long, allow_hyphen_values = true)]
         grad: String,
-        #[arg(long, allow_negative_numbers = true)]
-        rg: f64,
+        #[command(flatten)]
+        shape: Shape,
         /// End time (in the time unit of 1/L).
         #[arg(long, allow_negative_numbers = true)]
         until: f64,
-        /// Override lambda (|lambda| <= 1).
-        #[arg(long, allow_negative_numbers = true)]
-        lambda: Option<f64>,
-        /// Override psi (0 <= psi <= 1000).
-        #[arg(long, allow_negative_numbers = true)]
-        psi: Option<f64>,
         #[arg(long)]
         json: bool,
     },
@@ -118,12 +113,12 @@ pub fn execute(cmd: &ModelCommand) -> Result<String, ModelError> {
 /// trace).
 pub fn execute_with_warnings(cmd: &ModelCommand) -> Result<(String, Vec<String>), ModelError> {
     match cmd {
-        ModelCommand::Steady { rg, lambda, psi, json } => {
+        ModelCommand::Steady { shape: Shape { rg, lambda, psi }, json } => {
             steady_cmd(*rg, *lambda, *psi, *json).map(|s| (s, extrapolation_warning(*rg, *lambda, *psi).into_iter().collect()))
         }
-        ModelCommand::Reversal { rg, until, every, lambda, psi } => reversal_cmd(*rg, *until, *every, *lambda, *psi)
+        ModelCommand::Reversal { shape: Shape { rg, lambda, psi }, until, every } => reversal_cmd(*rg, *until, *every, *lambda, *psi)
             .map(|s| (s, extrapolation_warning(*rg, *lambda, *psi).into_iter().collect())),
-        ModelCommand::Run { grad, rg, until, lambda, psi, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json).map(|(s, mut w)| {
+        ModelCommand::Run { grad, shape: Shape { rg, lambda, psi }, until, json } => run_cmd(grad, *rg, *until, *lambda, *psi, *json).map(|(s, mut w)| {
             w.extend(extrapolation_warning(*rg, *lambda, *psi));
             (s, w)
         }),
