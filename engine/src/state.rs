@@ -54,17 +54,18 @@ impl Spheres {
         self.x.len()
     }
     /// Drop the spare capacity that growing by `push` leaves (up to half of every array).
+    /// Give back the columns' spare capacity (a scene built sphere by sphere leaves up to half
+    /// of each column unused). Every column is named, so a new one cannot be forgotten.
     pub fn shrink_to_fit(&mut self) {
-        self.x.shrink_to_fit();
-        self.v.shrink_to_fit();
-        self.w.shrink_to_fit();
-        self.f.shrink_to_fit();
-        self.t.shrink_to_fit();
-        self.radius.shrink_to_fit();
-        self.contact_mass.shrink_to_fit();
-        self.grain.shrink_to_fit();
-        self.body.shrink_to_fit();
-        self.motion.shrink_to_fit();
+        let Spheres { x, v, w, f, t, radius, contact_mass, grain, body, motion } = self;
+        for c in [x, v, w, f, t] {
+            c.shrink_to_fit();
+        }
+        radius.shrink_to_fit();
+        contact_mass.shrink_to_fit();
+        grain.shrink_to_fit();
+        body.shrink_to_fit();
+        motion.shrink_to_fit();
     }
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()
@@ -121,6 +122,21 @@ pub struct Bodies {
 impl Bodies {
     pub fn len(&self) -> usize {
         self.x.len()
+    }
+    /// As [`Spheres::shrink_to_fit`]: a scene built body by body left the columns up to twice
+    /// their length (29.5 bytes per sphere of the 1e6-sphere rod tiles, `cargo bench --bench
+    /// scaling`).
+    pub fn shrink_to_fit(&mut self) {
+        let Bodies { x, v, q, l, w, f, t, mass, inertia, axis, first, count, shape_start, member_offset, shapes } = self;
+        for c in [x, v, l, w, f, t, inertia, axis, member_offset] {
+            c.shrink_to_fit();
+        }
+        q.shrink_to_fit();
+        mass.shrink_to_fit();
+        for c in [first, count, shape_start] {
+            c.shrink_to_fit();
+        }
+        shapes.shrink_to_fit();
     }
     /// Body-frame offset (m) of sphere `s` of body `k`.
     pub fn offset(&self, k: usize, s: usize) -> DVec3 {

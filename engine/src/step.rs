@@ -83,7 +83,13 @@ impl Simulation {
             return Err(StepError::NotReady("time step not set: call choose_dt first".into()));
         }
         self.kernel = Some(self.law.kernel_with(self.domain.boundary(), self.keep_damping_terms));
+        // A scene built grain by grain leaves its columns up to twice their length; set-up is
+        // where the scene is complete.
         self.spheres.shrink_to_fit();
+        self.bodies.shrink_to_fit();
+        self.particles.shrink_to_fit();
+        self.free.shrink_to_fit();
+        self.prescribed.shrink_to_fit();
         // Clump spheres from their bodies: after steps their stored velocities are the last
         // drift's (the second half kick does not write them), and this evaluation must see the
         // end-of-step ones (a no-op for spheres just added by `add_clump`).
