@@ -120,6 +120,10 @@ fn granalign_parts_reset_the_stretch_at_separation() {
     }
 }
 
+/// The slider's gap at the build in the asleep-pair tests (m): listed (under the skin), asleep
+/// while every sphere has moved less than GAP/2 since.
+const GAP: f64 = 2e-5;
+
 /// A pair asleep at the build (gap g_0 = 2e-5 m, so asleep while every sphere has moved less
 /// than g_0/2 since: engine/src/neighbor.rs) is woken by the slider's move into contact, slides
 /// for 10 steps, is moved back to where it was at the build (the largest displacement since the
@@ -129,7 +133,6 @@ fn granalign_parts_reset_the_stretch_at_separation() {
 /// separation, and resume with it.
 #[test]
 fn a_pair_that_parts_where_it_slept_resets_its_stretch() {
-    const GAP: f64 = 2e-5;
     for t in [TangentialSpec::Rotate, TangentialSpec::ProjectReset] {
         let mut s = scene_at(t, GAP, false);
         let builds = s.sim.list.builds;
@@ -155,7 +158,6 @@ fn a_pair_that_parts_where_it_slept_resets_its_stretch() {
 /// (`Simulation::team_steps`): 10 steps sliding, 8 parted where the pair slept, 8 touching.
 #[test]
 fn a_team_run_keeps_the_level_between_builds_too() {
-    const GAP: f64 = 2e-5;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
     for t in [TangentialSpec::Rotate, TangentialSpec::ProjectReset] {
         let mut s = scene_at(t, GAP, true);

@@ -242,10 +242,16 @@ impl NeighborList {
         if past_limit(d2, self.displacement_limit2()) {
             return true;
         }
-        // The largest level since the build, not this step's: a pair asleep now has then been
-        // asleep since the build, so its stretch is still the build's zero (module doc).
-        self.level = self.level.max(self.level_of(d2));
+        self.level = self.raised_level(self.level, d2);
         false
+    }
+
+    /// The asleep pairs' level after a step whose largest squared displacement since the build
+    /// is `d2`, from the level before it: the largest since the build, not this step's, so a
+    /// pair asleep now has been asleep since the build and its stretch is still the build's zero
+    /// (module doc). The serial rebuild test and each member of a team step apply it.
+    pub fn raised_level(&self, level: u8, d2: f64) -> u8 {
+        level.max(self.level_of(d2))
     }
 
     /// The level of a step whose largest squared displacement since the build is `d2` (m^2,

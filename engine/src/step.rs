@@ -340,7 +340,6 @@ impl Simulation {
                 unsafe { integrate::half_kick_sphere(sc, s as usize, dt, g) };
             }
         };
-        // One member's steps; `lead` runs thread 0's duties through `on_lead`.
         // One member's steps; `lead` runs thread 0's duties through `on_lead`. Returns the steps
         // done, whether the list must be rebuilt, and the asleep pairs' level reached.
         let member = |k: usize, mut on_lead: Option<&mut dyn FnMut(Duty) -> f64>| -> (u64, bool, u8) {
@@ -363,7 +362,7 @@ impl Simulation {
                     if crate::neighbor::past_limit(d2, lim2) {
                         return (step, true, level);
                     }
-                    level = level.max(list.level_of(d2));
+                    level = list.raised_level(level, d2);
                 } else {
                     // Resumed at the forces after a rebuild: the copies must be visible.
                     barrier.wait();
