@@ -11,8 +11,6 @@
 //! cells of one rod length (z slowest), in Morton order of those cells, or shuffled: how much
 //! the storage order costs once the state leaves the caches. `SCALING_SORT=1000` lets the engine
 //! sort the state in space at set-up and every 1000 steps (engine/src/order.rs).
-//! `SCALING_FAR_AB=R` times every size with and without the far partners' copies
-//! (engine/src/far.rs) in R interleaved rounds at 1 thread, two states per size (see [`far_ab`]).
 //! `SCALING_REACH=1` prints, per size, how far in storage each listed pair's j lies from its i
 //! (fractions of the pairs by |j - i|): what a storage order leaves for the caches to bridge.
 mod common;
@@ -61,9 +59,6 @@ fn main() {
     let sort_every: u64 = std::env::var("SCALING_SORT").ok().map(|s| s.trim().parse().expect("SCALING_SORT: a step count")).unwrap_or(0);
     if sort_every > 0 {
         println!("sorted in space at set-up and every {sort_every} steps");
-    }
-    if let Some(rounds) = std::env::var("SCALING_FAR_AB").ok().map(|s| s.trim().parse::<usize>().expect("SCALING_FAR_AB: a round count")) {
-        return far_ab(&base, &tpl, &sizes, order, rounds);
     }
     if let Some(rounds) = std::env::var("SCALING_ROUNDS").ok().map(|s| s.trim().parse::<usize>().expect("SCALING_ROUNDS: a round count")) {
         return interleaved(&base, &tpl, &sizes, order, sort_every, rounds);
@@ -175,74 +170,4 @@ fn interleaved(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: c
         median(spreads)
     );
     println!("largest over smallest median rate: **{flatness:.2}** (target: at most 1.20)");
-}
-
-/// `SCALING_FAR_AB=R`: two copies of every size's state, one with the far partners' copies
-/// (`far_from` at its default) and one without (`usize::MAX`), both timed in each of R rounds at
-/// 1 thread, the sizes small to large and back in turn and the two variants' order alternating
-/// every second round, so that both see the same windows of this host. Printed: each round's
-/// with/without rate ratios; per size the medians and the median ratio (and in how many rounds
-/// the copies were faster); each variant's largest over smallest median rate (the linear-cost
-/// target's measure).
-fn far_ab(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: common::Order, rounds: usize) {
-    let mut sims: Vec<(u64, [Simulation; 2])> = sizes
-        .iter()
-        .map(|&k| {
-            // Both read back from one state, so that neither keeps the set-up's allocations.
-            let mut sim = common::tiled_in_order(base, tpl, k, order);
-            sim.setup().unwrap();
-            sim.run(3).unwrap();
-            let (mut with, mut without) = (common::copy(&sim), common::copy(&sim));
-            drop(sim);
-            without.list.far_from = usize::MAX;
-            without.list.far.clear();
-            without.run(1).unwrap();
-            with.run(1).unwrap();
-            (repeat_steps(with.spheres.len()), [with, without])
-        })
-        .collect();
-    for (_, [with, _]) in &sims {
-        println!("{} spheres: {} far copies ({:.3} per sphere, {:.1}% of the pairs)", with.spheres.len(), with.list.far.len(), with.list.far.len() as f64 / with.spheres.len() as f64, 100.0 * with.list.far.len() as f64 / with.list.len().max(1) as f64);
-    }
-    let pool = common::pool(1);
-    let mut rates = vec![[Vec::new(), Vec::new()]; sims.len()];
-    for round in 0..rounds {
-        let ks: Vec<usize> = if round % 2 == 0 { (0..sims.len()).collect() } else { (0..sims.len()).rev().collect() };
-        let mut line = Vec::new();
-        for k in ks {
-            let (steps, pair) = &mut sims[k];
-            let first = (round / 2) % 2;
-            for v in [first, 1 - first] {
-                let r = timed(&pool, &mut pair[v], *steps);
-                rates[k][v].push(r);
-            }
-            line.push(format!("{}: {:.3}", pair[0].spheres.len(), rates[k][0].last().unwrap() / rates[k][1].last().unwrap()));
-        }
-        println!("round {round}: with / without copies {}", line.join(", "));
-    }
-    println!("| spheres | with copies | without | with / without, per round (faster) |");
-    println!("|---|---|---|---|");
-    for (k, (_, pair)) in sims.iter().enumerate() {
-        let ratios: Vec<f64> = rates[k][0].iter().zip(&rates[k][1]).map(|(a, b)| a / b).collect();
-        let faster = ratios.iter().filter(|r| **r > 1.0).count();
-        println!("| {} | {:.3e} | {:.3e} | {:.3} ({faster} of {rounds}) |", pair[0].spheres.len(), median(rates[k][0].clone()), median(rates[k][1].clone()), median(ratios));
-    }
-    if std::env::var_os("SCALING_PHASES").is_some() {
-        // Where one more 1-thread repeat of each variant spends its time, ns per sphere-step.
-        for (steps, pair) in &mut sims {
-            for (v, name) in ["with copies", "without"].into_iter().enumerate() {
-                let s = &mut pair[v];
-                s.profile = Some(Default::default());
-                common::pool(1).install(|| s.run(*steps)).unwrap();
-                let p = s.profile.take().unwrap();
-                let per = 1e9 / (s.spheres.len() as f64 * *steps as f64);
-                let line: Vec<String> = p.phases().iter().filter(|(_, t)| *t * per >= 0.05).map(|(name, t)| format!("{name} {:.1}", t * per)).collect();
-                println!("{} spheres, {name}: {}", s.spheres.len(), line.join(", "));
-            }
-        }
-    }
-    for (v, name) in ["with copies", "without"].into_iter().enumerate() {
-        let m: Vec<f64> = rates.iter().map(|r| median(r[v].clone())).collect();
-        println!("{name}: largest over smallest median rate **{:.3}**", m.iter().cloned().fold(0.0, f64::max) / m.iter().cloned().fold(f64::INFINITY, f64::min));
-    }
 }

@@ -21,6 +21,35 @@ fn cell() -> Simulation {
     cell_with(RotationScheme::NoSquish)
 }
 
+/// Every evolving number of the state, as bits.
+fn fingerprint(sim: &Simulation) -> Vec<u64> {
+    let mut v = Vec::new();
+    let mut put = |x: f64| v.push(x.to_bits());
+    let sp = &sim.spheres;
+    for s in 0..sp.len() {
+        for a in [sp.x[s], sp.v[s], sp.w[s], sp.f[s], sp.t[s]] {
+            a.to_array().into_iter().for_each(&mut put);
+        }
+    }
+    let b = &sim.bodies;
+    for k in 0..b.len() {
+        b.q[k].to_array().into_iter().for_each(&mut put);
+        for a in [b.x[k], b.l[k], b.w[k], b.f[k], b.t[k]] {
+            a.to_array().into_iter().for_each(&mut put);
+        }
+    }
+    for xi in &sim.list.xi {
+        xi.to_array().into_iter().for_each(&mut put);
+    }
+    for w in &sim.walls {
+        put(w.vz);
+        w.force.to_array().into_iter().for_each(&mut put);
+    }
+    put(sim.time);
+    v.push(sim.step);
+    v
+}
+
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(f)
 }
@@ -47,18 +76,18 @@ fn team_runs_match_single_steps(cell: impl Fn() -> Simulation + Sync) {
             sim.step().unwrap();
         }
         assert!(sim.list.builds >= b0 + 3, "only {} rebuilds: the run does not test the team's rebuild hand-over", sim.list.builds - b0);
-        common::fingerprint(&sim)
+        fingerprint(&sim)
     });
     let team1 = in_pool(1, || {
         let mut sim = cell();
         sim.run(STEPS).unwrap();
-        common::fingerprint(&sim)
+        fingerprint(&sim)
     });
     assert!(reference == team1, "a 1-thread team run differs from the single steps");
     let team2 = in_pool(2, || {
         let mut sim = cell();
         sim.run(STEPS).unwrap();
-        common::fingerprint(&sim)
+        fingerprint(&sim)
     });
     assert!(reference == team2, "a 2-thread team run differs from the single steps");
     let (team3, seen, first) = in_pool(3, || {
@@ -66,7 +95,7 @@ fn team_runs_match_single_steps(cell: impl Fn() -> Simulation + Sync) {
         let first = sim.step + 1;
         let mut seen = Vec::new();
         sim.run_with(STEPS, |s| seen.push((s.step, s.walls[1].force.z))).unwrap();
-        (common::fingerprint(&sim), seen, first)
+        (fingerprint(&sim), seen, first)
     });
     assert!(reference == team3, "a 3-thread observed team run differs from the single steps");
     let steps: Vec<u64> = seen.iter().map(|s| s.0).collect();
@@ -119,7 +148,7 @@ fn asleep_pairs_change_no_bit() {
         sim.list.asleep_pairs = false;
         sim.list.partners.iter_mut().for_each(|p| p.wake = 0);
         sim.run(STEPS).unwrap();
-        common::fingerprint(&sim)
+        fingerprint(&sim)
     });
     let (serial, slept) = in_pool(1, || {
         let mut sim = cell();
@@ -128,7 +157,7 @@ fn asleep_pairs_change_no_bit() {
             sim.step().unwrap();
             slept = slept.max(sim.list.partners.iter().filter(|p| p.wake > 0).count());
         }
-        (common::fingerprint(&sim), slept)
+        (fingerprint(&sim), slept)
     });
     assert!(slept > 0, "no pair was ever asleep: the test tests nothing");
     assert!(serial == awake, "single steps with asleep pairs differ from a kernel testing every pair");
@@ -136,7 +165,7 @@ fn asleep_pairs_change_no_bit() {
         let team = in_pool(threads, || {
             let mut sim = cell();
             sim.run(STEPS).unwrap();
-            common::fingerprint(&sim)
+            fingerprint(&sim)
         });
         assert!(team == awake, "a {threads}-thread team run with asleep pairs differs from a kernel testing every pair");
     }

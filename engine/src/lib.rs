@@ -3,13 +3,12 @@
 //! boxes and rough walls.
 //!
 //! Module map (see ARCHITECTURE.md): `state` (structure-of-arrays), `domain` (box, minimum image),
-//! `contact` (law parts and the force kernel), `neighbor` (cell and Verlet lists), `far` (copies of the partners stored far back), `integrate`
+//! `contact` (law parts and the force kernel), `neighbor` (cell and Verlet lists), `integrate`
 //! (translation and rotation), `lanes` (f64 lanes for integrating several bodies at once), `wall`, `timestep`, `simulation` (state and assembly), `step`
 //! (one time step), `observe` (orientation tensor and other observables), `order` (spatial storage order), `shape` (clump
 //! templates and union mass properties).
 pub mod contact;
 pub mod domain;
-pub mod far;
 pub mod integrate;
 pub mod lanes;
 pub mod neighbor;

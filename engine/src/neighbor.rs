@@ -30,7 +30,6 @@
 //! tangential parts reset there: `tests/history_lifetime.rs`.) Nothing is written per step: the
 //! byte is the build's.
 use crate::domain::{Boundary, BoundaryKind, Domain};
-use crate::far::{FarCopies, FarRows};
 use crate::state::{Motion, Spheres};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -111,22 +110,10 @@ pub struct NeighborList {
     /// their largest displacements): pairs whose byte is above it are asleep.
     #[serde(skip)]
     pub(crate) level: u8,
-    /// Copies of the pairs whose j is stored more than `far_from` spheres before i ([`crate::far`]),
-    /// made at each build. Not serialised: a read-back list has none until its next build.
-    #[serde(skip)]
-    pub far: FarCopies,
-    /// The least i - j of a copied pair ([`crate::far::FAR_FROM`]; `usize::MAX`: none, for the
-    /// tests and the benchmark that compare against a kernel without copies).
-    #[serde(skip, default = "far_from")]
-    pub far_from: usize,
 }
 
 fn yes() -> bool {
     true
-}
-
-fn far_from() -> usize {
-    crate::far::FAR_FROM
 }
 
 /// Why a list cannot be built.
@@ -153,7 +140,7 @@ impl std::fmt::Display for NeighborError {
 
 impl NeighborList {
     pub fn new(skin: f64) -> Self {
-        Self { skin, asleep_pairs: true, far_from: far_from(), ..Default::default() }
+        Self { skin, asleep_pairs: true, ..Default::default() }
     }
 
     pub fn len(&self) -> usize {
@@ -163,18 +150,9 @@ impl NeighborList {
         self.partners.is_empty()
     }
 
-    /// Make the far partners' copies of the current pairs again (a list read back has none).
-    pub(crate) fn copy_far_partners(&mut self, sp: &Spheres) {
-        if self.start.len() == sp.len() + 1 {
-            self.far.select(&self.start, &self.partners, sp, self.far_from);
-        }
-    }
-
-    /// The pairs for a force kernel to read, their stretch to advance, and the copies of the
-    /// far partners for it to fill and write.
-    pub fn split_stretch(&mut self) -> (crate::contact::PairIndex<'_>, &mut [DVec3], FarRows<'_>) {
-        let all = 0..self.far.len();
-        (crate::contact::PairIndex { rows: &self.start, partners: &self.partners, level: self.level }, &mut self.xi, self.far.rows(all))
+    /// The pairs for a force kernel to read, and their stretch to advance.
+    pub fn split_stretch(&mut self) -> (crate::contact::PairIndex<'_>, &mut [DVec3]) {
+        (crate::contact::PairIndex { rows: &self.start, partners: &self.partners, level: self.level }, &mut self.xi)
     }
 
     /// The spheres (i, j) of pair p (a binary search of the rows: for observers, not loops
@@ -212,8 +190,6 @@ impl NeighborList {
     /// build, which rebuilds it anyway.
     pub(crate) fn permute(&mut self, new_of_old: &[u32]) {
         let n = new_of_old.len();
-        // The copies name pairs by index: the next build makes them again.
-        self.far.clear();
         if self.start.len() != n + 1 || self.x_ref.len() != n {
             return;
         }
@@ -383,7 +359,6 @@ impl NeighborList {
         self.partners = partners;
         self.xi = xi;
         self.start = start;
-        self.far.select(&self.start, &self.partners, sp, self.far_from);
         self.x_ref.clear();
         self.x_ref.extend_from_slice(&sp.x);
         self.builds += 1;

@@ -9,7 +9,6 @@
 //!    each sphere's sum in pair order;
 //! 5. `integrate`: body force sums and second half kicks; `wall`: second half kick.
 use crate::domain::Domain;
-use crate::far::{FarBack, FarRows};
 use crate::integrate::{self, RotationScheme};
 use crate::neighbor::{NeighborError, Partner};
 use crate::simulation::Simulation;
@@ -110,8 +109,6 @@ impl Simulation {
             return self.setup();
         }
         self.kernel = Some(self.law.kernel_with(self.domain.boundary(), self.keep_damping_terms));
-        // The copies are not serialised: a read-back state gets them from its list.
-        self.list.copy_far_partners(&self.spheres);
         self.ready = true;
         Ok(())
     }
@@ -279,7 +276,6 @@ impl Simulation {
         let sc = integrate::SphereCols::new(&mut self.spheres);
         let bc = integrate::BodyCols::new(&mut self.bodies, ns);
         let xi = Col::new(&mut self.list.xi);
-        let fc = self.list.far.cols();
         // Thread 0 reaches the walls, the step counters, the profile and (for the observer) the
         // whole state through this pointer, never while another thread could touch them.
         let sim: *mut Simulation = self;
@@ -297,7 +293,6 @@ impl Simulation {
         // SAFETY (all phases): thread k writes only its parts (free spheres, bodies and their
         // spheres, pairs) and, for thread 0, the walls and prescribed spheres;
         // each phase reads only what earlier phases wrote before a barrier, or its own writes.
-        let now = |j: usize| unsafe { [sc.x.get(j), sc.v.get(j), sc.w.get(j)] };
         let drift = |k: usize| -> f64 {
             let x_ref = list.reference_positions();
             let mut m = 0.0;
@@ -308,19 +303,7 @@ impl Simulation {
                     m = farther(m, (sc.x.get(s) - x_ref[s]).length_squared());
                 }
             }
-            // The bodies in chunks, each followed by the fill of its spheres' far copies while
-            // their lines are in cache; the free spheres' copies are filled as the chunks pass
-            // them (they moved first).
-            let copies = parts.far_of_movers(k);
-            let mut e = copies.start;
-            for chunk in body_chunks(parts.bodies(k)) {
-                m = farther(m, unsafe { integrate::drift_bodies(bc, sc, chunk.clone(), dt, g, scheme, x_ref) });
-                let end = far_until(&list.far, e..copies.end, unsafe { bc.spheres(chunk.end - 1).end });
-                unsafe { list.far.fill(fc.kin, e..end, now) };
-                e = end;
-            }
-            unsafe { list.far.fill(fc.kin, e..copies.end, now) };
-            m
+            farther(m, unsafe { integrate::drift_bodies(bc, sc, parts.bodies(k), dt, g, scheme, x_ref) })
         };
         let kin = || unsafe { contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: sc.mass.all() } };
         // Thread k's copies of the stretch of its behind pairs (rows it owns, stable since its
@@ -347,30 +330,12 @@ impl Simulation {
                     t: sc.t.range_mut(sr),
                     incoming: contact::Incoming { order: parts.incoming(k), pairs: &parts.behind, firsts: &parts.behind_first, xi: incoming_xi.range_mut(parts.incoming_range(k)) },
                     record,
-                    far: {
-                        let c = parts.far_slots(k);
-                        FarRows { pair: &list.far.pair[c.clone()], kin: fc.kin.range_mut(c.clone()), back: fc.back.range_mut(c) }
-                    },
                 };
                 kernel.sweep(&kin(), contact::PairIndex { level, ..contact::PairIndex::of(list) }, sweep, dt);
             }
         };
-        let add = |j: usize, b: FarBack| unsafe {
-            sc.f.set(j, sc.f.get(j) + b.f);
-            sc.t.set(j, sc.t.get(j) + b.t);
-        };
         let kick = |k: usize| {
-            // The far partners' shares of this range's spheres, after all their near pairs'
-            // (every sweep is done), chunk by chunk right before the chunk's force sums.
-            let copies = parts.far_of_movers(k);
-            let mut e = copies.start;
-            for chunk in body_chunks(parts.bodies(k)) {
-                let end = far_until(&list.far, e..copies.end, unsafe { bc.spheres(chunk.end - 1).end });
-                unsafe { list.far.fold(fc.back, e..end, add) };
-                e = end;
-                unsafe { integrate::kick_bodies(bc, sc, chunk, dt, g) };
-            }
-            unsafe { list.far.fold(fc.back, e..copies.end, add) };
+            unsafe { integrate::kick_bodies(bc, sc, parts.bodies(k), dt, g) };
             for &s in &free[parts.free(k)] {
                 unsafe { integrate::half_kick_sphere(sc, s as usize, dt, g) };
             }
@@ -399,9 +364,7 @@ impl Simulation {
                     }
                     level = list.raised_level(level, d2);
                 } else {
-                    // Resumed at the forces after a rebuild: the far copies are new, and they and
-                    // the stretch copies must be visible.
-                    unsafe { list.far.fill(fc.kin, parts.far_of_movers(k), now) };
+                    // Resumed at the forces after a rebuild: the copies must be visible.
                     barrier.wait();
                 }
                 let step_no = first_step + step + 1;
@@ -535,11 +498,6 @@ struct TeamParts {
     incoming_at: Vec<usize>,
     /// Position in `incoming` of each behind pair.
     incoming_slot: Vec<u32>,
-    /// Kernel cuts of the far partners' copies (slot indices: those of each range's rows).
-    far_slots: Vec<usize>,
-    /// The far copies of each mover range's spheres j (`far.by_j[fold_at[k]..fold_at[k + 1]]`):
-    /// its drift fills them, its kick adds their slots to its spheres before the force sums.
-    fold_at: Vec<usize>,
 }
 
 /// Cuts of `0..n` into `threads` contiguous ranges of about equal summed `cost` plus each
@@ -570,12 +528,9 @@ fn balanced_cuts(n: usize, threads: usize, cost: impl Fn(usize) -> f64, align: i
 /// with their spheres i and each range's start in them; then, per range u, the indices into
 /// those of the ones whose j lies in u (see [`TeamParts`]).
 #[allow(clippy::type_complexity)]
-fn behind_and_incoming(spheres: &[usize], rows: &[u32], partners: &[Partner], copied: &[u32]) -> ((Vec<u32>, Vec<u32>, Vec<usize>), (Vec<u32>, Vec<usize>)) {
+fn behind_and_incoming(spheres: &[usize], rows: &[u32], partners: &[Partner]) -> ((Vec<u32>, Vec<u32>, Vec<usize>), (Vec<u32>, Vec<usize>)) {
     let threads = spheres.len() - 1;
     let (mut behind, mut behind_first, mut behind_at) = (Vec::new(), Vec::new(), vec![0]);
-    // The far partners' pairs (`copied`, ascending) are none of them: the owner of the row
-    // writes j's share to the pair's slot, which j's mover adds (`crate::far`).
-    let mut c = 0;
     for k in 0..threads {
         let lo = spheres[k] as u32;
         for i in spheres[k]..spheres[k + 1] {
@@ -584,12 +539,6 @@ fn behind_and_incoming(spheres: &[usize], rows: &[u32], partners: &[Partner], co
             for p in rows[i] as usize..rows[i + 1] as usize {
                 if partners[p].j >= lo {
                     break;
-                }
-                while c < copied.len() && (copied[c] as usize) < p {
-                    c += 1;
-                }
-                if copied.get(c) == Some(&(p as u32)) {
-                    continue;
                 }
                 behind.push(p as u32);
                 behind_first.push(i as u32);
@@ -624,8 +573,7 @@ impl TeamParts {
         // the second cut gives each range its first cut's incoming pairs as extra work.
         let kernel_cost = |s: usize| w_sphere + w_pair * (rows[s + 1] - rows[s]) as f64;
         let first_cut = balanced_cuts(ns, threads, kernel_cost, |s| s, &vec![0.0; threads]);
-        let copied = &sim.list.far.pair;
-        let (_, (_, incoming_at)) = behind_and_incoming(&first_cut, rows, partners, copied);
+        let (_, (_, incoming_at)) = behind_and_incoming(&first_cut, rows, partners);
         let extra: Vec<f64> = incoming_at.windows(2).map(|w| w_pair * (w[1] - w[0]) as f64).collect();
         let spheres = balanced_cuts(ns, threads, kernel_cost, |s| s, &extra);
         let movers = sim.bodies.len() + sim.free.len();
@@ -643,21 +591,12 @@ impl TeamParts {
         debug_assert!(sim.free.windows(2).all(|w| w[0] < w[1]), "free spheres out of order");
         let free = mover_cuts.iter().map(|&c| sim.free.partition_point(|&f| (f as usize) < c)).collect();
         let pairs: Vec<usize> = spheres.iter().map(|&c| rows[c] as usize).collect();
-        let ((behind, behind_first, behind_at), (incoming, incoming_at)) = behind_and_incoming(&spheres, rows, partners, copied);
+        let ((behind, behind_first, behind_at), (incoming, incoming_at)) = behind_and_incoming(&spheres, rows, partners);
         let mut incoming_slot = vec![0u32; behind.len()];
         for (m, &e) in incoming.iter().enumerate() {
             incoming_slot[e as usize] = m as u32;
         }
-        let far_slots = pairs.iter().map(|&p| copied.partition_point(|&c| (c as usize) < p)).collect();
-        // Each copy's slot goes to the mover of its sphere j (never prescribed).
-        let fold_at = mover_cuts.iter().map(|&c| sim.list.far.of_spheres(c..c).start).collect();
-        Self { spheres, bodies, free, pairs, behind, behind_first, behind_at, incoming, incoming_at, incoming_slot, far_slots, fold_at }
-    }
-    fn far_slots(&self, k: usize) -> std::ops::Range<usize> {
-        self.far_slots[k]..self.far_slots[k + 1]
-    }
-    fn far_of_movers(&self, k: usize) -> std::ops::Range<usize> {
-        self.fold_at[k]..self.fold_at[k + 1]
+        Self { spheres, bodies, free, pairs, behind, behind_first, behind_at, incoming, incoming_at, incoming_slot }
     }
     fn behind_range(&self, k: usize) -> std::ops::Range<usize> {
         self.behind_at[k]..self.behind_at[k + 1]
@@ -680,19 +619,6 @@ impl TeamParts {
     fn pairs(&self, k: usize) -> std::ops::Range<usize> {
         self.pairs[k]..self.pairs[k + 1]
     }
-}
-
-/// Bodies per chunk of a team's drift and kick, between which the far copies of the chunk's
-/// spheres are filled and added ([`crate::far`]): 256 rods' forces and torques are 84 KB, in L2.
-const BODY_CHUNK: usize = 256;
-
-fn body_chunks(r: std::ops::Range<usize>) -> impl Iterator<Item = std::ops::Range<usize>> {
-    r.clone().step_by(BODY_CHUNK).map(move |a| a..(a + BODY_CHUNK).min(r.end))
-}
-
-/// The end of the entries `e` of `far.by_j` whose sphere j is below `end`.
-fn far_until(far: &crate::far::FarCopies, e: std::ops::Range<usize>, end: usize) -> usize {
-    e.start + far.by_j[e].partition_point(|x| (x[0] as usize) < end)
 }
 
 /// Thread 0's duties in a team step, besides its share of the items.

@@ -49,33 +49,3 @@ pub fn sheared_quick_cell(grains: usize, rotation: RotationScheme, order: GrainO
     sim.parallel_min_spheres = 0;
     sim
 }
-
-/// Every evolving number of the state, as bits.
-#[allow(dead_code)]
-pub fn fingerprint(sim: &Simulation) -> Vec<u64> {
-    let mut v = Vec::new();
-    let mut put = |x: f64| v.push(x.to_bits());
-    let sp = &sim.spheres;
-    for s in 0..sp.len() {
-        for a in [sp.x[s], sp.v[s], sp.w[s], sp.f[s], sp.t[s]] {
-            a.to_array().into_iter().for_each(&mut put);
-        }
-    }
-    let b = &sim.bodies;
-    for k in 0..b.len() {
-        b.q[k].to_array().into_iter().for_each(&mut put);
-        for a in [b.x[k], b.l[k], b.w[k], b.f[k], b.t[k]] {
-            a.to_array().into_iter().for_each(&mut put);
-        }
-    }
-    for xi in &sim.list.xi {
-        xi.to_array().into_iter().for_each(&mut put);
-    }
-    for w in &sim.walls {
-        put(w.vz);
-        w.force.to_array().into_iter().for_each(&mut put);
-    }
-    put(sim.time);
-    v.push(sim.step);
-    v
-}

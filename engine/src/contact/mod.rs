@@ -19,7 +19,6 @@ pub use stiffness::{Coefficients, LiggghtsHertz, LiggghtsHertzStiffness, PaperHe
 pub use tangential::{Frictionless, Project, ProjectLiggghts, ProjectReset, RotateStrict, Tangential};
 
 use crate::domain::{Boundary, BoundaryKind};
-use crate::far::{FarBack, FarKin, FarRows};
 use crate::lanes::F2;
 use crate::neighbor::{NeighborList, Partner};
 use crate::state::Spheres;
@@ -220,10 +219,6 @@ pub struct Sweep<'a> {
     pub incoming: Incoming<'a>,
     /// Append every touching pair of these rows here (an observation step).
     pub record: Option<&'a mut Vec<Contact>>,
-    /// The copies of these rows' far partners ([`crate::far`]), filled by the caller: the
-    /// sweep writes their sphere j's share to them instead of to `f`, `t` (the caller adds them
-    /// after).
-    pub far: FarRows<'a>,
 }
 
 /// A specialised force loop, "Newton on": each listed pair is evaluated once and its force and
@@ -245,23 +240,13 @@ pub trait ForceKernel: Send + Sync {
     /// the touching pairs are appended to `record` when given.
     fn compute(&self, kin: &SphereKin, list: &mut NeighborList, f: &mut [DVec3], t: &mut [DVec3], record: Option<&mut Vec<Contact>>, dt: f64) {
         let n = kin.x.len();
-        let cols = list.far.cols();
-        let all = 0..list.far.len();
-        // SAFETY: one thread; `cols` are the list's.
-        unsafe { list.far.fill(cols.kin, all.clone(), |j| [kin.x[j], kin.v[j], kin.w[j]]) };
-        let (idx, xi, far) = list.split_stretch();
+        let (idx, xi) = list.split_stretch();
         if idx.rows.is_empty() {
             f.fill(DVec3::ZERO);
             t.fill(DVec3::ZERO);
             return;
         }
-        self.sweep(kin, idx, Sweep { lo: 0, hi: n, xi, f: &mut *f, t: &mut *t, incoming: Incoming::default(), record, far }, dt);
-        unsafe {
-            list.far.fold(cols.back, all, |j, b| {
-                f[j] += b.f;
-                t[j] += b.t;
-            })
-        };
+        self.sweep(kin, idx, Sweep { lo: 0, hi: n, xi, f, t, incoming: Incoming::default(), record }, dt);
     }
     /// See [`Sweep`].
     fn sweep(&self, kin: &SphereKin, idx: PairIndex, s: Sweep, dt: f64);
@@ -304,17 +289,8 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
     #[allow(clippy::too_many_arguments)]
     fn pair_from(&self, kin: &SphereKin, i: usize, x_i: DVec3, r_i: f64, j: usize, sh: [i8; 3], xi: &mut DVec3, dt: f64) -> Option<Touch> {
         let SphereKin { x, v, w, r, m } = *kin;
-        self.pair_with(kin, i, x_i, r_i, FarKin { x: x[j], v: v[j], w: w[j], r: r[j], m: m[j] }, sh, xi, dt)
-    }
-
-    /// [`Kernel::pair_from`] with sphere j's kinematics `kj` given (loaded from the columns, or
-    /// from a far partner's copy: [`crate::far`]).
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn pair_with(&self, kin: &SphereKin, i: usize, x_i: DVec3, r_i: f64, kj: FarKin, sh: [i8; 3], xi: &mut DVec3, dt: f64) -> Option<Touch> {
-        let SphereKin { v, w, m, .. } = *kin;
-        let d = if B::PERIODIC { self.b.shifted(x_i - kj.x, sh) } else { x_i - kj.x };
-        let rsum = r_i + kj.r;
+        let d = if B::PERIODIC { self.b.shifted(x_i - x[j], sh) } else { x_i - x[j] };
+        let rsum = r_i + r[j];
         let d2 = d.length_squared();
         if d2 >= rsum * rsum {
             // Written only when not already +0 in every bit (the same state as an unconditional
@@ -328,24 +304,24 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
             return None;
         }
         // The stored image counts give the minimum image of every pair that can touch.
-        debug_assert!(d == self.b.image(x_i - kj.x), "pair with sphere {i}: stale image counts");
+        debug_assert!(d == self.b.image(x_i - x[j]), "pair ({i}, {j}): stale image counts");
         let dist = d2.sqrt();
         let en = d / dist;
         let delta = rsum - dist;
         // R* and m* in two lanes of one division where the law needs both (the same bits).
         let (rstar, mstar) = if S::USES_MSTAR {
-            let q = F2::new(r_i * kj.r, m[i] * kj.m) / F2::new(rsum, m[i] + kj.m);
+            let q = F2::new(r_i * r[j], m[i] * m[j]) / F2::new(rsum, m[i] + m[j]);
             (q.a(), q.b())
         } else {
-            (r_i * kj.r / rsum, 0.0)
+            (r_i * r[j] / rsum, 0.0)
         };
-        let mstar = if S::USES_MSTAR && !mstar.is_finite() { m[i].min(kj.m) } else { mstar };
+        let mstar = if S::USES_MSTAR && !mstar.is_finite() { m[i].min(m[j]) } else { mstar };
         // Lever arms to the contact point (also those of the torques).
         let ci = r_i - 0.5 * delta;
-        let cj = kj.r - 0.5 * delta;
-        let vr = v[i] - kj.v;
+        let cj = r[j] - 0.5 * delta;
+        let vr = v[i] - v[j];
         let vn = vr.dot(en);
-        let vt = vr - vn * en - (ci * w[i] + cj * kj.w).cross(en);
+        let vt = vr - vn * en - (ci * w[i] + cj * w[j]).cross(en);
         let c = self.s.coefficients(delta, rstar, mstar);
         let mut fnorm = if S::DAMPED { c.kn * delta - c.gn * vn } else { c.kn * delta };
         if self.clip {
@@ -357,16 +333,13 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
 
     #[allow(clippy::needless_range_loop)]
     fn sweep_rows<const RECORD: bool>(&self, kin: &SphereKin, idx: PairIndex, s: Sweep, dt: f64) {
-        let Sweep { lo, hi, xi, f, t, incoming, mut record, far } = s;
+        let Sweep { lo, hi, xi, f, t, incoming, mut record } = s;
         let (f, t) = (&mut f[..hi - lo], &mut t[..hi - lo]);
         let base = idx.rows[lo] as usize;
         let xi = &mut xi[..idx.rows[hi] as usize - base];
         // One length for every column, so that one bounds test per j stands for all of them.
         let n = kin.x.len();
         assert!(kin.v.len() == n && kin.w.len() == n && kin.r.len() == n && kin.m.len() == n, "sphere columns of unequal length");
-        assert!(far.kin.len() == far.pair.len() && far.back.len() == far.pair.len(), "far copies of unequal length");
-        // The next copied pair (its index; u32::MAX, no pair's, after the last) and its slot.
-        let (mut slot, mut next) = (0usize, far.pair.first().copied().unwrap_or(u32::MAX));
         for i in lo..hi {
             let (x_i, r_i) = (kin.x[i], kin.r[i]);
             // Sphere i's sums start at its row: no earlier row lists it (their partners come
@@ -377,25 +350,6 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
             let (a, b) = (idx.rows[i] as usize, idx.rows[i + 1] as usize);
             let row = idx.partners[a..b].iter().zip(&mut xi[a - base..b - base]);
             for (q, (&Partner { j, shift: sh, wake }, xi_p)) in row.enumerate() {
-                // A far partner's pair: j's kinematics from its copy, j's share to its slot
-                // (+0 when apart or asleep: the slot is added to j whatever it holds).
-                if (a + q) as u32 == next {
-                    let c = if wake > idx.level { None } else { self.pair_with(kin, i, x_i, r_i, far.kin[slot], sh, xi_p, dt) };
-                    far.back[slot] = match c {
-                        Some(c) => {
-                            f_i += c.f;
-                            t_i += -c.ci * c.tor;
-                            if RECORD {
-                                record.as_mut().unwrap().push(Contact { pair: (a + q) as u32, f: c.f });
-                            }
-                            FarBack { f: -c.f, t: -c.cj * c.tor }
-                        }
-                        None => FarBack::default(),
-                    };
-                    slot += 1;
-                    next = far.pair.get(slot).copied().unwrap_or(u32::MAX);
-                    continue;
-                }
                 // Asleep: apart at the build by more than the spheres can have moved since, so
                 // `pair_from` would find it apart (and its stretch zero already: a pair apart at
                 // the build carries none). About half the apart pairs: steps 4-12% faster at 1008
@@ -420,7 +374,6 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
             f[i - lo] = f_i;
             t[i - lo] = t_i;
         }
-        debug_assert!(slot == far.pair.len(), "far copies of pairs outside rows {lo}..{hi}");
         // The pairs of later ranges' rows that reach these spheres: they follow every pair of
         // these rows in pair order.
         for (&e, xi_e) in incoming.order.iter().zip(incoming.xi.iter_mut()) {
