@@ -6,11 +6,14 @@
 //! sphere after set-up and the steps (counted by a global allocator wrapper: state, Verlet list
 //! with history, pair buffers, incident CSR).
 //! `SCALING_SIZES=1,2,4` picks the tiling factors k (k^3 copies); `SCALING_PHASES=1` adds, per
-//! size, where one more 1-thread repeat spends its time (`StepProfile`, ns per sphere-step).
+//! size, where one more repeat at 1 and at 2 threads spends its time (`StepProfile`, ns per
+//! sphere-step; on a team, thread 0's).
 //! `SCALING_ORDER=tiles|lattice|morton|random` stores the bodies copy after copy (default), by
 //! cells of one rod length (z slowest), in Morton order of those cells, or shuffled: how much
 //! the storage order costs once the state leaves the caches. `SCALING_SORT=1000` lets the engine
 //! sort the state in space at set-up and every 1000 steps (engine/src/order.rs).
+//! Pinned to one vCPU (`taskset -c 1`, as the interleaved timings should be) the 2-thread column
+//! is two threads on that one vCPU: read it from an unpinned run.
 //! `SCALING_REACH=1` prints, per size, how far in storage each listed pair's j lies from its i
 //! (fractions of the pairs by |j - i|): what a storage order leaves for the caches to bridge.
 mod common;
@@ -97,14 +100,17 @@ fn main() {
         }
         println!("| {n} | {contacts:.2} | {steps} x 5 | {:.3e} | {:.3e} | {:.2} | {:.0} | {:.0} |", rate[0], rate[1], rate[1] / rate[0], live as f64 / n as f64, peak as f64 / n as f64);
         if std::env::var_os("SCALING_PHASES").is_some() {
-            // Where the time of one more 1-thread repeat goes, in ns per sphere-step.
-            let mut s = common::copy(&sim);
-            s.profile = Some(Default::default());
-            common::pool(1).install(|| s.run(steps)).unwrap();
-            let p = s.profile.take().unwrap();
-            let per = 1e9 / (n as f64 * steps as f64);
-            let line: Vec<String> = p.phases().iter().filter(|(_, t)| *t * per >= 0.05).map(|(name, t)| format!("{name} {:.1}", t * per)).collect();
-            println!("|   phases, 1 thread, ns per sphere-step: {} ({} rebuilds) | | | | | | | |", line.join(", "), p.rebuilds);
+            // Where the time of one more repeat at each thread count goes, in ns per sphere-step
+            // (on a team, thread 0's).
+            for threads in [1, 2] {
+                let mut s = common::copy(&sim);
+                s.profile = Some(Default::default());
+                common::pool(threads).install(|| s.run(steps)).unwrap();
+                let p = s.profile.take().unwrap();
+                let per = 1e9 / (n as f64 * steps as f64);
+                let line: Vec<String> = p.phases().iter().filter(|(_, t)| *t * per >= 0.05).map(|(name, t)| format!("{name} {:.1}", t * per)).collect();
+                println!("|   phases, {threads} thread(s), ns per sphere-step: {} ({} rebuilds) | | | | | | | |", line.join(", "), p.rebuilds);
+            }
         }
     }
 }
