@@ -289,6 +289,12 @@ impl NeighborList {
     /// the stretch test (before: the minimum image rounded for the test, then again for the
     /// counts, and the image recomputed for the stretch): 2872 -> 2809 (callgrind, peers scene).
     pub fn build(&mut self, sp: &Spheres, domain: &Domain) -> Result<(), NeighborError> {
+        self.build_on(sp, domain, None)
+    }
+
+    /// [`NeighborList::build`] with its row pass on `crew`'s threads when given (a team run's
+    /// crew, whose threads are awake: `team::Crew`), else on rayon's pool. The list is the same.
+    pub fn build_on(&mut self, sp: &Spheres, domain: &Domain, crew: Option<&crate::team::Crew>) -> Result<(), NeighborError> {
         let n = sp.len();
         // One pass for the finiteness test and the extent of the spheres (min and max are exact
         // and order-free).
@@ -340,9 +346,9 @@ impl NeighborList {
         let first: Vec<u32> = (0..grid.cells()).map(|c| if cstart[c + 1] > cstart[c] { members[cstart[c] as usize] } else { u32::MAX }).collect();
         let scan = Scan { sp, domain, grid: &grid, coords: &coords, slot: &slot, cstart: &cstart, first: &first, bins: &bins, skin: self.skin, old, margin: self.margin, wake_per_metre };
         let chunks: Vec<Rows> = match domain.boundary() {
-            BoundaryKind::Open(b) => scan.all(b),
-            BoundaryKind::PeriodicXY(b) => scan.all(b),
-            BoundaryKind::General(b) => scan.all(b),
+            BoundaryKind::Open(b) => scan.all(b, crew),
+            BoundaryKind::PeriodicXY(b) => scan.all(b, crew),
+            BoundaryKind::General(b) => scan.all(b, crew),
         };
         // Concatenate the chunks in order.
         let npairs: usize = chunks.iter().map(|c| c.partners.len()).sum();
@@ -520,10 +526,14 @@ struct Scan<'a> {
 }
 
 impl Scan<'_> {
-    /// Every row, in chunks of [`ROW_CHUNK`] spheres.
-    fn all<B: Boundary>(&self, b: B) -> Vec<Rows> {
+    /// Every row, in chunks of [`ROW_CHUNK`] spheres (on `crew` when given).
+    fn all<B: Boundary>(&self, b: B, crew: Option<&crate::team::Crew>) -> Vec<Rows> {
         let n = self.sp.len();
-        (0..n.div_ceil(ROW_CHUNK)).into_par_iter().map(|c| self.rows(b, c * ROW_CHUNK..((c + 1) * ROW_CHUNK).min(n))).collect()
+        let chunk = |c: usize| self.rows(b, c * ROW_CHUNK..((c + 1) * ROW_CHUNK).min(n));
+        match crew {
+            Some(crew) if crew.threads() > 1 => crew.tasks(n.div_ceil(ROW_CHUNK), chunk),
+            _ => (0..n.div_ceil(ROW_CHUNK)).into_par_iter().map(chunk).collect(),
+        }
     }
 
     /// The rows of spheres `range`: pairs (i, j < i) of different grains, not both prescribed,

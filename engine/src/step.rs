@@ -117,13 +117,18 @@ impl Simulation {
     /// [`Simulation::sort_every`]), and rebuild the list (timed into the profile when there is
     /// one, the sort included).
     fn rebuild(&mut self) -> Result<(), StepError> {
+        self.rebuild_on(None)
+    }
+
+    /// [`Simulation::rebuild`], the list's row pass on `crew` when given (else on rayon's pool).
+    fn rebuild_on(&mut self, crew: Option<&crate::team::Crew>) -> Result<(), StepError> {
         let mut clock = PhaseClock::start(self.profile.is_some());
         wrap_into_box(self);
         if self.sort_every > 0 && self.sorted_at.is_none_or(|at| self.step >= at + self.sort_every) {
             crate::order::sort(self);
             self.sorted_at = Some(self.step);
         }
-        self.list.build(&self.spheres, &self.domain)?;
+        self.list.build_on(&self.spheres, &self.domain, crew)?;
         clock.lap(&mut self.profile, |p| {
             p.rebuilds += 1;
             &mut p.rebuild
@@ -202,7 +207,8 @@ impl Simulation {
     }
 
     /// With at least [`TEAM_MIN_SPHERES`] spheres and [`TEAM_MIN_STEPS`] steps, the steps run
-    /// as a team ([`crate::team`]): on `rayon::current_num_threads()` threads (e.g.
+    /// as a team ([`crate::team`], its helpers one [`crate::team::Crew`] for the whole call,
+    /// which also takes the list rebuilds' row pass): on `rayon::current_num_threads()` threads (e.g.
     /// `RAYON_NUM_THREADS` or a pool's `install`) when the scene has at least
     /// [`Simulation::parallel_min_spheres`] spheres, else on the calling thread alone, whose
     /// team step still fuses the passes over memory (drift with placing and the rebuild test,
@@ -210,27 +216,31 @@ impl Simulation {
     /// same state to the last bit.
     fn run_steps(&mut self, n: u64, mut after_step: Option<&mut dyn FnMut(&Simulation)>) -> Result<(), StepError> {
         let threads = if self.spheres.len() >= self.parallel_min_spheres { rayon::current_num_threads().max(1) } else { 1 };
-        let mut done = 0;
         if n >= TEAM_MIN_STEPS && self.spheres.len() >= TEAM_MIN_SPHERES {
-            let mut at_forces = false;
-            while done < n {
-                if !self.ready || self.list.reference_positions().len() != self.spheres.len() {
-                    // Set-up, or a changed scene: one plain step builds what the team needs.
-                    self.step()?;
-                    if let Some(f) = after_step.as_mut() {
-                        f(self);
+            // One crew for the whole run: its helpers take part in every team run and in the
+            // list builds between them, awake (`team::Crew`).
+            return crate::team::with_crew(threads, |crew| {
+                let mut done = 0;
+                let mut at_forces = false;
+                while done < n {
+                    if !self.ready || self.list.reference_positions().len() != self.spheres.len() {
+                        // Set-up, or a changed scene: one plain step builds what the team needs.
+                        self.step()?;
+                        if let Some(f) = after_step.as_mut() {
+                            f(self);
+                        }
+                        done += 1;
+                        continue;
                     }
-                    done += 1;
-                    continue;
+                    let (k, rebuild) = self.team_steps(n - done, at_forces, crew, after_step.as_deref_mut());
+                    done += k;
+                    at_forces = rebuild;
+                    if rebuild {
+                        self.rebuild_on(Some(crew))?;
+                    }
                 }
-                let (k, rebuild) = self.team_steps(n - done, at_forces, threads, after_step.as_deref_mut());
-                done += k;
-                at_forces = rebuild;
-                if rebuild {
-                    self.rebuild()?;
-                }
-            }
-            return Ok(());
+                Ok(())
+            });
         }
         for _ in 0..n {
             self.step()?;
@@ -257,7 +267,8 @@ impl Simulation {
     ///    walls' force sums and half kicks), then, with an observer, a barrier, the observer on
     ///    thread 0, and a barrier. Phase 1 of the next step needs no barrier before it: each
     ///    thread's phase 1 reads only what its own phases 2 and 3 wrote.
-    fn team_steps<'b>(&mut self, n: u64, at_forces: bool, threads: usize, mut after_step: Option<&mut (dyn FnMut(&Simulation) + 'b)>) -> (u64, bool) {
+    fn team_steps<'b>(&mut self, n: u64, at_forces: bool, crew: &crate::team::Crew, mut after_step: Option<&mut (dyn FnMut(&Simulation) + 'b)>) -> (u64, bool) {
+        let threads = crew.threads();
         use crate::team::{BreakOnUnwind, Col, SpinBarrier};
         use std::sync::atomic::{AtomicU64, Ordering};
         use crate::neighbor::farther;
@@ -383,11 +394,7 @@ impl Simulation {
             }
             (n, false, level)
         };
-        let (done, rebuild, level) = std::thread::scope(|scope| {
-            for k in 1..threads {
-                let member = &member;
-                scope.spawn(move || member(k, None));
-            }
+        let lead = || {
             // SAFETY: only thread 0 touches walls, counters and profile.
             let mut clock = PhaseClock::start(unsafe { (*sim).profile.is_some() });
             let mut duties = |d: Duty| -> f64 {
@@ -448,7 +455,13 @@ impl Simulation {
                 }
             };
             member(0, Some(&mut duties))
-        });
+        };
+        let (done, rebuild, level) = crew.run(
+            &|k| {
+                member(k, None);
+            },
+            lead,
+        );
         self.list.level = level;
         (done, rebuild)
     }

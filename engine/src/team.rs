@@ -12,6 +12,10 @@
 //! step, so the results do not depend on the thread count, and sums over items (wall forces)
 //! stay on one thread in item order.
 //!
+//! The helper threads are a [`Crew`], spawned once per run (`Simulation::run`) and spinning
+//! between jobs: each team run between two list rebuilds is one job, and each rebuild's row pass
+//! another, so none waits for a thread to start or to wake.
+//!
 //! Data the threads share are reached through [`Col`], a raw column pointer: the step's phase
 //! structure (see `step::Simulation::run_with`) guarantees that within one phase an element is
 //! written by at most one thread and then read by no other.
@@ -68,7 +72,7 @@ impl SpinBarrier {
                 continue;
             }
             if self.broken.load(Ordering::Acquire) {
-                panic!("a thread of this team panicked, so this one stops waiting for it");
+                std::panic::panic_any(BROKEN);
             }
             let t0 = *since.get_or_insert_with(std::time::Instant::now);
             if t0.elapsed() > SPIN_BEFORE_YIELD {
@@ -171,9 +175,237 @@ impl<T> Col<T> {
     }
 }
 
+/// The message of a waiter's panic at a broken barrier ([`SpinBarrier::wait`]): not the cause,
+/// which is another member's panic.
+const BROKEN: &str = "a thread of this team panicked, so this one stops waiting for it";
+
+/// Helper threads that live through a whole run (several team runs and the list rebuilds between
+/// them), spinning between jobs, so that each job starts on threads that are awake.
+///
+/// Why: the list build between two team runs used rayon's workers, which had slept through the
+/// team run; on this kind of machine the sleeper often woke too late to take any of the build's
+/// row pass (paper scene, 2 threads: 52 of 71 builds took the 1-thread time in a noisy window;
+/// BENCHMARKS.md, nineteenth session). A crew's helpers spin, then yield, between jobs (as a
+/// [`SpinBarrier`]'s waiters), never sleeping in the kernel while the run lasts.
+pub struct Crew {
+    threads: usize,
+    /// The job of the current generation, a `&dyn Fn(usize)` whose lifetime [`Crew::run`]
+    /// guarantees (it returns only when every helper is done with it).
+    job: std::sync::Mutex<Option<Job>>,
+    generation: AtomicUsize,
+    /// Helpers done with the current generation's job.
+    done: AtomicUsize,
+    stop: AtomicBool,
+    /// The first panic of a helper in the current job.
+    panic: std::sync::Mutex<Option<Box<dyn std::any::Any + Send>>>,
+}
+
+#[derive(Clone, Copy)]
+struct Job(&'static (dyn Fn(usize) + Sync));
+
+/// Run `body` with a crew of `threads - 1` helper threads (none for `threads` <= 1), which end
+/// with it.
+pub fn with_crew<R>(threads: usize, body: impl FnOnce(&Crew) -> R) -> R {
+    let crew = Crew { threads: threads.max(1), job: std::sync::Mutex::new(None), generation: AtomicUsize::new(0), done: AtomicUsize::new(0), stop: AtomicBool::new(false), panic: std::sync::Mutex::new(None) };
+    std::thread::scope(|s| {
+        for k in 1..crew.threads {
+            let crew = &crew;
+            s.spawn(move || crew.serve(k));
+        }
+        // Stop the helpers however `body` ends (they would spin for ever, and the scope wait).
+        struct Stop<'a>(&'a Crew);
+        impl Drop for Stop<'_> {
+            fn drop(&mut self) {
+                self.0.stop.store(true, Ordering::Release);
+                self.0.generation.fetch_add(1, Ordering::AcqRel);
+            }
+        }
+        let _stop = Stop(&crew);
+        body(&crew)
+    })
+}
+
+impl Crew {
+    /// The caller and the helpers.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// A helper's life: wait for a new generation, run its job with this helper's index, report.
+    fn serve(&self, k: usize) {
+        let mut seen = 0;
+        loop {
+            wait_while(|| self.generation.load(Ordering::Acquire) == seen);
+            seen = self.generation.load(Ordering::Acquire);
+            if self.stop.load(Ordering::Acquire) {
+                return;
+            }
+            let job = self.job.lock().unwrap_or_else(|e| e.into_inner()).expect("a job for this generation");
+            if let Err(e) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| (job.0)(k))) {
+                let mut p = self.panic.lock().unwrap_or_else(|e| e.into_inner());
+                if p.is_none() || is_broken(p.as_ref().unwrap()) {
+                    *p = Some(e);
+                }
+            }
+            self.done.fetch_add(1, Ordering::AcqRel);
+        }
+    }
+
+    /// `helpers(k)` on helper k = 1..threads and `lead()` on the caller, at once; returns `lead`'s
+    /// result when every helper is done. A panic in any of them reaches the caller, after all
+    /// are done: the lead's own, unless it is only a waiter's at a broken barrier (then the
+    /// helper's that broke it).
+    pub fn run<R>(&self, helpers: &(dyn Fn(usize) + Sync), lead: impl FnOnce() -> R) -> R {
+        if self.threads > 1 {
+            // SAFETY: the helpers use the job only until they count themselves done, and this
+            // function does not return (or unwind) before they all have.
+            let job = Job(unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), &'static (dyn Fn(usize) + Sync)>(helpers) });
+            *self.job.lock().unwrap_or_else(|e| e.into_inner()) = Some(job);
+            self.done.store(0, Ordering::Release);
+            self.generation.fetch_add(1, Ordering::AcqRel);
+        }
+        let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(lead));
+        if self.threads > 1 {
+            wait_while(|| self.done.load(Ordering::Acquire) < self.threads - 1);
+            *self.job.lock().unwrap_or_else(|e| e.into_inner()) = None;
+        }
+        let helper = self.panic.lock().unwrap_or_else(|e| e.into_inner()).take();
+        match (out, helper) {
+            (Ok(r), None) => r,
+            (Err(e), Some(h)) if is_broken(&e) => std::panic::resume_unwind(h),
+            (Err(e), _) => std::panic::resume_unwind(e),
+            (Ok(_), Some(h)) => std::panic::resume_unwind(h),
+        }
+    }
+
+    /// Tasks `0..tasks` on the crew, each thread taking the next task from a shared counter; the
+    /// results in task order, so that they do not depend on the thread count.
+    pub fn tasks<T: Send>(&self, tasks: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+        let next = AtomicUsize::new(0);
+        let found = std::sync::Mutex::new(Vec::with_capacity(tasks));
+        let work = || {
+            let mut out = Vec::new();
+            loop {
+                let t = next.fetch_add(1, Ordering::Relaxed);
+                if t >= tasks {
+                    break;
+                }
+                out.push((t, f(t)));
+            }
+            found.lock().unwrap_or_else(|e| e.into_inner()).extend(out);
+        };
+        self.run(&|_| work(), work);
+        let mut all = found.into_inner().unwrap_or_else(|e| e.into_inner());
+        all.sort_unstable_by_key(|x| x.0);
+        all.into_iter().map(|x| x.1).collect()
+    }
+}
+
+fn is_broken(e: &Box<dyn std::any::Any + Send>) -> bool {
+    e.downcast_ref::<&str>().is_some_and(|m| *m == BROKEN)
+}
+
+/// Spin while `busy()`, then yield on every check (as [`SpinBarrier::wait`]).
+fn wait_while(busy: impl Fn() -> bool) {
+    let start = std::time::Instant::now();
+    let mut spins = 0u32;
+    while busy() {
+        spins = spins.wrapping_add(1);
+        if !spins.is_multiple_of(32) {
+            std::hint::spin_loop();
+        } else if start.elapsed() > SPIN_BEFORE_YIELD {
+            std::thread::yield_now();
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_crew_runs_every_helper_once_per_job_and_the_lead_on_the_caller() {
+        for threads in [1, 2, 3] {
+            with_crew(threads, |crew| {
+                assert_eq!(crew.threads(), threads);
+                for round in 0..200 {
+                    let seen: Vec<AtomicUsize> = (0..threads).map(|_| AtomicUsize::new(0)).collect();
+                    let caller = std::thread::current().id();
+                    let lead = crew.run(
+                        &|k| {
+                            assert_ne!(std::thread::current().id(), caller, "helper {k} ran on the caller");
+                            seen[k].fetch_add(1, Ordering::Relaxed);
+                        },
+                        || {
+                            seen[0].fetch_add(1, Ordering::Relaxed);
+                            std::thread::current().id() == caller
+                        },
+                    );
+                    assert!(lead, "the lead did not run on the caller");
+                    let counts: Vec<usize> = seen.iter().map(|c| c.load(Ordering::Relaxed)).collect();
+                    assert_eq!(counts, vec![1; threads], "{threads} threads, round {round}");
+                }
+            });
+        }
+    }
+
+    #[test]
+    fn crew_tasks_come_back_in_task_order() {
+        for threads in [1, 2, 3] {
+            with_crew(threads, |crew| {
+                for tasks in [0, 1, 2, 7, 100] {
+                    let got = crew.tasks(tasks, |t| {
+                        // Uneven tasks, so that the threads finish out of order.
+                        std::thread::sleep(std::time::Duration::from_micros((t % 5) as u64 * 40));
+                        t * t
+                    });
+                    assert_eq!(got, (0..tasks).map(|t| t * t).collect::<Vec<_>>(), "{threads} threads, {tasks} tasks");
+                }
+            });
+        }
+    }
+
+    fn message(r: std::thread::Result<()>) -> Option<String> {
+        r.err().map(|e| e.downcast_ref::<&str>().map_or_else(|| "another payload".to_string(), |m| m.to_string()))
+    }
+
+    /// A helper that panics inside a team (so that the lead unwinds at the broken barrier) must
+    /// reach the caller with its own message, not the lead's secondary one; a lead's own panic
+    /// goes first; either way the crew can run again.
+    #[test]
+    fn a_crew_passes_on_the_panic_that_caused_it() {
+        with_crew(2, |crew| {
+            let barrier = SpinBarrier::new(2);
+            let got = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                crew.run(
+                    &|_| {
+                        let _g = BreakOnUnwind(&barrier);
+                        panic!("the helper fails");
+                    },
+                    || {
+                        let _g = BreakOnUnwind(&barrier);
+                        barrier.wait();
+                    },
+                )
+            }));
+            assert_eq!(message(got).as_deref(), Some("the helper fails"));
+            let barrier = SpinBarrier::new(2);
+            let got = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                crew.run(
+                    &|_| {
+                        let _g = BreakOnUnwind(&barrier);
+                        barrier.wait();
+                    },
+                    || {
+                        let _g = BreakOnUnwind(&barrier);
+                        panic!("the lead fails");
+                    },
+                )
+            }));
+            assert_eq!(message(got).as_deref(), Some("the lead fails"));
+            assert_eq!(crew.tasks(3, |t| t + 1), vec![1, 2, 3], "the crew no longer runs after the panics");
+        });
+    }
 
     #[test]
     fn barrier_orders_phases() {
