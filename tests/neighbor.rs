@@ -128,3 +128,29 @@ fn a_sparse_open_scene_is_binned_coarsely_and_still_finds_its_pairs() {
     assert!(want.len() > 100, "too few pairs ({}) to test anything", want.len());
     assert_eq!(got, want);
 }
+
+/// A list built on a crew of 2 or 3 threads (a team run's rebuild: the row pass and the
+/// per-sphere passes in chunks taken from a counter, `team::Crew`) is the list built on rayon's
+/// pool: the same rows, partners, image counts, asleep bytes and carried stretch. 12,000 spheres:
+/// 12 row chunks and 3 chunks of each per-sphere pass.
+#[test]
+fn a_list_built_on_a_crew_is_the_same_list() {
+    let domain = Domain::new(DVec3::ZERO, DVec3::splat(0.022), [true; 3]);
+    let sp = spheres(12_000, &domain, 7);
+    let mut first = NeighborList::new(2e-4);
+    first.build(&sp, &domain).unwrap();
+    // A stretch on every pair, for the rebuild to carry where the pair overlaps.
+    for (p, xi) in first.xi.iter_mut().enumerate() {
+        *xi = DVec3::new(p as f64, -(p as f64), 0.5) * 1e-9;
+    }
+    let mut want = first.clone();
+    want.build(&sp, &domain).unwrap();
+    assert!(want.xi.iter().filter(|x| **x != DVec3::ZERO).count() > 1000, "too few overlapping pairs carry a stretch");
+    for threads in [2, 3] {
+        let mut got = first.clone();
+        granalign::engine::team::with_crew(threads, |crew| got.build_on(&sp, &domain, Some(crew))).unwrap();
+        assert!(got.row_starts() == want.row_starts(), "{threads} threads: other rows");
+        assert!(got.partners == want.partners, "{threads} threads: other partners");
+        assert!(got.xi == want.xi, "{threads} threads: other stretch");
+    }
+}

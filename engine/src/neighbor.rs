@@ -316,7 +316,7 @@ impl NeighborList {
         let cutoff = (2.0 * rmax + self.skin).max(f64::MIN_POSITIVE);
         let grid = Grid::new(n, (lo, hi), domain, cutoff)?;
         // Counting sort of spheres into cells (stable: ascending sphere index within a cell).
-        let coords: Vec<[u32; 3]> = sp.x.par_iter().with_min_len(4096).map(|&x| grid.coords_of(domain.wrap(x))).collect();
+        let coords: Vec<[u32; 3]> = map_spheres(crew, &sp.x, |&x| grid.coords_of(domain.wrap(x)));
         let mut cstart = vec![0u32; grid.cells() + 1];
         for c in &coords {
             cstart[grid.flat(c) + 1] += 1;
@@ -334,14 +334,10 @@ impl NeighborList {
             slot[s] = *f;
             *f += 1;
         }
-        let bins: Vec<Binned> = members
-            .par_iter()
-            .with_min_len(4096)
-            .map(|&s| {
-                let s = s as usize;
-                Binned { x: domain.wrap(sp.x[s]), r: sp.radius[s], sphere: s as u32, grain: sp.grain[s], prescribed: sp.motion[s] == Motion::Prescribed }
-            })
-            .collect();
+        let bins: Vec<Binned> = map_spheres(crew, &members, |&s| {
+            let s = s as usize;
+            Binned { x: domain.wrap(sp.x[s]), r: sp.radius[s], sphere: s as u32, grain: sp.grain[s], prescribed: sp.motion[s] == Motion::Prescribed }
+        });
         let old = (!self.xi.is_empty() && self.start.len() == n + 1).then_some(OldRows { start: &self.start, partners: &self.partners, xi: &self.xi });
         let first: Vec<u32> = (0..grid.cells()).map(|c| if cstart[c + 1] > cstart[c] { members[cstart[c] as usize] } else { u32::MAX }).collect();
         let scan = Scan { sp, domain, grid: &grid, coords: &coords, slot: &slot, cstart: &cstart, first: &first, bins: &bins, skin: self.skin, old, margin: self.margin, wake_per_metre };
@@ -376,6 +372,25 @@ impl NeighborList {
 /// Spheres per task of the row pass of a build: a fixed split, so the list never depends on
 /// the thread count (it would not anyway: rows are concatenated in sphere order).
 const ROW_CHUNK: usize = 1024;
+
+/// Items per task of the build's per-sphere passes (cell coordinates, records in cell order).
+const MAP_CHUNK: usize = 4096;
+
+/// `f` of every item of `items`, in order: on `crew`'s threads in chunks of [`MAP_CHUNK`] when
+/// given (they are awake), else on rayon's pool.
+fn map_spheres<A: Sync, T: Send>(crew: Option<&crate::team::Crew>, items: &[A], f: impl Fn(&A) -> T + Sync + Send) -> Vec<T> {
+    match crew {
+        Some(crew) if crew.threads() > 1 && items.len() > MAP_CHUNK => {
+            let parts = crew.tasks(items.len().div_ceil(MAP_CHUNK), |c| items[c * MAP_CHUNK..((c + 1) * MAP_CHUNK).min(items.len())].iter().map(&f).collect::<Vec<T>>());
+            let mut out = Vec::with_capacity(items.len());
+            for p in parts {
+                out.extend(p);
+            }
+            out
+        }
+        _ => items.par_iter().with_min_len(MAP_CHUNK).map(f).collect(),
+    }
+}
 
 /// The neighbour coordinates of one cell coordinate along one axis (see `Grid::near`): up to
 /// three (flat-index part, image) entries, and how many are used.
