@@ -292,8 +292,9 @@ impl NeighborList {
         self.build_on(sp, domain, None)
     }
 
-    /// [`NeighborList::build`] with its row pass on `crew`'s threads when given (a team run's
-    /// crew, whose threads are awake: `team::Crew`), else on rayon's pool. The list is the same.
+    /// [`NeighborList::build`] with its parallel passes (cell coordinates, records in cell order,
+    /// rows) on `crew`'s threads when given (a team run's crew, whose threads are awake:
+    /// `team::Crew`), else on rayon's pool. The list is the same (`tests/neighbor.rs`).
     pub fn build_on(&mut self, sp: &Spheres, domain: &Domain, crew: Option<&crate::team::Crew>) -> Result<(), NeighborError> {
         let n = sp.len();
         // One pass for the finiteness test and the extent of the spheres (min and max are exact

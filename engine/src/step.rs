@@ -120,7 +120,8 @@ impl Simulation {
         self.rebuild_on(None)
     }
 
-    /// [`Simulation::rebuild`], the list's row pass on `crew` when given (else on rayon's pool).
+    /// [`Simulation::rebuild`], the list build's parallel passes on `crew` when given (else on
+    /// rayon's pool).
     fn rebuild_on(&mut self, crew: Option<&crate::team::Crew>) -> Result<(), StepError> {
         let mut clock = PhaseClock::start(self.profile.is_some());
         wrap_into_box(self);

@@ -13,8 +13,8 @@
 //! stay on one thread in item order.
 //!
 //! The helper threads are a [`Crew`], spawned once per run (`Simulation::run`) and spinning
-//! between jobs: each team run between two list rebuilds is one job, and each rebuild's row pass
-//! another, so none waits for a thread to start or to wake.
+//! between jobs: each team run between two list rebuilds is one job, and each of a rebuild's
+//! parallel passes another, so none waits for a thread to start or to wake.
 //!
 //! Data the threads share are reached through [`Col`], a raw column pointer: the step's phase
 //! structure (see `step::Simulation::run_with`) guarantees that within one phase an element is
