@@ -377,20 +377,23 @@ const ROW_CHUNK: usize = 1024;
 /// Items per task of the build's per-sphere passes (cell coordinates, records in cell order).
 const MAP_CHUNK: usize = 4096;
 
-/// `f` of every item of `items`, in order: on `crew`'s threads in chunks of [`MAP_CHUNK`] when
-/// given (they are awake), else on rayon's pool.
-fn map_spheres<A: Sync, T: Send>(crew: Option<&crate::team::Crew>, items: &[A], f: impl Fn(&A) -> T + Sync + Send) -> Vec<T> {
+/// `f` of every task `0..tasks`, in task order: on `crew`'s threads when given (they are awake),
+/// else on rayon's pool.
+fn tasks_on<T: Send>(crew: Option<&crate::team::Crew>, tasks: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
     match crew {
-        Some(crew) if crew.threads() > 1 && items.len() > MAP_CHUNK => {
-            let parts = crew.tasks(items.len().div_ceil(MAP_CHUNK), |c| items[c * MAP_CHUNK..((c + 1) * MAP_CHUNK).min(items.len())].iter().map(&f).collect::<Vec<T>>());
-            let mut out = Vec::with_capacity(items.len());
-            for p in parts {
-                out.extend(p);
-            }
-            out
-        }
-        _ => items.par_iter().with_min_len(MAP_CHUNK).map(f).collect(),
+        Some(crew) if crew.threads() > 1 => crew.tasks(tasks, f),
+        _ => (0..tasks).into_par_iter().map(f).collect(),
     }
+}
+
+/// `f` of every item of `items`, in order, in tasks of [`MAP_CHUNK`] items ([`tasks_on`]).
+fn map_spheres<A: Sync, T: Send>(crew: Option<&crate::team::Crew>, items: &[A], f: impl Fn(&A) -> T + Sync + Send) -> Vec<T> {
+    let parts = tasks_on(crew, items.len().div_ceil(MAP_CHUNK), |c| items[c * MAP_CHUNK..((c + 1) * MAP_CHUNK).min(items.len())].iter().map(&f).collect::<Vec<T>>());
+    let mut out = Vec::with_capacity(items.len());
+    for p in parts {
+        out.extend(p);
+    }
+    out
 }
 
 /// The neighbour coordinates of one cell coordinate along one axis (see `Grid::near`): up to
@@ -545,11 +548,7 @@ impl Scan<'_> {
     /// Every row, in chunks of [`ROW_CHUNK`] spheres (on `crew` when given).
     fn all<B: Boundary>(&self, b: B, crew: Option<&crate::team::Crew>) -> Vec<Rows> {
         let n = self.sp.len();
-        let chunk = |c: usize| self.rows(b, c * ROW_CHUNK..((c + 1) * ROW_CHUNK).min(n));
-        match crew {
-            Some(crew) if crew.threads() > 1 => crew.tasks(n.div_ceil(ROW_CHUNK), chunk),
-            _ => (0..n.div_ceil(ROW_CHUNK)).into_par_iter().map(chunk).collect(),
-        }
+        tasks_on(crew, n.div_ceil(ROW_CHUNK), |c| self.rows(b, c * ROW_CHUNK..((c + 1) * ROW_CHUNK).min(n)))
     }
 
     /// The rows of spheres `range`: pairs (i, j < i) of different grains, not both prescribed,

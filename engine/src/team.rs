@@ -63,22 +63,12 @@ impl SpinBarrier {
             self.generation.fetch_add(1, Ordering::AcqRel);
             return;
         }
-        let mut since: Option<std::time::Instant> = None;
-        let mut spins = 0u32;
-        while self.generation.load(Ordering::Acquire) == gen {
-            spins = spins.wrapping_add(1);
-            if !spins.is_multiple_of(32) {
-                std::hint::spin_loop();
-                continue;
-            }
+        wait_while(|| {
             if self.broken.load(Ordering::Acquire) {
                 std::panic::panic_any(BROKEN);
             }
-            let t0 = *since.get_or_insert_with(std::time::Instant::now);
-            if t0.elapsed() > SPIN_BEFORE_YIELD {
-                std::thread::yield_now();
-            }
-        }
+            self.generation.load(Ordering::Acquire) == gen
+        });
     }
 }
 
@@ -305,15 +295,19 @@ fn is_broken(e: &Box<dyn std::any::Any + Send>) -> bool {
     e.downcast_ref::<&str>().is_some_and(|m| *m == BROKEN)
 }
 
-/// Spin while `busy()`, then yield on every check (as [`SpinBarrier::wait`]).
+/// Spin while `busy()`, then, after [`SPIN_BEFORE_YIELD`], yield on every 32nd check (the
+/// clock is read only then, and started only if the wait lasts that long): the waits of
+/// [`SpinBarrier`] and of a [`Crew`]'s helpers and caller.
 fn wait_while(busy: impl Fn() -> bool) {
-    let start = std::time::Instant::now();
+    let mut since: Option<std::time::Instant> = None;
     let mut spins = 0u32;
     while busy() {
         spins = spins.wrapping_add(1);
         if !spins.is_multiple_of(32) {
             std::hint::spin_loop();
-        } else if start.elapsed() > SPIN_BEFORE_YIELD {
+            continue;
+        }
+        if since.get_or_insert_with(std::time::Instant::now).elapsed() > SPIN_BEFORE_YIELD {
             std::thread::yield_now();
         }
     }
