@@ -16,6 +16,13 @@
 //! is two threads on that one vCPU: read it from an unpinned run.
 //! `SCALING_REACH=1` prints, per size, how far in storage each listed pair's j lies from its i
 //! (fractions of the pairs by |j - i|): what a storage order leaves for the caches to bridge.
+//! `SCALING_ISLANDS=R` (R rounds, pinned as the interleaved mode is) separates what the size
+//! costs from what the coupling of distant storage costs: for the largest size k of
+//! `SCALING_SIZES` it steps k^3 separate copies of the 1008-sphere state ("islands": the
+//! monolith's footprint, but every pair within one contiguous 300 kB state) in turn, one step
+//! (or 8, the team's path) of each island at a time, against one island stepped as often, and
+//! the tiled monolith of k^3 copies against that island (the target's measure); per round,
+//! each rate relative to its one-island counterpart, and the medians.
 mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -62,6 +69,9 @@ fn main() {
     let sort_every: u64 = std::env::var("SCALING_SORT").ok().map(|s| s.trim().parse().expect("SCALING_SORT: a step count")).unwrap_or(0);
     if sort_every > 0 {
         println!("sorted in space at set-up and every {sort_every} steps");
+    }
+    if let Some(rounds) = std::env::var("SCALING_ISLANDS").ok().map(|s| s.trim().parse::<usize>().expect("SCALING_ISLANDS: a round count")) {
+        return islands(&base, &tpl, *sizes.last().expect("a size"), rounds);
     }
     if let Some(rounds) = std::env::var("SCALING_ROUNDS").ok().map(|s| s.trim().parse::<usize>().expect("SCALING_ROUNDS: a round count")) {
         return interleaved(&base, &tpl, &sizes, order, sort_every, rounds);
@@ -176,4 +186,71 @@ fn interleaved(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: c
         median(spreads)
     );
     println!("largest over smallest median rate: **{flatness:.2}** (target: at most 1.20)");
+}
+
+/// `SCALING_ISLANDS=R`: see the module doc. Per round, in alternating order: one island and the
+/// k^3 islands stepped in blocks of 1 step (`Simulation::step`'s path) and of 8 (the team of
+/// one's path), each island advanced one block in turn, and the monolith of k^3 tiles for the
+/// same steps in one `run`, against one island's `run` of as many.
+fn islands(base: &Simulation, tpl: &ClumpTemplate, k: usize, rounds: usize) {
+    let ready = |mut s: Simulation| {
+        s.setup().unwrap();
+        s.run(3).unwrap();
+        s
+    };
+    let m = k * k * k;
+    let mut one = ready(common::copy(base));
+    let mut many: Vec<Simulation> = (0..m).map(|_| ready(common::copy(base))).collect();
+    let mut mono = ready(common::tiled_in_order(base, tpl, k, common::Order::Tiles));
+    let n = one.spheres.len() as f64;
+    assert_eq!(mono.spheres.len(), m * one.spheres.len());
+    // 24 steps per island and round (a multiple of both blocks), about 2.4e7 sphere-steps at 1e6.
+    const STEPS: u64 = 24;
+    let work = n * m as f64 * STEPS as f64;
+    let pool = common::pool(1);
+    // Columns: one island / islands at blocks of 1 and of 8, and one island's run / the monolith.
+    let mut ratios: Vec<Vec<f64>> = vec![Vec::new(); 3];
+    let mut rates: Vec<Vec<f64>> = vec![Vec::new(); 6];
+    println!("{m} islands of {} spheres against the monolith of {} (1 thread; rates in sphere-steps/s):", one.spheres.len(), mono.spheres.len());
+    println!("| round | one island, blocks of 1 | islands, blocks of 1 | ratio | one island, blocks of 8 | islands, blocks of 8 | ratio | one island, one run | monolith, one run | ratio |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    pool.install(|| {
+        for round in 0..rounds {
+            let timed_work = |f: &mut dyn FnMut()| {
+                let t0 = Instant::now();
+                f();
+                work / t0.elapsed().as_secs_f64()
+            };
+            let mut r = [0.0; 6];
+            let mut jobs: Vec<usize> = (0..6).collect();
+            if round % 2 == 1 {
+                jobs.reverse();
+            }
+            for j in jobs {
+                r[j] = match j {
+                    0 | 2 => {
+                        let block = if j == 0 { 1 } else { 8 };
+                        timed_work(&mut || (0..m as u64 * STEPS / block).for_each(|_| one.run(block).unwrap()))
+                    }
+                    1 | 3 => {
+                        let block = if j == 1 { 1 } else { 8 };
+                        timed_work(&mut || (0..STEPS / block).for_each(|_| many.iter_mut().for_each(|s| s.run(block).unwrap())))
+                    }
+                    4 => timed_work(&mut || one.run(m as u64 * STEPS).unwrap()),
+                    _ => timed_work(&mut || mono.run(STEPS).unwrap()),
+                };
+            }
+            for c in 0..3 {
+                ratios[c].push(r[2 * c] / r[2 * c + 1]);
+            }
+            for (c, v) in r.iter().enumerate() {
+                rates[c].push(*v);
+            }
+            println!("| {round} | {:.3e} | {:.3e} | {:.3} | {:.3e} | {:.3e} | {:.3} | {:.3e} | {:.3e} | {:.3} |", r[0], r[1], r[0] / r[1], r[2], r[3], r[2] / r[3], r[4], r[5], r[4] / r[5]);
+        }
+    });
+    let med: Vec<f64> = rates.iter().map(|v| median(v.clone())).collect();
+    let mr: Vec<f64> = ratios.iter().map(|v| median(v.clone())).collect();
+    println!("| median | {:.3e} | {:.3e} | {:.3} | {:.3e} | {:.3e} | {:.3} | {:.3e} | {:.3e} | {:.3} |", med[0], med[1], mr[0], med[2], med[3], mr[1], med[4], med[5], mr[2]);
+    println!("one island over the islands (the footprint alone): {:.2} at blocks of 1, {:.2} at blocks of 8; over the monolith (footprint and coupling): **{:.2}**", mr[0], mr[1], mr[2]);
 }
