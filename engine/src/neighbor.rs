@@ -288,6 +288,11 @@ impl NeighborList {
     /// A survivor's image counts and |d|^2 come from one rounding, kept with it for the row and
     /// the stretch test (before: the minimum image rounded for the test, then again for the
     /// counts, and the image recomputed for the stretch): 2872 -> 2809 (callgrind, peers scene).
+    /// Gathering a sphere's cells to search (range and shifted x_i) before testing their records,
+    /// the rows' room reserved from the list being replaced, and the wake byte cast without a
+    /// `floor` call: builds 5% faster (8 of 8 alternating pairs on the peers scene, 6 of 8 on
+    /// 64512 tiled spheres) for 4.5% more instructions, 2944 -> 3076 per sphere (the candidate
+    /// loop keeps fewer values on the stack; BENCHMARKS.md, twentieth session).
     pub fn build(&mut self, sp: &Spheres, domain: &Domain) -> Result<(), NeighborError> {
         self.build_on(sp, domain, None)
     }
@@ -555,7 +560,13 @@ impl Scan<'_> {
     /// closer (minimum image) than r_i + r_j + skin.
     fn rows<B: Boundary>(&self, b: B, range: std::ops::Range<usize>) -> Rows {
         let (sp, g) = (self.sp, self.grid);
-        let mut out = Rows { count: Vec::with_capacity(range.len()), ..Default::default() };
+        // Room for the rows' pairs: as many as the list being replaced held for these spheres,
+        // and an eighth more (else four per sphere), so that the pushes below rarely grow them.
+        let room = self.old.map_or(4 * range.len(), |o| {
+            let had = (o.start[range.end] - o.start[range.start]) as usize;
+            had + had / 8 + 16
+        });
+        let mut out = Rows { count: Vec::with_capacity(range.len()), partners: Vec::with_capacity(room), xi: Vec::with_capacity(room) };
         // Sphere j, image counts, |d|^2 of each pair found for the row.
         let mut found: Vec<(u32, [i8; 3], f64)> = Vec::with_capacity(64);
         let l = self.domain.length();
@@ -570,6 +581,10 @@ impl Scan<'_> {
             let xw = self.bins[self.slot[i] as usize].x;
             let c = self.coords[i];
             let ((nx, mx), (ny, my), (nz, mz)) = (g.near[0][c[0] as usize], g.near[1][c[1] as usize], g.near[2][c[2] as usize]);
+            // The cells to search, gathered first (each as its records' range and x_i moved by
+            // minus its wrap), so that the candidate loop below keeps few values live.
+            let mut cells = [(0u32, 0u32, DVec3::ZERO); 27];
+            let mut m = 0;
             for &(oz, sz) in &nz[..mz as usize] {
                 for &(oy, sy) in &ny[..my as usize] {
                     for &(ox, sx) in &nx[..mx as usize] {
@@ -583,23 +598,26 @@ impl Scan<'_> {
                         // Wrapped x_i moved by minus the neighbour cell's wrap: x_i_s - x_j
                         // (wrapped) is the minimum image to within rounding (a few ulps of the
                         // box length).
-                        let xs = xw - l * DVec3::new(sx as f64, sy as f64, sz as f64);
-                        for q in &self.bins[self.cstart[cf] as usize..self.cstart[cf + 1] as usize] {
-                            let rc = ri + q.r + self.skin;
-                            let maybe = (xs - q.x).length_squared() < rc * rc * slack;
-                            // `&`, not `&&`: one well-predicted branch (a few % are taken).
-                            // The exact test, the minimum image as the force kernel takes it,
-                            // decides for the few that pass the rounded one.
-                            if ((q.sphere as usize) < i) & (q.grain != gi) & !(pi & q.prescribed) & maybe {
-                                // The image as the kernel will take it, from the counts stored
-                                // with the pair (bit for bit `b.image`'s, up to the sign of a zero).
-                                let dr = xi - sp.x[q.sphere as usize];
-                                let n = b.counts(dr);
-                                let d2 = b.shifted(dr, n).length_squared();
-                                if d2 < rc * rc {
-                                    found.push((q.sphere, n, d2));
-                                }
-                            }
+                        cells[m] = (self.cstart[cf], self.cstart[cf + 1], xw - l * DVec3::new(sx as f64, sy as f64, sz as f64));
+                        m += 1;
+                    }
+                }
+            }
+            for &(start, end, xs) in &cells[..m] {
+                for q in &self.bins[start as usize..end as usize] {
+                    let rc = ri + q.r + self.skin;
+                    let maybe = (xs - q.x).length_squared() < rc * rc * slack;
+                    // `&`, not `&&`: one well-predicted branch (a few % are taken).
+                    // The exact test, the minimum image as the force kernel takes it,
+                    // decides for the few that pass the rounded one.
+                    if ((q.sphere as usize) < i) & (q.grain != gi) & !(pi & q.prescribed) & maybe {
+                        // The image as the kernel will take it, from the counts stored
+                        // with the pair (bit for bit `b.image`'s, up to the sign of a zero).
+                        let dr = xi - sp.x[q.sphere as usize];
+                        let n = b.counts(dr);
+                        let d2 = b.shifted(dr, n).length_squared();
+                        if d2 < rc * rc {
+                            found.push((q.sphere, n, d2));
                         }
                     }
                 }
@@ -610,8 +628,9 @@ impl Scan<'_> {
             for &(j, n, d2) in &found {
                 let rsum = ri + sp.radius[j as usize];
                 // g_0/2 less the margin, in levels, rounded down: 0 (awake) when touching, as a
-                // NaN or a negative casts to 0; at most 255.
-                let wake = ((0.5 * (d2.sqrt() - rsum) - self.margin) * self.wake_per_metre).floor() as u8;
+                // NaN or a negative casts to 0; at most 255. (The saturating cast truncates,
+                // which is the floor for the non-negative values it keeps: no `floor` call.)
+                let wake = ((0.5 * (d2.sqrt() - rsum) - self.margin) * self.wake_per_metre) as u8;
                 out.partners.push(Partner { j, shift: n, wake });
                 let mut h = DVec3::ZERO;
                 if let Some((old, old_xi)) = olds {
