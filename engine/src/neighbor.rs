@@ -291,7 +291,7 @@ impl NeighborList {
     /// Gathering a sphere's cells to search (range and shifted x_i) before testing their records,
     /// the rows' room reserved from the list being replaced, and the wake byte cast without a
     /// `floor` call: builds 5% faster (8 of 8 alternating pairs on the peers scene, 6 of 8 on
-    /// 64512 tiled spheres) for 4.5% more instructions, 2944 -> 3076 per sphere (the candidate
+    /// 64512 tiled spheres) for 2% more instructions, 2944 -> 3008 per sphere (the candidate
     /// loop keeps fewer values on the stack; BENCHMARKS.md, twentieth session).
     pub fn build(&mut self, sp: &Spheres, domain: &Domain) -> Result<(), NeighborError> {
         self.build_on(sp, domain, None)
@@ -574,6 +574,8 @@ impl Scan<'_> {
         // error is ~1e-15): every pair the exact test takes. Without exact shifts, it lets
         // everything through.
         let slack = if g.shifts_exact { 1.0 + 1e-9 } else { f64::INFINITY };
+        // At most 3 x 3 x 3 neighbour cells per sphere (overwritten sphere by sphere).
+        let mut cells = [(0u32, 0u32, DVec3::ZERO); 27];
         for i in range {
             found.clear();
             let (xi, ri, gi) = (sp.x[i], sp.radius[i], sp.grain[i]);
@@ -582,8 +584,7 @@ impl Scan<'_> {
             let c = self.coords[i];
             let ((nx, mx), (ny, my), (nz, mz)) = (g.near[0][c[0] as usize], g.near[1][c[1] as usize], g.near[2][c[2] as usize]);
             // The cells to search, gathered first (each as its records' range and x_i moved by
-            // minus its wrap), so that the candidate loop below keeps few values live.
-            let mut cells = [(0u32, 0u32, DVec3::ZERO); 27];
+            // minus its wrap, in `cells`), so that the candidate loop below keeps few values live.
             let mut m = 0;
             for &(oz, sz) in &nz[..mz as usize] {
                 for &(oy, sy) in &ny[..my as usize] {
