@@ -561,8 +561,9 @@ impl Scan<'_> {
     fn rows<B: Boundary>(&self, b: B, range: std::ops::Range<usize>) -> Rows {
         let (sp, g) = (self.sp, self.grid);
         // Room for the rows' pairs: as many as the list being replaced held for these spheres,
-        // and an eighth more (else four per sphere), so that the pushes below rarely grow them.
-        let room = self.old.map_or(4 * range.len(), |o| {
+        // and an eighth more, so that the pushes below rarely grow them (a first build has no
+        // count to go by and grows them as it goes).
+        let room = self.old.map_or(0, |o| {
             let had = (o.start[range.end] - o.start[range.start]) as usize;
             had + had / 8 + 16
         });
