@@ -214,28 +214,24 @@ fn islands(base: &Simulation, tpl: &ClumpTemplate, k: usize, rounds: usize) {
     println!("{m} islands of {} spheres against the monolith of {} (1 thread; rates in sphere-steps/s):", one.spheres.len(), mono.spheres.len());
     println!("| round | one island, blocks of 1 | islands, blocks of 1 | ratio | one island, blocks of 8 | islands, blocks of 8 | ratio | one island, one run | monolith, one run | ratio |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
+    let timed_work = |f: &mut dyn FnMut()| {
+        let t0 = Instant::now();
+        f();
+        work / t0.elapsed().as_secs_f64()
+    };
     pool.install(|| {
         for round in 0..rounds {
-            let timed_work = |f: &mut dyn FnMut()| {
-                let t0 = Instant::now();
-                f();
-                work / t0.elapsed().as_secs_f64()
-            };
             let mut r = [0.0; 6];
             let mut jobs: Vec<usize> = (0..6).collect();
             if round % 2 == 1 {
                 jobs.reverse();
             }
             for j in jobs {
+                // Jobs 0 and 1 in blocks of 1 step, 2 and 3 in blocks of 8.
+                let block = if j < 2 { 1 } else { 8 };
                 r[j] = match j {
-                    0 | 2 => {
-                        let block = if j == 0 { 1 } else { 8 };
-                        timed_work(&mut || (0..m as u64 * STEPS / block).for_each(|_| one.run(block).unwrap()))
-                    }
-                    1 | 3 => {
-                        let block = if j == 1 { 1 } else { 8 };
-                        timed_work(&mut || (0..STEPS / block).for_each(|_| many.iter_mut().for_each(|s| s.run(block).unwrap())))
-                    }
+                    0 | 2 => timed_work(&mut || (0..m as u64 * STEPS / block).for_each(|_| one.run(block).unwrap())),
+                    1 | 3 => timed_work(&mut || (0..STEPS / block).for_each(|_| many.iter_mut().for_each(|s| s.run(block).unwrap()))),
                     4 => timed_work(&mut || one.run(m as u64 * STEPS).unwrap()),
                     _ => timed_work(&mut || mono.run(STEPS).unwrap()),
                 };
