@@ -155,8 +155,8 @@ fn parts(c: &mut Criterion) {
         pool.install(|| {
             b.iter(|| {
                 p.step().unwrap();
-                std::hint::black_box(observer.gap(&p));
-                observer.accumulate_walls(&p);
+                std::hint::black_box(observer.gap(&p.walls_now()));
+                observer.accumulate_walls(&p.walls_now());
             })
         })
     });

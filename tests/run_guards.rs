@@ -1,7 +1,7 @@
 //! What a run refuses or stops on instead of writing numbers that mean nothing: observation
 //! settings that cannot fit the legs, a core without grains, spheres at the same point, a state
 //! that blows up (the run stops at that step, never writing a NaN row), and an earlier run's
-//! files left beside a new run's.
+//! files left beside a new run's; and what must not change a run's numbers (its VTK frames).
 use granalign::engine::glam::DVec3;
 use granalign::scenarios::scene::Scene;
 use granalign::scenarios::shear_run::run_shear;
@@ -238,4 +238,31 @@ fn an_out_path_that_is_a_file_is_named() {
     std::fs::remove_file(&file).ok();
     assert!(e.contains("--out") && e.contains("not a directory"), "{e}");
     assert_eq!(kept.as_deref(), Some("mine"));
+}
+
+/// A shear run looks at the whole state only for its VTK frames; between them a team ends each
+/// step and starts the next in one pass (`Simulation::run_watching`), at the frames in two. The
+/// numbers must not depend on that: the tiny cell (80 rods, enough spheres for a team) writes the
+/// same timeseries.csv and profile.csv, byte for byte, with frames every 37 steps and without.
+#[test]
+fn vtk_frames_change_no_number_of_a_shear_run() {
+    let text = tiny_shear_text().replace("grains = 60", "grains = 80");
+    let run = |vtk_every: u64| {
+        let dir = out_dir(&format!("vtk-{vtk_every}"));
+        let scene = Scene::from_toml(&format!("{text}\n[output]\nvtk_every = {vtk_every}\n")).unwrap();
+        let s = run_shear(&scene, &dir, true).unwrap();
+        let read = |f: &str| std::fs::read(dir.join(f)).unwrap();
+        let (rows, profile) = (read("timeseries.csv"), read("profile.csv"));
+        let frames = std::fs::read_dir(dir.join("vtk")).map(|d| d.count()).unwrap_or(0);
+        std::fs::remove_dir_all(&dir).ok();
+        (s.grains * s.spheres_per_grain, rows, profile, frames)
+    };
+    let (spheres, rows, profile, frames) = run(0);
+    let (_, rows_vtk, profile_vtk, frames_vtk) = run(37);
+    assert!(spheres >= granalign::engine::step::TEAM_MIN_SPHERES, "{spheres} grain spheres: too few for a team");
+    assert_eq!(frames, 0);
+    assert!(frames_vtk > 10, "only {frames_vtk} frame files");
+    assert!(rows.len() > 1000, "a timeseries of {} bytes", rows.len());
+    assert!(rows == rows_vtk, "timeseries.csv differs with VTK frames");
+    assert!(profile == profile_vtk, "profile.csv differs with VTK frames");
 }

@@ -103,6 +103,43 @@ fn team_runs_match_single_steps(cell: impl Fn() -> Simulation + Sync) {
     assert!(seen.iter().any(|s| s.1 != 0.0), "the observer saw no wall force");
 }
 
+/// A watched run (`Simulation::run_watching`) ends each step and starts the next in one pass
+/// between looks at the whole state: on 2 threads the walls' observer still sees at every step
+/// the walls, their spheres' places and the clock of the single steps, the whole state's
+/// observer sees the single steps' states at every 7th step and only there, and the run ends
+/// in their final state, all to the last bit.
+#[test]
+fn watched_team_runs_see_the_single_steps() {
+    const EVERY: u64 = 7;
+    type Walls = Vec<(u64, [u64; 4])>;
+    let look = |w: &granalign::engine::wall::WallsNow| (w.step, [w.walls[1].force.z.to_bits(), w.sphere_x(1)[0].z.to_bits(), w.sphere_x(0)[3].z.to_bits(), w.time.to_bits()]);
+    let (walls_ref, whole_ref, end_ref): (Walls, Vec<Vec<u64>>, Vec<u64>) = in_pool(1, || {
+        let mut sim = cell();
+        let (mut walls, mut whole) = (Vec::new(), Vec::new());
+        for _ in 0..STEPS {
+            sim.step().unwrap();
+            walls.push(look(&sim.walls_now()));
+            if sim.step.is_multiple_of(EVERY) {
+                whole.push(fingerprint(&sim));
+            }
+        }
+        (walls, whole, fingerprint(&sim))
+    });
+    let (walls, whole, end, first) = in_pool(2, || {
+        let mut sim = cell();
+        let first = sim.step + 1;
+        let (mut walls, mut whole) = (Vec::new(), Vec::new());
+        sim.run_watching(STEPS, EVERY, |w| walls.push(look(w)), |s| whole.push(fingerprint(s))).unwrap();
+        (walls, whole, fingerprint(&sim), first)
+    });
+    assert_eq!(walls.iter().map(|w| w.0).collect::<Vec<_>>(), (first..first + STEPS).collect::<Vec<_>>(), "the walls' observer must see every step once, in order");
+    assert!(whole_ref.len() as u64 >= STEPS / EVERY, "only {} whole looks", whole_ref.len());
+    assert!(walls == walls_ref, "the walls seen in a watched 2-thread run differ from the single steps'");
+    assert_eq!(whole.len(), whole_ref.len(), "the whole state's observer must see exactly the steps that are multiples of {EVERY}");
+    assert!(whole == whole_ref, "a whole state seen in a watched 2-thread run differs from the single steps'");
+    assert!(end == end_ref, "a watched 2-thread run ends elsewhere than the single steps");
+}
+
 #[test]
 fn team_run_keeps_the_profile() {
     let p = in_pool(2, || {

@@ -450,13 +450,24 @@ unsafe fn bodies_first_half_lanes<L: Lanes>(b: BodyCols, k: usize, dt: f64, grav
 /// As [`bodies_first_half_lanes`].
 #[inline]
 unsafe fn bodies_second_half_lanes<L: Lanes>(b: BodyCols, k: usize, dt: f64, gravity: DVec3) {
-    let (v, l) = half_kick_lanes::<L>(b, k, dt, gravity);
+    let l = store_half_kick_lanes::<L>(b, k, dt, gravity);
     let w = spin_lanes(Q::<L>::from_fn(|i| b.q.get(k + i)), V::<L>::from_fn(|i| b.inertia.get(k + i)), l);
+    for i in 0..L::N {
+        b.w.set(k + i, w.lane(i));
+    }
+}
+
+/// The half kick of bodies `k..k + L::N` ([`half_kick_lanes`]) stored; returns the new L.
+/// # Safety
+/// As [`bodies_first_half_lanes`].
+#[inline(always)]
+unsafe fn store_half_kick_lanes<L: Lanes>(b: BodyCols, k: usize, dt: f64, gravity: DVec3) -> V<L> {
+    let (v, l) = half_kick_lanes::<L>(b, k, dt, gravity);
     for i in 0..L::N {
         b.v.set(k + i, v.lane(i));
         b.l.set(k + i, l.lane(i));
-        b.w.set(k + i, w.lane(i));
     }
+    l
 }
 
 /// Force sums and second half kicks of bodies `r`, four or two at a time (see
@@ -477,6 +488,36 @@ pub unsafe fn kick_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>
     }
 }
 
+/// One pass for the end of a step and the start of the next over bodies `r`: force sums,
+/// second half kick v += (dt/2)(F/m + g) (m/s), L += (dt/2) T (kg m^2/s), then the next step's
+/// first half kick, drift and rotation and the placing of the spheres, as [`kick_bodies`] then
+/// [`drift_bodies`] give them to the last bit, but without the end-of-step spin (the drift
+/// computes its own from L, and nobody looks between the two) and with each body's numbers
+/// still in cache for the second use. Returns the largest squared displacement as
+/// [`drift_bodies`] does.
+/// # Safety
+/// As [`kick_bodies`] and [`drift_bodies`].
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn kick_drift_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>, dt: f64, gravity: DVec3, scheme: RotationScheme, x_ref: &[DVec3]) -> f64 {
+    let mut far = 0.0;
+    for (k, w) in lane_runs(r) {
+        for i in k..k + w {
+            sum_body_force(b, sp, i);
+        }
+        match w {
+            4 => {
+                store_half_kick_lanes::<F4>(b, k, dt, gravity);
+            }
+            2 => {
+                store_half_kick_lanes::<F2>(b, k, dt, gravity);
+            }
+            _ => body_half_kick(b, k, dt, gravity),
+        }
+        far = crate::neighbor::farther(far, drift_run(b, sp, k, w, dt, gravity, scheme, x_ref));
+    }
+    far
+}
+
 /// First half kick, drift and rotation of bodies `r` (four or two at a time, see
 /// [`bodies_first_half_lanes`]) and the placing of their spheres (see [`place_body`]); returns
 /// the largest squared displacement of their spheres from their places in `x_ref` (m^2, a NaN
@@ -487,14 +528,25 @@ pub unsafe fn kick_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>
 pub unsafe fn drift_bodies(b: BodyCols, sp: SphereCols, r: std::ops::Range<usize>, dt: f64, gravity: DVec3, scheme: RotationScheme, x_ref: &[DVec3]) -> f64 {
     let mut far = 0.0;
     for (k, w) in lane_runs(r) {
-        match w {
-            4 => bodies_first_half_lanes::<F4>(b, k, dt, gravity, scheme),
-            2 => bodies_first_half_lanes::<F2>(b, k, dt, gravity, scheme),
-            _ => body_first_half(b, k, dt, gravity, scheme),
-        }
-        for i in k..k + w {
-            far = crate::neighbor::farther(far, place_body(b, sp, i, x_ref));
-        }
+        far = crate::neighbor::farther(far, drift_run(b, sp, k, w, dt, gravity, scheme, x_ref));
+    }
+    far
+}
+
+/// [`drift_bodies`] of one lane run, bodies `k..k + w` (w = 4, 2 or 1).
+/// # Safety
+/// As [`drift_bodies`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn drift_run(b: BodyCols, sp: SphereCols, k: usize, w: usize, dt: f64, gravity: DVec3, scheme: RotationScheme, x_ref: &[DVec3]) -> f64 {
+    match w {
+        4 => bodies_first_half_lanes::<F4>(b, k, dt, gravity, scheme),
+        2 => bodies_first_half_lanes::<F2>(b, k, dt, gravity, scheme),
+        _ => body_first_half(b, k, dt, gravity, scheme),
+    }
+    let mut far = 0.0;
+    for i in k..k + w {
+        far = crate::neighbor::farther(far, place_body(b, sp, i, x_ref));
     }
     far
 }
@@ -607,12 +659,18 @@ pub fn sum_body_forces(b: &mut Bodies, sp: &mut Spheres) {
 /// `k < b.len()`; body k is written by this caller alone.
 #[inline]
 pub unsafe fn body_second_half(b: BodyCols, k: usize, dt: f64, gravity: DVec3) {
-    let (q, inertia) = (b.q.get(k), b.inertia.get(k));
-    let bv = b.v.at_mut(k);
-    *bv += 0.5 * dt * (b.f.get(k) / b.mass.get(k) + gravity);
-    let bl = b.l.at_mut(k);
-    *bl += 0.5 * dt * b.t.get(k);
-    b.w.set(k, spin_from_momentum(q, inertia, *bl));
+    body_half_kick(b, k, dt, gravity);
+    b.w.set(k, spin_from_momentum(b.q.get(k), b.inertia.get(k), b.l.get(k)));
+}
+
+/// Half kick of body k with its summed force and torque: v += (dt/2)(F/m + g) (m/s),
+/// L += (dt/2) T (kg m^2/s); the spin is left as it was.
+/// # Safety
+/// `k < b.len()`; body k is written by this caller alone.
+#[inline]
+unsafe fn body_half_kick(b: BodyCols, k: usize, dt: f64, gravity: DVec3) {
+    *b.v.at_mut(k) += 0.5 * dt * (b.f.get(k) / b.mass.get(k) + gravity);
+    *b.l.at_mut(k) += 0.5 * dt * b.t.get(k);
 }
 
 /// Second half kick of every body (see [`body_second_half`]).

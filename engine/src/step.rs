@@ -13,6 +13,7 @@ use crate::integrate::{self, RotationScheme};
 use crate::neighbor::{NeighborError, Partner};
 use crate::simulation::Simulation;
 use crate::state::Motion;
+use crate::wall::WallsNow;
 use crate::{contact, timestep};
 use serde::Serialize;
 use std::time::Instant;
@@ -197,14 +198,30 @@ impl Simulation {
 
     /// Advance `n` steps.
     pub fn run(&mut self, n: u64) -> Result<(), StepError> {
-        self.run_steps(n, None)
+        self.run_steps(n, Watch { walls: None, every: 0, whole: None })
     }
 
     /// Advance `n` steps, calling `after_step` with the state after each one (on the calling
     /// thread, while the state is quiet). Observers that need every step use this rather than
-    /// `step` in a loop, so that the run can keep a team busy.
+    /// `step` in a loop, so that the run can keep a team busy; those that need the walls at
+    /// every step and the whole state seldom use [`Simulation::run_watching`], which is faster.
     pub fn run_with(&mut self, n: u64, mut after_step: impl FnMut(&Simulation)) -> Result<(), StepError> {
-        self.run_steps(n, Some(&mut after_step))
+        self.run_steps(n, Watch { walls: None, every: 1, whole: Some(&mut after_step) })
+    }
+
+    /// Advance `n` steps, calling `walls` after every step with the walls and the clock
+    /// ([`WallsNow`]) and `whole` after each step whose number is a multiple of `every` (0:
+    /// never) with the whole state at rest, both on the calling thread. Between two calls of
+    /// `whole` a team ends each step and starts the next in one pass over its bodies
+    /// ([`integrate::kick_drift_bodies`]) and calls `walls` from thread 0 without stopping the
+    /// others; the states are the same to the last bit as [`Simulation::run_with`]'s.
+    pub fn run_watching(&mut self, n: u64, every: u64, mut walls: impl FnMut(&WallsNow), mut whole: impl FnMut(&Simulation)) -> Result<(), StepError> {
+        self.run_steps(n, Watch { walls: Some(&mut walls), every, whole: Some(&mut whole) })
+    }
+
+    /// The walls and the clock as they are now (the state at rest).
+    pub fn walls_now(&self) -> WallsNow<'_> {
+        WallsNow::of(&self.walls, &self.spheres, self.step, self.time, self.dt)
     }
 
     /// With at least [`TEAM_MIN_SPHERES`] spheres and [`TEAM_MIN_STEPS`] steps, the steps run
@@ -213,9 +230,9 @@ impl Simulation {
     /// `RAYON_NUM_THREADS` or a pool's `install`) when the scene has at least
     /// [`Simulation::parallel_min_spheres`] spheres, else on the calling thread alone, whose
     /// team step still fuses the passes over memory (drift with placing and the rebuild test,
-    /// force sums with the kick). Otherwise one [`Simulation::step`] at a time. All give the
-    /// same state to the last bit.
-    fn run_steps(&mut self, n: u64, mut after_step: Option<&mut dyn FnMut(&Simulation)>) -> Result<(), StepError> {
+    /// force sums with the kick and, between observations of the whole state, with the next
+    /// drift). Otherwise one [`Simulation::step`] at a time. All give the same state to the last bit.
+    fn run_steps(&mut self, n: u64, mut watch: Watch<'_>) -> Result<(), StepError> {
         let threads = if self.spheres.len() >= self.parallel_min_spheres { rayon::current_num_threads().max(1) } else { 1 };
         if n >= TEAM_MIN_STEPS && self.spheres.len() >= TEAM_MIN_SPHERES {
             // One crew for the whole run: its helpers take part in every team run and in the
@@ -227,13 +244,11 @@ impl Simulation {
                     if !self.ready || self.list.reference_positions().len() != self.spheres.len() {
                         // Set-up, or a changed scene: one plain step builds what the team needs.
                         self.step()?;
-                        if let Some(f) = after_step.as_mut() {
-                            f(self);
-                        }
+                        watch.after_step(self);
                         done += 1;
                         continue;
                     }
-                    let (k, rebuild) = self.team_steps(n - done, at_forces, crew, after_step.as_deref_mut());
+                    let (k, rebuild) = self.team_steps(n - done, at_forces, crew, &mut watch);
                     done += k;
                     at_forces = rebuild;
                     if rebuild {
@@ -245,9 +260,7 @@ impl Simulation {
         }
         for _ in 0..n {
             self.step()?;
-            if let Some(f) = after_step.as_mut() {
-                f(self);
-            }
+            watch.after_step(self);
         }
         Ok(())
     }
@@ -265,10 +278,13 @@ impl Simulation {
     ///    threads' pairs that reach its spheres (evaluated again from the copies; see
     ///    [`contact::ForceKernel`] for why the sums do not depend on the split);
     /// 3. kick: force sums and second half kick of its bodies, of its free spheres (thread 0: the
-    ///    walls' force sums and half kicks), then, with an observer, a barrier, the observer on
-    ///    thread 0, and a barrier. Phase 1 of the next step needs no barrier before it: each
-    ///    thread's phase 1 reads only what its own phases 2 and 3 wrote.
-    fn team_steps<'b>(&mut self, n: u64, at_forces: bool, crew: &crate::team::Crew, mut after_step: Option<&mut (dyn FnMut(&Simulation) + 'b)>) -> (u64, bool) {
+    ///    walls' force sums and half kicks, then the walls' observer), then, where the whole
+    ///    state is observed, a barrier, that observer on thread 0, and a barrier. Phase 1 of the
+    ///    next step needs no barrier before it: each thread's phase 1 reads only what its own
+    ///    phases 2 and 3 wrote. So, except before an observation of the whole state and at the
+    ///    last step, each thread does its phase 3 and its share of the next step's phase 1 in
+    ///    one pass ([`integrate::kick_drift_bodies`]; thread 0's wall duties stay apart).
+    fn team_steps(&mut self, n: u64, at_forces: bool, crew: &crate::team::Crew, watch: &mut Watch<'_>) -> (u64, bool) {
         let threads = crew.threads();
         use crate::team::{BreakOnUnwind, Col, SpinBarrier};
         use std::sync::atomic::{AtomicU64, Ordering};
@@ -299,23 +315,37 @@ impl Simulation {
         let (free, prescribed) = (&self.free[..], &self.prescribed[..]);
         let kernel: &dyn contact::ForceKernel = self.kernel.as_deref().expect("kernel chosen in setup");
         let lim2 = list.displacement_limit2();
-        let observed = after_step.is_some();
+        // `Watch::whole_at` for every thread.
+        let (every, watched) = (watch.every, watch.whole.is_some());
+        let whole_at = |step_no: u64| seen_whole(watched, every, step_no);
         // Phase 1 for thread k (thread 0's extra duties are in its own loop). Returns the largest
         // squared displacement since the build of the spheres it moved (a NaN kept).
         // SAFETY (all phases): thread k writes only its parts (free spheres, bodies and their
         // spheres, pairs) and, for thread 0, the walls and prescribed spheres;
         // each phase reads only what earlier phases wrote before a barrier, or its own writes.
-        let drift = |k: usize| -> f64 {
+        // With `kicked`, its phase 3 of the step before in the same pass (the same numbers as
+        // `kick` first; see `integrate::kick_drift_bodies`).
+        let drift = |k: usize, kicked: bool| -> f64 {
             let x_ref = list.reference_positions();
             let mut m = 0.0;
             for &s in &free[parts.free(k)] {
                 let s = s as usize;
                 unsafe {
+                    if kicked {
+                        integrate::half_kick_sphere(sc, s, dt, g);
+                    }
                     integrate::free_first_half_one(sc, s, dt, g);
                     m = farther(m, (sc.x.get(s) - x_ref[s]).length_squared());
                 }
             }
-            farther(m, unsafe { integrate::drift_bodies(bc, sc, parts.bodies(k), dt, g, scheme, x_ref) })
+            let bodies = parts.bodies(k);
+            farther(m, unsafe {
+                if kicked {
+                    integrate::kick_drift_bodies(bc, sc, bodies, dt, g, scheme, x_ref)
+                } else {
+                    integrate::drift_bodies(bc, sc, bodies, dt, g, scheme, x_ref)
+                }
+            })
         };
         let kin = || unsafe { contact::SphereKin { x: sc.x.all(), v: sc.v.all(), w: sc.w.all(), r: sc.radius.all(), m: sc.mass.all() } };
         // Thread k's copies of the stretch of its behind pairs (rows it owns, stable since its
@@ -361,11 +391,17 @@ impl Simulation {
             // at the forces after a rebuild has nobody moved since the build, and the list's
             // level is 0 then.
             let mut level = list.level;
+            // This thread's drift of the coming step when its last kick did it too.
+            let mut drifted: Option<f64> = None;
             for step in 0..n {
                 // The stretch is as the last sweep left it, so the copies can be taken first.
                 snapshot(k);
                 if !(step == 0 && at_forces) {
-                    let m = farther(drift(k), lead(Duty::Drift));
+                    let mine = match drifted.take() {
+                        Some(m) => m,
+                        None => drift(k, false),
+                    };
+                    let m = farther(mine, lead(Duty::Drift));
                     farthest2[k].store(m.to_bits(), Ordering::Relaxed);
                     lead(Duty::Lap(Phase::Drift));
                     barrier.wait();
@@ -385,9 +421,15 @@ impl Simulation {
                 lead(Duty::Lap(Phase::Kernel));
                 barrier.wait();
                 lead(Duty::Lap(Phase::Wait));
-                kick(k);
-                lead(Duty::Kick(record.then_some(step_no)));
-                if observed {
+                let whole = whole_at(step_no);
+                let fused = !(whole || step + 1 == n);
+                if fused {
+                    drifted = Some(drift(k, true));
+                } else {
+                    kick(k);
+                }
+                lead(Duty::Kick { recorded: record.then_some(step_no), fused });
+                if whole {
                     barrier.wait();
                     lead(Duty::Observe);
                     barrier.wait();
@@ -423,7 +465,7 @@ impl Simulation {
                         });
                         0.0
                     }
-                    Duty::Kick(recorded) => {
+                    Duty::Kick { recorded, fused } => {
                         if recorded.is_some() {
                             unsafe { (*sim).contacts.step = recorded };
                         }
@@ -438,14 +480,24 @@ impl Simulation {
                             (*sim).step += 1;
                             (*sim).time += dt;
                         }
+                        if let Some(f) = watch.walls.as_mut() {
+                            // SAFETY: only thread 0 writes the walls, their spheres and the
+                            // clock, and not while the view lives.
+                            let (walls, step, time): (&Vec<crate::wall::Wall>, u64, f64) = unsafe { (&(*sim).walls, (*sim).step, (*sim).time) };
+                            f(&unsafe { WallsNow::during_team(walls, sc.x.as_ptr(), ns, step, time, dt) });
+                        }
                         clock.lap(unsafe { &mut (*sim).profile }, |q| {
                             q.steps += 1;
-                            &mut q.second_half
+                            if fused {
+                                &mut q.kick_drift
+                            } else {
+                                &mut q.second_half
+                            }
                         });
                         0.0
                     }
                     Duty::Observe => {
-                        if let Some(f) = after_step.as_mut() {
+                        if let Some(f) = watch.whole.as_mut() {
                             // SAFETY: every other thread waits at the barrier; the observer
                             // only reads.
                             f(unsafe { &*sim });
@@ -518,6 +570,39 @@ struct TeamParts {
 /// range's `extra` (work that comes with the range but is not in `cost`: a kernel range's
 /// incoming pairs), each cut moved by `align` (to the start of the body it falls in, for the
 /// mover cuts).
+/// A run's observers (see [`Simulation::run_watching`]).
+struct Watch<'w> {
+    walls: Option<&'w mut dyn FnMut(&WallsNow)>,
+    /// `whole` sees the steps whose number is a multiple of this (0: none).
+    every: u64,
+    whole: Option<&'w mut dyn FnMut(&Simulation)>,
+}
+
+/// Does an observer of the whole state (if `watched`) looking every `every` steps (0: never)
+/// see the end of step `step_no`?
+fn seen_whole(watched: bool, every: u64, step_no: u64) -> bool {
+    watched && every > 0 && step_no.is_multiple_of(every)
+}
+
+impl Watch<'_> {
+    /// Does `whole` see the end of step `step_no`?
+    fn whole_at(&self, step_no: u64) -> bool {
+        seen_whole(self.whole.is_some(), self.every, step_no)
+    }
+
+    /// Both observers after a step done at rest.
+    fn after_step(&mut self, sim: &Simulation) {
+        if let Some(f) = self.walls.as_mut() {
+            f(&sim.walls_now());
+        }
+        if self.whole_at(sim.step) {
+            if let Some(f) = self.whole.as_mut() {
+                f(sim);
+            }
+        }
+    }
+}
+
 fn balanced_cuts(n: usize, threads: usize, cost: impl Fn(usize) -> f64, align: impl Fn(usize) -> usize, extra: &[f64]) -> Vec<usize> {
     debug_assert_eq!(extra.len(), threads);
     let total: f64 = (0..n).map(&cost).sum();
@@ -640,8 +725,9 @@ impl TeamParts {
 enum Duty {
     Drift,
     Lap(Phase),
-    /// The end of a step; its number if its contacts were recorded.
-    Kick(Option<u64>),
+    /// The end of a step: its number if its contacts were recorded, and whether the members'
+    /// kicks did the next step's drift too (for the profile).
+    Kick { recorded: Option<u64>, fused: bool },
     Observe,
 }
 #[derive(Clone, Copy)]
@@ -673,6 +759,9 @@ pub struct StepProfile {
     pub body_sums: f64,
     /// Second half kicks.
     pub second_half: f64,
+    /// On a team between observations of the whole state: second half kicks with the next
+    /// step's drift in one pass (the first half then holds only the walls' drift).
+    pub kick_drift: f64,
     /// On a team: thread 0's time waiting at the barriers (the others' excess work, and the
     /// barrier itself). In a team the drift includes placing the spheres and the rebuild test,
     /// the second half the body force sums.
@@ -681,7 +770,7 @@ pub struct StepProfile {
 
 impl StepProfile {
     /// (phase name, seconds) in step order.
-    pub fn phases(&self) -> [(&'static str, f64); 8] {
+    pub fn phases(&self) -> [(&'static str, f64); 9] {
         [
             ("first_half", self.first_half),
             ("place_spheres", self.place_spheres),
@@ -690,6 +779,7 @@ impl StepProfile {
             ("kernel", self.kernel),
             ("body_sums", self.body_sums),
             ("second_half", self.second_half),
+            ("kick_drift", self.kick_drift),
             ("team_wait", self.team_wait),
         ]
     }

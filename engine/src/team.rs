@@ -114,6 +114,9 @@ impl<T> Col<T> {
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
+    pub fn as_ptr(self) -> *const T {
+        self.ptr
+    }
     /// # Safety
     /// `i < len`; no other thread writes element `i` until the next barrier.
     #[inline(always)]

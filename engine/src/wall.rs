@@ -65,3 +65,43 @@ impl Wall {
         self.force = f.iter().fold(DVec3::ZERO, |a, b| a + *b);
     }
 }
+
+/// What an observer of every step may read while a team is already moving the grains on
+/// ([`crate::Simulation::run_watching`]): the walls, their spheres' places and the clock, all
+/// as they are at the end of the step. The grains are not in it, on purpose: between the
+/// second half kick of one step and the drift of the next, which a team does in one pass,
+/// they are at neither step.
+pub struct WallsNow<'a> {
+    pub walls: &'a [Wall],
+    /// Step count and time (s) at the end of the step; the time step (s).
+    pub step: u64,
+    pub time: f64,
+    pub dt: f64,
+    /// The spheres' positions, read only in the walls' ranges.
+    x: *const DVec3,
+    n: usize,
+}
+
+impl<'a> WallsNow<'a> {
+    /// The walls of a state at rest.
+    pub fn of(walls: &'a [Wall], sp: &'a Spheres, step: u64, time: f64, dt: f64) -> Self {
+        Self { walls, step, time, dt, x: sp.x.as_ptr(), n: sp.x.len() }
+    }
+
+    /// The walls while a team moves the grains.
+    /// # Safety
+    /// `x` points at `n` positions, and nobody writes the walls' ranges of them while this
+    /// view lives.
+    pub(crate) unsafe fn during_team(walls: &'a [Wall], x: *const DVec3, n: usize, step: u64, time: f64, dt: f64) -> Self {
+        Self { walls, step, time, dt, x, n }
+    }
+
+    /// Positions of wall `w`'s spheres (m).
+    pub fn sphere_x(&self, w: usize) -> &'a [DVec3] {
+        let r = self.walls[w].spheres();
+        assert!(r.end <= self.n, "wall {w} reaches past the spheres");
+        // SAFETY: in bounds (checked), and only the wall's own range is read, which nobody
+        // writes while the view lives (see `during_team`).
+        unsafe { std::slice::from_raw_parts(self.x.add(r.start), r.len()) }
+    }
+}

@@ -18,6 +18,7 @@ use crate::shear::{ObserveSpec, ShearSpec};
 use crate::scene::SceneError;
 use granalign_engine::observe;
 use granalign_engine::shape::ClumpTemplate;
+use granalign_engine::wall::WallsNow;
 use granalign_engine::Simulation;
 use granalign_engine::glam::DVec3;
 use granalign_model as model;
@@ -234,7 +235,7 @@ impl Observer {
             leg: 0,
             profiles: Vec::new(),
         };
-        let gap = o.gap(sim);
+        let gap = o.gap(&sim.walls_now());
         if gap - 2.0 * exclusion <= 0.0 {
             return Err(SceneError(format!(
                 "shear.core_exclusion = {exclusion:e} m leaves no core in a gap of {gap:e} m (it must be below half the gap): use more grains or a smaller core_exclusion"
@@ -245,14 +246,14 @@ impl Observer {
 
     /// Mean plane of wall `w`'s sphere centres: its first sphere's height plus the fixed offset
     /// of the (rigid, jittered) grid's mean from that sphere.
-    fn wall_z(&self, sim: &Simulation, w: usize) -> f64 {
+    fn wall_z(&self, walls: &WallsNow, w: usize) -> f64 {
         let off = if w == self.top { self.offset_top } else { self.offset_bottom };
-        sim.spheres.x[sim.walls[w].first as usize].z + off
+        walls.sphere_x(w)[0].z + off
     }
 
-    /// Wall gap H (m).
-    pub fn gap(&self, sim: &Simulation) -> f64 {
-        self.wall_z(sim, self.top) - self.wall_z(sim, self.bottom)
+    /// Wall gap H (m); `walls` from [`Simulation::walls_now`] or a watched run.
+    pub fn gap(&self, walls: &WallsNow) -> f64 {
+        self.wall_z(walls, self.top) - self.wall_z(walls, self.bottom)
     }
 
     /// The window-averaged wall normal stress (Pa); resets the window.
@@ -266,15 +267,16 @@ impl Observer {
     }
 
     /// Add this step's wall forces to the window average.
-    pub fn accumulate_walls(&mut self, sim: &Simulation) {
-        self.f_top += sim.walls[self.top].force;
-        self.f_bottom += sim.walls[self.bottom].force;
+    pub fn accumulate_walls(&mut self, walls: &WallsNow) {
+        self.f_top += walls.walls[self.top].force;
+        self.f_bottom += walls.walls[self.bottom].force;
         self.n_acc += 1;
     }
 
     fn in_core(&self, sim: &Simulation, b: usize) -> bool {
         let z = sim.bodies.x[b].z;
-        z > self.wall_z(sim, self.bottom) + self.exclusion && z < self.wall_z(sim, self.top) - self.exclusion
+        let walls = sim.walls_now();
+        z > self.wall_z(&walls, self.bottom) + self.exclusion && z < self.wall_z(&walls, self.top) - self.exclusion
     }
 
     /// How many grains the core holds now.
@@ -306,7 +308,7 @@ impl Observer {
         }
         let n = nc as f64;
         let slope = if nc > 1 { (n * szv - sz * sv) / (n * szz - sz * sz) } else { f64::NAN };
-        let gap = self.gap(sim);
+        let gap = self.gap(&sim.walls_now());
         let core_h = gap - 2.0 * self.exclusion;
         let k = self.n_acc.max(1) as f64;
         let (ft, fb) = (self.f_top / k, self.f_bottom / k);
@@ -370,8 +372,8 @@ impl Observer {
             self.prof_gap = 0.0;
             self.leg = leg;
         }
-        let zb = self.wall_z(sim, self.bottom);
-        let gap = self.gap(sim);
+        let zb = self.wall_z(&sim.walls_now(), self.bottom);
+        let gap = self.gap(&sim.walls_now());
         let nl = (gap / self.d).ceil().max(1.0) as usize;
         if self.prof_sum.len() < nl {
             self.prof_sum.resize(nl, 0.0);

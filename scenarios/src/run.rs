@@ -134,7 +134,10 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     }
     // The first write error, as its message (naming the file); the run then stops writing.
     let mut failed: Option<String> = None;
-    sim.run_with(scene.time.steps, |s| {
+    // The whole state only at the steps written (so the team steps between them in one pass
+    // per step, `Simulation::run_watching`).
+    let seen_every = gcd(every, scene.output.vtk_every);
+    sim.run_watching(scene.time.steps, seen_every, |_| {}, |s| {
         if failed.is_some() {
             return;
         }
@@ -174,4 +177,10 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     let summary_path = out_dir.join("summary.json");
     std::fs::write(&summary_path, json).map_err(writing(&summary_path))?;
     Ok(summary)
+}
+
+/// Greatest common divisor, gcd(a, 0) = a: the steps that are multiples of both periods'
+/// divisor include every step either writes at.
+fn gcd(a: u64, b: u64) -> u64 {
+    if b == 0 { a } else { gcd(b, a % b) }
 }

@@ -102,10 +102,10 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         eprintln!("granalign: walls settled in {} steps: normal stress {:.1} Pa{}", settle.steps, settle.normal_stress, if settle.converged { "" } else { " -- NOT within 2% of P" });
     }
     check_settled(&settle, spec)?;
-    check_rows_per_leg(&obs, spec, spec.velocity / (2.0 * observer.gap(&sim)) * sim.dt)?;
+    check_rows_per_leg(&obs, spec, spec.velocity / (2.0 * observer.gap(&sim.walls_now())) * sim.dt)?;
     let core = observer.core_grains(&sim);
     if core < 2 {
-        return Err(too_few_core_grains(sim.step, observer.gap(&sim), observer.exclusion(), core));
+        return Err(too_few_core_grains(sim.step, observer.gap(&sim.walls_now()), observer.exclusion(), core));
     }
     // Every check has passed: the run starts, and an earlier run's outputs go.
     crate::run::clear_outputs(out_dir)?;
@@ -132,14 +132,21 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         let leg_end = strain + leg_strain;
         while strain < leg_end {
             let mut failed: Option<std::io::Error> = None;
-            sim.run_with(obs.every, |s| {
-                let gap = observer.gap(s);
-                strain += spec.velocity / (2.0 * gap) * s.dt;
-                observer.accumulate_walls(s);
-                if failed.is_none() && vtk_every > 0 && s.step % vtk_every == 0 {
-                    failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err();
-                }
-            })
+            // The walls at every step; the whole state only for the VTK frames (so the team
+            // steps between frames in one pass per step, `Simulation::run_watching`).
+            sim.run_watching(
+                obs.every,
+                vtk_every,
+                |w| {
+                    strain += spec.velocity / (2.0 * observer.gap(w)) * w.dt;
+                    observer.accumulate_walls(w);
+                },
+                |s| {
+                    if failed.is_none() {
+                        failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err();
+                    }
+                },
+            )
             .map_err(|e| SceneError(format!("shear, step {}: {e}", sim.step)))?;
             if let Some(e) = failed {
                 return Err(SceneError(format!("writing a VTK frame: {e}")));
@@ -225,7 +232,7 @@ pub fn settle_walls(sim: &mut granalign_engine::Simulation, observer: &mut Obser
     let mut sigma = 0.0;
     let mut converged = false;
     while sim.time < t_end {
-        sim.run_with(200, |s| observer.accumulate_walls(s)).map_err(|e| SceneError(format!("settling the walls, step {}: {e}", sim.step)))?;
+        sim.run_watching(200, 0, |w| observer.accumulate_walls(w), |_| {}).map_err(|e| SceneError(format!("settling the walls, step {}: {e}", sim.step)))?;
         sigma = observer.take_normal_stress();
         if (sigma / spec.pressure - 1.0).abs() < 0.02 {
             converged = true;

@@ -872,7 +872,7 @@ pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &
                 base.walls[k].v = [lg.vx[k], 0.0, 0.0];
             }
             let sim = base.build().map_err(|e| e.to_string())?;
-            let gap = observer.gap(&sim);
+            let gap = observer.gap(&sim.walls_now());
             strain += spec.velocity / (2.0 * gap) * obs.every as f64 * state.dt;
             let row = observer.row_with_wall_forces(&sim, DVec3::new(fa[3], fa[4], fa[5]), DVec3::new(fa[0], fa[1], fa[2]), strain, dirn, leg);
             observer.profile_window(&sim, strain, leg, &mut sink).map_err(|e| e.to_string())?;
