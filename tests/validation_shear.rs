@@ -194,3 +194,149 @@ fn quick_rods_missing_reference_files_are_named() {
     }
     let _ = std::fs::remove_dir_all(&copy);
 }
+
+/// `BoxState::tiled` (what `granalign bench --tile N` runs): 3 x 3 copies of the committed
+/// 48-rod shear box, side by side in the periodic x-y cell, meet as the original meets its own
+/// images, so every copy starts with the original's forces and moves with it. The copies' sums
+/// run in another order (another list), so they drift apart by round-off, amplified by the flow's
+/// chaos (measured: 5e-15 diameters at the start, 8e-14 at step 100; the forces 1e-13 of their
+/// scale): over 100 steps every body sphere of every copy stays within 1e-10 of a sphere diameter
+/// of the original's, shifted, and the walls' heights within the same. A copy not shifted
+/// (overlapping its neighbours) blows up; a wall whose load or mass is not scaled with its spheres
+/// (another pressure, or another acceleration under the same one) parts by 6e-4 diameters by step
+/// 25, which the checks of the counts catch first.
+#[test]
+fn tiled_shear_box_copies_move_as_the_original() {
+    let d = dir();
+    let base: BoxState = serde_json::from_str(&std::fs::read_to_string(d.join("state.json")).unwrap()).unwrap();
+    const N: usize = 3;
+    let tiled = base.tiled(N);
+    assert_eq!(tiled.bodies.len(), N * N * base.bodies.len());
+    assert_eq!(tiled.n_wall(), N * N * base.n_wall());
+    for k in 0..2 {
+        let (a, b) = (&base.walls[k], &tiled.walls[k]);
+        assert_eq!((b.load, b.mass), (a.load * (N * N) as f64, a.mass * (N * N) as f64));
+    }
+    let (lx, ly) = (base.hi[0] - base.lo[0], base.hi[1] - base.lo[1]);
+    assert!((tiled.hi[0] - tiled.lo[0] - N as f64 * lx).abs() < 1e-15 && (tiled.hi[1] - tiled.lo[1] - N as f64 * ly).abs() < 1e-15);
+    assert_eq!((tiled.lo, tiled.hi[2]), (base.lo, base.hi[2]));
+    let mut one = base.build().unwrap();
+    let mut many = tiled.build().unwrap();
+    let per_copy = base.bodies.len() * base.template.spheres.len();
+    let (w1, wn) = (base.n_wall(), tiled.n_wall());
+    let diameter = 2.0 * base.template.spheres[0][3];
+    // Sphere s of the original and of copy c = a + N b, shifted back by (a Lx, b Ly).
+    let worst = |one: &granalign::engine::Simulation, many: &granalign::engine::Simulation| -> (f64, f64) {
+        let mut dx: f64 = 0.0;
+        let mut df: f64 = 0.0;
+        let scale = one.spheres.f[w1..].iter().fold(0.0f64, |m, f| m.max(f.length()));
+        for c in 0..N * N {
+            let shift = glam::DVec3::new((c % N) as f64 * lx, (c / N) as f64 * ly, 0.0);
+            for s in 0..per_copy {
+                let (x1, xn) = (one.spheres.x[w1 + s], many.spheres.x[wn + c * per_copy + s] - shift);
+                let mut e = xn - x1;
+                // Wrapped into the larger box, a copy's sphere may sit whole cells of the original away.
+                e.x -= lx * (e.x / lx).round();
+                e.y -= ly * (e.y / ly).round();
+                dx = dx.max(e.length());
+                df = df.max((many.spheres.f[wn + c * per_copy + s] - one.spheres.f[w1 + s]).length() / scale);
+            }
+        }
+        (dx / diameter, df)
+    };
+    let (dx0, df0) = worst(&one, &many);
+    assert!(dx0 < 1e-12, "copies placed {dx0} diameters off the original");
+    assert!(df0 < 1e-9, "copies start with forces {df0} of the scale off the original's");
+    for _ in 0..4 {
+        one.run(25).unwrap();
+        many.run(25).unwrap();
+        let (dx, _) = worst(&one, &many);
+        assert!(dx < 1e-10, "step {}: a copy {dx} diameters from the original", one.step);
+        for k in 0..2 {
+            let (z1, zn) = (one.spheres.x[one.walls[k].first as usize].z, many.spheres.x[many.walls[k].first as usize].z);
+            assert!((zn - z1).abs() < 1e-10 * diameter, "step {}: wall {k} at {zn} against {z1}", one.step);
+        }
+    }
+}
+
+/// Bodies inserted into the LIGGGHTS deck in batches (`deck_text_batched`, what a tiled bench of
+/// many bodies writes: one insertion run of 64,000 bodies grows as their number squared) start
+/// the sheared run from the same state as one insertion run, to round-off: the committed 48-rod
+/// box inserted 10 at a time (five runs at `timestep 0`) and all at once gives, over 30 sheared
+/// steps, body and atom dumps within 1e-10 of each column's scale at every step, and the same
+/// thermo table (wall forces, heights and velocities) to 1e-10. A batch run at the deck's step
+/// instead of 0 drifts the bodies already in (by v dt a run): then the bodies part by 0.35 of a
+/// column's scale. Without LIGGGHTS installed only the deck text is checked (one run per batch,
+/// `timestep 0` before them and the step after).
+#[test]
+fn batched_insertion_gives_liggghts_the_same_start() {
+    use granalign::scenarios::liggghts::dump::read_dump_file;
+    use granalign::scenarios::liggghts::shear_box::deck_text_batched;
+    // Each insertion run's set-up recomputes the bodies already in from their atoms, which moves
+    // their quaternions and spins by an ulp or two; after 30 steps of the flow's chaos the worst
+    // column (a body force) differs by 5e-13 of its scale, the atoms by 6e-14 (measured).
+    const TIGHT: f64 = 1e-10;
+    let state: BoxState = serde_json::from_str(&std::fs::read_to_string(dir().join("state.json")).unwrap()).unwrap();
+    let legs = [Leg { steps: 30, vx: [state.walls[0].v[0], state.walls[1].v[0]] }];
+    let out = DeckOutput { thermo_every: 1, body_every: 1, atom_every: 1, wall_avg_every: 0 };
+    let (one, tpl) = deck_text_batched(&state, &legs, &out, "one insertion run", 48).unwrap();
+    let (tens, tpl10) = deck_text_batched(&state, &legs, &out, "one insertion run", 10).unwrap();
+    assert_eq!(tpl, tpl10);
+    assert_eq!(one.matches("\nrun             1\n").count(), 1);
+    assert_eq!(tens.matches("\nrun             1\n").count(), 5, "48 bodies 10 at a time: five insertion runs");
+    // The deck's own step line (set before the walls are made) comes back after the last batch.
+    let step_line = tens.lines().find(|l| l.starts_with("timestep ")).unwrap().to_string();
+    assert_ne!(step_line, "timestep        0");
+    let t0 = tens.find("timestep        0\n").expect("insertion at timestep 0");
+    let tdt = tens.rfind(&format!("\n{step_line}\n")).unwrap();
+    assert!(t0 < tens.find("fix             ins0 ").unwrap() && tdt > tens.rfind("unfix           ins47\n").unwrap(), "timestep 0 must cover every insertion run");
+    if validate::find_liggghts().is_none() {
+        println!("liggghts not installed: checked the batched deck's text only, not its run");
+        return;
+    }
+    let run = |tag: &str, deck: &str| -> std::path::PathBuf {
+        let d = validate::temp_dir(tag).unwrap();
+        std::fs::write(d.join("in.deck"), deck).unwrap();
+        std::fs::write(d.join("rod.multisphere"), &tpl).unwrap();
+        validate::run_liggghts(&d).unwrap();
+        d
+    };
+    let (a, b) = (run("batch-one", &one), run("batch-tens", &tens));
+    // The largest difference over the frames of a dump, each column against its own scale.
+    let worst = |x: &std::path::Path, y: &std::path::Path, f: &str| -> f64 {
+        let (fx, fy) = (read_dump_file(&x.join(f)).unwrap(), read_dump_file(&y.join(f)).unwrap());
+        assert_eq!(fx.len(), 31, "{f}: {} frames", fx.len());
+        assert_eq!(fx.len(), fy.len());
+        let mut worst: f64 = 0.0;
+        for (p, q) in fx.iter().zip(&fy) {
+            assert_eq!((p.step, &p.columns, p.rows.len()), (q.step, &q.columns, q.rows.len()));
+            for c in 0..p.columns.len() {
+                let scale = p.rows.iter().chain(&q.rows).fold(0.0f64, |m, r| m.max(r[c].abs()));
+                let d = p.rows.iter().zip(&q.rows).fold(0.0f64, |m, (r, t)| m.max((r[c] - t[c]).abs()));
+                if scale > 0.0 {
+                    worst = worst.max(d / scale);
+                }
+            }
+        }
+        worst
+    };
+    let (wb, wa) = (worst(&a, &b, "dump.bodies.liggghts"), worst(&a, &b, "dump.atoms.liggghts"));
+    println!("batches of 10 against one run: bodies {wb:e}, atoms {wa:e} of each column's scale");
+    assert!(wb < TIGHT && wa < TIGHT, "batches of 10 part from one insertion run: bodies {wb:e}, atoms {wa:e}");
+    let (ta, tb) = (BoxReference::read_thermo(&a).unwrap(), BoxReference::read_thermo(&b).unwrap());
+    assert_eq!(ta.rows.len(), 31);
+    for (r, t) in ta.rows.iter().zip(&tb.rows) {
+        for (u, v) in r.iter().zip(t) {
+            assert!((u - v).abs() <= TIGHT * u.abs().max(v.abs()).max(1e-300) || (u - v).abs() < 1e-20, "thermo {u} against {v}");
+        }
+    }
+    // The negative control: batches run at the deck's step move the bodies already in.
+    let moving = tens.replacen("timestep        0\n", &format!("{step_line}\n"), 1);
+    let c = run("batch-moving", &moving);
+    let wc = worst(&a, &c, "dump.bodies.liggghts");
+    println!("batches at the deck's step: bodies {wc:e}");
+    assert!(wc > 100.0 * TIGHT, "batches at the deck's step should start from another state ({wc:e})");
+    for d in [a, b, c] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

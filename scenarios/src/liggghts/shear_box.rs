@@ -155,6 +155,30 @@ impl BoxState {
         Ok(sim)
     }
 
+    /// `n` x `n` copies of this state side by side in x and y (the box `n` times as long and
+    /// as wide, copy (a, b) shifted by (a Lx, b Ly)): the same shear cell `n`^2 times as large,
+    /// for how a cost grows with size on one scene. Each wall keeps one rigid normal motion, with
+    /// `n`^2 times its spheres, mass (kg) and load (N), so its pressure and acceleration stay
+    /// those of the original; the bodies come copy after copy (sort them for a spatial order).
+    /// Periodic in x and y, the copies meet as the original meets its own images, so at the
+    /// start every copy feels the forces the original does.
+    pub fn tiled(&self, n: usize) -> Self {
+        let (lx, ly) = (self.hi[0] - self.lo[0], self.hi[1] - self.lo[1]);
+        let shifts: Vec<[f64; 2]> = (0..n).flat_map(|b| (0..n).map(move |a| [a as f64 * lx, b as f64 * ly])).collect();
+        let moved = |x: [f64; 3], s: [f64; 2]| [x[0] + s[0], x[1] + s[1], x[2]];
+        let bodies = shifts.iter().flat_map(|s| self.bodies.iter().map(move |b| BodyState { x: moved(b.x, *s), ..b.clone() })).collect();
+        let copies = (n * n) as f64;
+        let wall = |w: &WallState| WallState {
+            spheres: shifts.iter().flat_map(|s| w.spheres.iter().map(move |x| moved(*x, *s))).collect(),
+            mass: w.mass * copies,
+            load: w.load * copies,
+            ..w.clone()
+        };
+        let walls = [wall(&self.walls[0]), wall(&self.walls[1])];
+        let hi = [self.lo[0] + n as f64 * lx, self.lo[1] + n as f64 * ly, self.hi[2]];
+        Self { hi, bodies, walls, template: self.template.clone(), contact: self.contact.clone(), ..*self }
+    }
+
     /// Number of wall spheres (LIGGGHTS atom ids 1..=n_wall; the bottom wall first).
     pub fn n_wall(&self) -> usize {
         self.walls[0].spheres.len() + self.walls[1].spheres.len()
@@ -206,6 +230,25 @@ pub fn check_deck_contact(c: &ContactSpec) -> Result<(), SceneError> {
 
 /// The LIGGGHTS deck and its template file (`rod.multisphere`) for `state`, run in `legs`.
 pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) -> Result<(String, String), SceneError> {
+    deck_text_batched(state, legs, out, title, INSERT_BATCH)
+}
+
+/// Bodies a shear-box deck inserts in one run: 2000 (the paper scene's count, so every deck of
+/// the paper's size or less inserts them in one run, as it always did). Each body is a `fix
+/// insert/pack` of its own that counts the atoms in its region; in one run of 64,000 such fixes
+/// LIGGGHTS 3.8.0 had inserted 17,000 after 6 minutes and slowing (2026-12-22); in runs of 2000,
+/// each run's time grows with the atoms already in (2 s at 55,000 atoms, 28 s at 490,000), and
+/// the 64,000 bodies go in in 11 minutes: still their number times the atoms', but a run of
+/// 489,472 spheres (`granalign bench --tile 16`) can be timed.
+pub const INSERT_BATCH: usize = 2000;
+
+/// [`deck_text`] with the bodies inserted `batch` at a time (at least 1). With more bodies than
+/// `batch`, the insertion runs go at `timestep 0`, so that the bodies already in do not drift or
+/// turn while the next ones go in, and the deck's step is set after them: the sheared run starts
+/// from the same state as with one insertion run, to round-off: each run's set-up recomputes the
+/// bodies already in from their atoms (an ulp or two of their quaternions; tests/validation_shear.rs).
+pub fn deck_text_batched(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str, batch: usize) -> Result<(String, String), SceneError> {
+    let batch = batch.max(1);
     let c = &state.contact;
     check_deck_contact(c)?;
     let (y, nu, e) = (c.youngs_modulus.unwrap_or(5e6), c.poisson_ratio.unwrap_or(0.45), c.restitution.unwrap_or(0.82));
@@ -263,14 +306,35 @@ pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) 
             }
         }
     };
-    for (k, b) in state.bodies.iter().enumerate() {
-        exact_insertion(w, k, "pdd", next_prime(), b.x, b.v, b.w, b.q);
-    }
-    let _ = writeln!(w, "\nthermo_style    custom step atoms\nthermo          1\nthermo_modify   norm no");
-    let _ = writeln!(w, "# insertion run with every pair excluded: the bodies appear in step 1 after its drift and nothing acts on them");
-    let _ = writeln!(w, "neigh_modify    exclude type 1 1\nrun             1");
-    for k in 0..state.bodies.len() {
-        let _ = writeln!(w, "unfix           ins{k}");
+    if state.bodies.len() <= batch {
+        for (k, b) in state.bodies.iter().enumerate() {
+            exact_insertion(w, k, "pdd", next_prime(), b.x, b.v, b.w, b.q);
+        }
+        let _ = writeln!(w, "\nthermo_style    custom step atoms\nthermo          1\nthermo_modify   norm no");
+        let _ = writeln!(w, "# insertion run with every pair excluded: the bodies appear in step 1 after its drift and nothing acts on them");
+        let _ = writeln!(w, "neigh_modify    exclude type 1 1\nrun             1");
+        for k in 0..state.bodies.len() {
+            let _ = writeln!(w, "unfix           ins{k}");
+        }
+    } else {
+        let _ = writeln!(w, "thermo_style    custom step atoms\nthermo          1\nthermo_modify   norm no");
+        let _ = writeln!(w, "# insertion runs of {batch} bodies with every pair excluded and no time passing: each batch appears in its step 1, and nothing moves or acts");
+        let _ = writeln!(w, "neigh_modify    exclude type 1 1\ntimestep        0");
+        let mut k0 = 0;
+        while k0 < state.bodies.len() {
+            let k1 = (k0 + batch).min(state.bodies.len());
+            let _ = writeln!(w, "\n# bodies {k0} to {}", k1 - 1);
+            for k in k0..k1 {
+                let b = &state.bodies[k];
+                exact_insertion(w, k, "pdd", next_prime(), b.x, b.v, b.w, b.q);
+            }
+            let _ = writeln!(w, "run             1");
+            for k in k0..k1 {
+                let _ = writeln!(w, "unfix           ins{k}");
+            }
+            k0 = k1;
+        }
+        let _ = writeln!(w, "timestep        {}", num(state.dt));
     }
     let _ = writeln!(w, "reset_timestep  0\nneigh_modify    exclude none\n# the spheres of a wall never interact (granalign: one grain per wall)\nneigh_modify    exclude group walls walls\n");
     // Walls: velocity, imposed x, y motion, integrated z with the load.
