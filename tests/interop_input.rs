@@ -124,6 +124,32 @@ fn bench_checks_the_liggghts_executable_first_and_cleans_up() {
     let _ = std::fs::remove_dir_all(&tmp);
 }
 
+/// `--tile N` runs N x N copies of the prepared start: 0 and past 32 are refused naming the
+/// option and its range, and `--tile 2` times 4 times the spheres of the scene as it is.
+#[test]
+fn bench_tiles_the_start() {
+    let tmp = scratch("bench-tile");
+    let scene = tiny_shear_scene(&tmp, "tiny.toml", |t| t);
+    let s = scene.to_str().unwrap();
+    for value in ["0", "33"] {
+        let e = failed(&bench(&["--quick", "--steps", "20", "--tile", value, "--scene", s], &tmp));
+        assert!(e.contains(&format!("--tile {value}")) && e.contains("from 1") && e.contains("to 32"), "--tile {value}: {e}");
+    }
+    let spheres = |tile: &str| -> Vec<u64> {
+        let o = bench(&["--quick", "--json", "--steps", "20", "--tile", tile, "--scene", s], &tmp);
+        assert!(o.status.success(), "--tile {tile}: {}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["runs"].as_array().unwrap().iter().map(|r| r["spheres"].as_u64().unwrap()).collect()
+    };
+    let (one, four) = (spheres("1"), spheres("2"));
+    assert!(!one.is_empty() && one.len() == four.len());
+    for (a, b) in one.iter().zip(&four) {
+        assert_eq!(*b, 4 * a, "--tile 2 ran {b} spheres against {a} untiled");
+    }
+    no_work_dir_left(&tmp);
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
 /// `bench --json` without --vs-liggghts has no LIGGGHTS keys (they were null) and no null at all.
 #[test]
 fn bench_json_without_liggghts_omits_its_keys() {

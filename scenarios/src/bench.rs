@@ -12,6 +12,12 @@
 //! `processors 1 1 2`: split across the gap, since a split along x gives sub-domains narrower
 //! than a rod and LIGGGHTS then loses bodies), no tangential history in either at the start.
 //!
+//! `--tile N` runs N x N copies of that start side by side in x and y ([`BoxState::tiled`]: the
+//! same shear cell N^2 times as large, each wall one rigid body with N^2 times the load), stored
+//! in the order the engine itself would keep (bricks of cells above `order::BRICK_SPHERES`
+//! spheres); both engines get it, LIGGGHTS inserting its bodies 2000 to a run
+//! ([`crate::liggghts::shear_box::INSERT_BATCH`]).
+//!
 //! Timing: granalign, the `steps` steps after the build (rayon pool of 1 or 2 threads); LIGGGHTS,
 //! the "Loop time" of the sheared run in its log (its set-up and the body insertion excluded).
 //! Runs alternate (granalign 1, LIGGGHTS 1, granalign 2, LIGGGHTS 2, repeated), so a change of
@@ -38,6 +44,10 @@ const SETTLE_STEPS: u64 = 3000;
 /// measurement that ends, and within LIGGGHTS's `run N` (a 32-bit int). More is a slip (the
 /// u64 maximum ran for ever).
 pub const MAX_STEPS: u64 = 10_000_000;
+
+/// Most `--tile`: 32, 1024 copies: 2e6 spheres of the quick cell, 1.5e7 of the paper scene
+/// (about 4 GB in granalign), past which a copy of the start is no longer a bench of this machine.
+pub const MAX_TILE: usize = 32;
 
 /// Most `--repeats`: 100. Each repeat is 2 granalign runs (and 2 LIGGGHTS runs); the ratios are
 /// of medians, which 100 runs a kind pin down far below the machine's own drift.
@@ -74,6 +84,12 @@ pub struct BenchArgs {
     /// the share of each per run: what stays serial or scales badly at 2 threads.
     #[arg(long)]
     pub phases: bool,
+    /// Run `N` x `N` copies of the prepared start side by side in x and y (1 to 32; default 1):
+    /// the same shear cell `N`^2 times as large, for how each engine's cost grows with size.
+    /// (LIGGGHTS's set-up, not timed, inserts its bodies in a time that grows as their number
+    /// times the atoms': 11 minutes for 64,000 rods, `--tile 16` of the quick cell.)
+    #[arg(long, default_value_t = 1)]
+    pub tile: usize,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -268,10 +284,12 @@ pub fn checked_scene(path: &Path, vs_liggghts: bool) -> Result<(Scene, f64), Sce
 /// `run` does) and its rotation scheme.
 pub fn start_state(path: &Path, vs_liggghts: bool) -> Result<(BoxState, String, u64, RotationScheme), SceneError> {
     let (scene, dt) = checked_scene(path, vs_liggghts)?;
-    start_state_of(&scene, dt, path)
+    start_state_of(&scene, dt, path, 1)
 }
 
-fn start_state_of(scene: &Scene, dt: f64, path: &Path) -> Result<(BoxState, String, u64, RotationScheme), SceneError> {
+/// [`start_state`] of a checked scene, as `tile` x `tile` copies in x and y
+/// ([`BoxState::tiled`]) when `tile` > 1.
+fn start_state_of(scene: &Scene, dt: f64, path: &Path, tile: usize) -> Result<(BoxState, String, u64, RotationScheme), SceneError> {
     let file = path.display();
     let spec = scene.shear_checked()?.clone();
     let law = scene.law()?;
@@ -282,12 +300,19 @@ fn start_state_of(scene: &Scene, dt: f64, path: &Path) -> Result<(BoxState, Stri
     sim.set_law(law);
     sim.run(SETTLE_STEPS).map_err(|e| SceneError(format!("settling: {e}")))?;
     let mut state = BoxState::from_sim(&sim, bottom, top, &scene.contact, rho);
-    // Grains in spatial order (layers of one sphere diameter in z, then y, then x), whatever the
-    // scene's `grain_order`: both engines get this start, and granalign's team of threads gets
-    // slabs across the gap (LIGGGHTS sorts its atoms itself).
-    let d = spec.sphere_diameter;
-    let key = |b: &crate::liggghts::shear_box::BodyState| [(b.x[2] / d).floor() as i64, (b.x[1] / d).floor() as i64, (b.x[0] / d).floor() as i64];
-    state.bodies.sort_by_key(key);
+    if tile > 1 {
+        state = state.tiled(tile);
+    }
+    // Grains in spatial order, whatever the scene's `grain_order`: both engines get this start
+    // (the deck keeps LIGGGHTS from sorting its atoms, `atom_modify sort 0 0`, so its storage
+    // follows the bodies too). Cells of one sphere diameter, z slowest, then y, then x: slabs
+    // across the gap for granalign's team of threads. A state of more than
+    // `order::BRICK_SPHERES` spheres (a large `--tile`) goes in cubic bricks of such cells, brick
+    // after brick, as the engine's own sort and a large lattice store it: in the plain cell order
+    // of the 1e6-sphere quick cell (`--tile 23`) a layer holds 19,000 spheres and the partners
+    // one layer down lie out of the last-level cache (1 thread 9.6-9.7e6 sphere-steps/s against
+    // 1.21-1.25e7 sorted by the engine, BENCHMARKS.md, twenty-third session).
+    sort_bodies_in_space(&mut state, spec.sphere_diameter);
     // LIGGGHTS's z boundary is fixed (atoms beyond it are lost) and the cell dilates under shear:
     // give the walls 5 d of room on each side (granalign's box is open in z, so nothing changes).
     state.lo[2] -= 5.0 * spec.sphere_diameter;
@@ -295,7 +320,8 @@ fn start_state_of(scene: &Scene, dt: f64, path: &Path) -> Result<(BoxState, Stri
     state.walls[0].v[0] = -0.5 * spec.velocity;
     state.walls[1].v[0] = 0.5 * spec.velocity;
     let name = format!(
-        "{file}: {} rods of r_g = {} ({} spheres each) + {} wall spheres, walls at +-{} m/s under {} Pa, dt = {:e} s, skin {:e} m, start after {} + {SETTLE_STEPS} steps",
+        "{file}{}: {} rods of r_g = {} ({} spheres each) + {} wall spheres, walls at +-{} m/s under {} Pa, dt = {:e} s, skin {:e} m, start after {} + {SETTLE_STEPS} steps",
+        if tile > 1 { format!(" tiled {tile} x {tile} in x and y") } else { String::new() },
         state.bodies.len(),
         spec.shape_ratio,
         state.template.spheres.len(),
@@ -307,6 +333,20 @@ fn start_state_of(scene: &Scene, dt: f64, path: &Path) -> Result<(BoxState, Stri
         sim.step - SETTLE_STEPS
     );
     Ok((state, name, scene.sort_every(), scene.rotation()))
+}
+
+/// The bodies of `state` in the storage order of cells of edge `d` (m) ([`granalign_engine::order::cell_key`]:
+/// z slowest, then y, then x, in cubic bricks of [`granalign_engine::order::brick_edge`] cells above
+/// `BRICK_SPHERES` spheres); ties keep their order. Cells are counted in whole cells from the
+/// lowest one, so a state that needs no bricks keeps the order of layers of `d` from z = 0.
+fn sort_bodies_in_space(state: &mut BoxState, d: f64) {
+    use granalign_engine::order::{brick_edge, cell_key};
+    let cell = |x: f64| (x / d).floor();
+    let lowest = state.bodies.iter().fold([f64::INFINITY; 3], |m, b| [m[0].min(cell(b.x[0])), m[1].min(cell(b.x[1])), m[2].min(cell(b.x[2]))]);
+    let highest = state.bodies.iter().fold([f64::NEG_INFINITY; 3], |m, b| [m[0].max(cell(b.x[0])), m[1].max(cell(b.x[1])), m[2].max(cell(b.x[2]))]);
+    let cells = glam::DVec3::new(highest[0] - lowest[0] + 1.0, highest[1] - lowest[1] + 1.0, highest[2] - lowest[2] + 1.0);
+    let b = brick_edge(cells, state.bodies.len() * state.template.spheres.len());
+    state.bodies.sort_by_key(|body| cell_key([0, 1, 2].map(|k| (cell(body.x[k]) - lowest[k]) as u32), b));
 }
 
 fn spheres_of(state: &BoxState) -> usize {
@@ -460,6 +500,9 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
     if repeats > MAX_REPEATS {
         return Err(SceneError(format!("--repeats {repeats}: at most {MAX_REPEATS} repeats (each one runs every engine at 1 and 2 threads)")));
     }
+    if args.tile == 0 || args.tile > MAX_TILE {
+        return Err(SceneError(format!("--tile {}: from 1 (the scene as it is) to {MAX_TILE} copies a side", args.tile)));
+    }
     let path = match &args.scene {
         Some(p) => p.clone(),
         None => default_scene()?,
@@ -470,7 +513,7 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
     if args.vs_liggghts {
         check_liggghts(&args.liggghts, &dir)?;
     }
-    let (state, scene, sort_every, rotation) = start_state_of(&checked, dt, &path)?;
+    let (state, scene, sort_every, rotation) = start_state_of(&checked, dt, &path, args.tile)?;
     if args.vs_liggghts {
         let legs = [Leg { steps, vx: [state.walls[0].v[0], state.walls[1].v[0]] }];
         let outp = DeckOutput { thermo_every: steps, body_every: steps, atom_every: 0, wall_avg_every: 0 };
@@ -579,4 +622,54 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
         println!("LIGGGHTS speed-up 1 -> 2 ranks: {s:.2}");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn committed_box() -> BoxState {
+        let d = crate::validate::validation_dir().unwrap().join("liggghts/shear_box/state.json");
+        serde_json::from_str(&std::fs::read_to_string(d).unwrap()).unwrap()
+    }
+
+    /// Below `BRICK_SPHERES` the start keeps the order of layers of one diameter from z = 0
+    /// (z, then y, then x), the bench's order before bricks, so the small scenes' benches time
+    /// the same start as before; above it, bricks: the bodies of one brick are contiguous.
+    #[test]
+    fn bench_start_order_is_layers_then_bricks() {
+        let mut state = committed_box();
+        let d = 2.0 * state.template.spheres[0][3];
+        state.bodies.reverse();
+        let mut layers = state.clone();
+        layers.bodies.sort_by_key(|b| [(b.x[2] / d).floor() as i64, (b.x[1] / d).floor() as i64, (b.x[0] / d).floor() as i64]);
+        sort_bodies_in_space(&mut state, d);
+        let xs = |s: &BoxState| s.bodies.iter().map(|b| b.x).collect::<Vec<_>>();
+        assert_eq!(xs(&state), xs(&layers));
+        // 14 x 14 copies: 9408 bodies, 65,856 spheres, just past BRICK_SPHERES.
+        let mut big = committed_box().tiled(14);
+        assert!(big.bodies.len() * big.template.spheres.len() > granalign_engine::order::BRICK_SPHERES);
+        sort_bodies_in_space(&mut big, d);
+        let mut plain = big.clone();
+        plain.bodies.sort_by_key(|b| [(b.x[2] / d).floor() as i64, (b.x[1] / d).floor() as i64, (b.x[0] / d).floor() as i64]);
+        assert_ne!(xs(&big), xs(&plain), "past BRICK_SPHERES the order should be in bricks");
+        // What the bricks are for: of the pairs of bodies that can touch (centres within a rod
+        // length and a diameter, 5 d), those stored more than 1000 bodies apart (7000 spheres,
+        // about a megabyte of state) are far fewer than in layers, where a layer of one diameter
+        // holds about 2000 bodies (measured: 6% of them in bricks, 67% in layers).
+        let far = |s: &BoxState| {
+            let (mut far, mut all) = (0usize, 0usize);
+            for (i, a) in s.bodies.iter().enumerate() {
+                for (j, b) in s.bodies.iter().enumerate().skip(i + 1) {
+                    if (0..3).map(|k| (a.x[k] - b.x[k]).powi(2)).sum::<f64>() < (5.0 * d).powi(2) {
+                        all += 1;
+                        far += usize::from(j - i > 1000);
+                    }
+                }
+            }
+            far as f64 / all as f64
+        };
+        let (fb, fl) = (far(&big), far(&plain));
+        assert!(fb < 0.25 * fl, "pairs stored far apart: bricks {fb:.3}, layers {fl:.3}");
+    }
 }
