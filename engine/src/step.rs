@@ -566,10 +566,6 @@ struct TeamParts {
     incoming_slot: Vec<u32>,
 }
 
-/// Cuts of `0..n` into `threads` contiguous ranges of about equal summed `cost` plus each
-/// range's `extra` (work that comes with the range but is not in `cost`: a kernel range's
-/// incoming pairs), each cut moved by `align` (to the start of the body it falls in, for the
-/// mover cuts).
 /// A run's observers (see [`Simulation::run_watching`]).
 struct Watch<'w> {
     walls: Option<&'w mut dyn FnMut(&WallsNow)>,
@@ -603,6 +599,10 @@ impl Watch<'_> {
     }
 }
 
+/// Cuts of `0..n` into `threads` contiguous ranges of about equal summed `cost` plus each
+/// range's `extra` (work that comes with the range but is not in `cost`: a kernel range's
+/// incoming pairs), each cut moved by `align` (to the start of the body it falls in, for the
+/// mover cuts).
 fn balanced_cuts(n: usize, threads: usize, cost: impl Fn(usize) -> f64, align: impl Fn(usize) -> usize, extra: &[f64]) -> Vec<usize> {
     debug_assert_eq!(extra.len(), threads);
     let total: f64 = (0..n).map(&cost).sum();

@@ -335,18 +335,18 @@ fn start_state_of(scene: &Scene, dt: f64, path: &Path, tile: usize) -> Result<(B
     Ok((state, name, scene.sort_every(), scene.rotation()))
 }
 
-/// The bodies of `state` in the storage order of cells of edge `d` (m) ([`granalign_engine::order::cell_key`]:
-/// z slowest, then y, then x, in cubic bricks of [`granalign_engine::order::brick_edge`] cells above
-/// `BRICK_SPHERES` spheres); ties keep their order. Cells are counted in whole cells from the
-/// lowest one, so a state that needs no bricks keeps the order of layers of `d` from z = 0.
+/// The bodies of `state` in the storage order of a shear cell's lattice (`shear::sort_sites`:
+/// cells of edge `d` (m), z slowest, then y, then x, in cubic bricks above `BRICK_SPHERES`
+/// spheres); ties keep their order. Cells are counted in whole cells from the lowest one, so a
+/// state that needs no bricks keeps the order of layers of `d` from z = 0.
 fn sort_bodies_in_space(state: &mut BoxState, d: f64) {
-    use granalign_engine::order::{brick_edge, cell_key};
     let cell = |x: f64| (x / d).floor();
-    let lowest = state.bodies.iter().fold([f64::INFINITY; 3], |m, b| [m[0].min(cell(b.x[0])), m[1].min(cell(b.x[1])), m[2].min(cell(b.x[2]))]);
-    let highest = state.bodies.iter().fold([f64::NEG_INFINITY; 3], |m, b| [m[0].max(cell(b.x[0])), m[1].max(cell(b.x[1])), m[2].max(cell(b.x[2]))]);
-    let cells = glam::DVec3::new(highest[0] - lowest[0] + 1.0, highest[1] - lowest[1] + 1.0, highest[2] - lowest[2] + 1.0);
-    let b = brick_edge(cells, state.bodies.len() * state.template.spheres.len());
-    state.bodies.sort_by_key(|body| cell_key([0, 1, 2].map(|k| (cell(body.x[k]) - lowest[k]) as u32), b));
+    let lowest = state.bodies.iter().fold([f64::INFINITY; 3], |m, b| [0, 1, 2].map(|k| m[k].min(cell(b.x[k]))));
+    let spheres = state.bodies.len() * state.template.spheres.len();
+    let mut grains: Vec<([usize; 3], crate::liggghts::shear_box::BodyState)> = state.bodies.drain(..).map(|b| ([0, 1, 2].map(|k| (cell(b.x[k]) - lowest[k]) as usize), b)).collect();
+    let extent = [0, 1, 2].map(|k| grains.iter().map(|g| g.0[k] + 1).max().unwrap_or(1));
+    crate::shear::sort_sites(&mut grains, extent, spheres);
+    state.bodies = grains.into_iter().map(|g| g.1).collect();
 }
 
 fn spheres_of(state: &BoxState) -> usize {
@@ -641,8 +641,12 @@ mod tests {
         let mut state = committed_box();
         let d = 2.0 * state.template.spheres[0][3];
         state.bodies.reverse();
-        let mut layers = state.clone();
-        layers.bodies.sort_by_key(|b| [(b.x[2] / d).floor() as i64, (b.x[1] / d).floor() as i64, (b.x[0] / d).floor() as i64]);
+        let in_layers = |s: &BoxState| {
+            let mut s = s.clone();
+            s.bodies.sort_by_key(|b| [(b.x[2] / d).floor() as i64, (b.x[1] / d).floor() as i64, (b.x[0] / d).floor() as i64]);
+            s
+        };
+        let layers = in_layers(&state);
         sort_bodies_in_space(&mut state, d);
         let xs = |s: &BoxState| s.bodies.iter().map(|b| b.x).collect::<Vec<_>>();
         assert_eq!(xs(&state), xs(&layers));
@@ -650,8 +654,7 @@ mod tests {
         let mut big = committed_box().tiled(14);
         assert!(big.bodies.len() * big.template.spheres.len() > granalign_engine::order::BRICK_SPHERES);
         sort_bodies_in_space(&mut big, d);
-        let mut plain = big.clone();
-        plain.bodies.sort_by_key(|b| [(b.x[2] / d).floor() as i64, (b.x[1] / d).floor() as i64, (b.x[0] / d).floor() as i64]);
+        let plain = in_layers(&big);
         assert_ne!(xs(&big), xs(&plain), "past BRICK_SPHERES the order should be in bricks");
         // What the bricks are for: of the pairs of bodies that can touch (centres within a rod
         // length and a diameter, 5 d), those stored more than 1000 bodies apart (7000 spheres,

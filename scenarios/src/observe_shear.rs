@@ -372,8 +372,8 @@ impl Observer {
             self.prof_gap = 0.0;
             self.leg = leg;
         }
-        let zb = self.wall_z(&sim.walls_now(), self.bottom);
-        let gap = self.gap(&sim.walls_now());
+        let walls = sim.walls_now();
+        let (zb, gap) = (self.wall_z(&walls, self.bottom), self.gap(&walls));
         let nl = (gap / self.d).ceil().max(1.0) as usize;
         if self.prof_sum.len() < nl {
             self.prof_sum.resize(nl, 0.0);

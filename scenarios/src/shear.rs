@@ -575,7 +575,7 @@ pub fn add_walls(sim: &mut Simulation, spec: &ShearSpec, density: f64) -> (usize
 /// lattice order, z, then y, then x; a cell of more than [`order::BRICK_SPHERES`] spheres in
 /// bricks of sites, brick after brick, as the engine's sort stores a large state
 /// (engine/src/order.rs). Stable, so equal sites keep the draw order.
-fn sort_sites<T>(grains: &mut [([usize; 3], T)], c: [usize; 3], spheres: usize) {
+pub(crate) fn sort_sites<T>(grains: &mut [([usize; 3], T)], c: [usize; 3], spheres: usize) {
     let b = order::brick_edge(DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64), spheres);
     grains.sort_by_key(|(site, _)| order::cell_key([site[0] as u32, site[1] as u32, site[2] as u32], b));
 }

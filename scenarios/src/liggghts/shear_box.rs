@@ -306,33 +306,35 @@ pub fn deck_text_batched(state: &BoxState, legs: &[Leg], out: &DeckOutput, title
             }
         }
     };
-    if state.bodies.len() <= batch {
-        for (k, b) in state.bodies.iter().enumerate() {
+    // Bodies `r`: one exact insertion each, and their fixes' removal after the run.
+    let mut insert = |w: &mut String, r: std::ops::Range<usize>| {
+        for k in r {
+            let b = &state.bodies[k];
             exact_insertion(w, k, "pdd", next_prime(), b.x, b.v, b.w, b.q);
         }
+    };
+    let unfix = |w: &mut String, r: std::ops::Range<usize>| {
+        for k in r {
+            let _ = writeln!(w, "unfix           ins{k}");
+        }
+    };
+    let n_bodies = state.bodies.len();
+    if n_bodies <= batch {
+        insert(w, 0..n_bodies);
         let _ = writeln!(w, "\nthermo_style    custom step atoms\nthermo          1\nthermo_modify   norm no");
         let _ = writeln!(w, "# insertion run with every pair excluded: the bodies appear in step 1 after its drift and nothing acts on them");
         let _ = writeln!(w, "neigh_modify    exclude type 1 1\nrun             1");
-        for k in 0..state.bodies.len() {
-            let _ = writeln!(w, "unfix           ins{k}");
-        }
+        unfix(w, 0..n_bodies);
     } else {
         let _ = writeln!(w, "thermo_style    custom step atoms\nthermo          1\nthermo_modify   norm no");
         let _ = writeln!(w, "# insertion runs of {batch} bodies with every pair excluded and no time passing: each batch appears in its step 1, and nothing moves or acts");
         let _ = writeln!(w, "neigh_modify    exclude type 1 1\ntimestep        0");
-        let mut k0 = 0;
-        while k0 < state.bodies.len() {
-            let k1 = (k0 + batch).min(state.bodies.len());
+        for k0 in (0..n_bodies).step_by(batch) {
+            let k1 = (k0 + batch).min(n_bodies);
             let _ = writeln!(w, "\n# bodies {k0} to {}", k1 - 1);
-            for k in k0..k1 {
-                let b = &state.bodies[k];
-                exact_insertion(w, k, "pdd", next_prime(), b.x, b.v, b.w, b.q);
-            }
+            insert(w, k0..k1);
             let _ = writeln!(w, "run             1");
-            for k in k0..k1 {
-                let _ = writeln!(w, "unfix           ins{k}");
-            }
-            k0 = k1;
+            unfix(w, k0..k1);
         }
         let _ = writeln!(w, "timestep        {}", num(state.dt));
     }
