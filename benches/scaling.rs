@@ -23,6 +23,11 @@
 //! (or 8, the team's path) of each island at a time, against one island stepped as often, and
 //! the tiled monolith of k^3 copies against that island (the target's measure); per round,
 //! each rate relative to its one-island counterpart, and the medians.
+//! `SCALING_AGE=N` steps the 1008-sphere state N steps before it is tiled, so that every size
+//! starts from a settled packing (the prepared one is still relaxing: its first 20000 steps
+//! rebuild the list 26 times, later ones 1-2 times). The interleaved mode prints each round's
+//! list builds per size and, beside the medians, each size's whole-run rate (all its sphere-steps
+//! over all its time, rebuild rounds included, which the median of short rounds leaves out).
 mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -59,7 +64,13 @@ fn main() {
     }
     let sizes: Vec<usize> = std::env::var("SCALING_SIZES").ok().map(|s| s.split(',').map(|x| x.trim().parse().unwrap()).collect()).unwrap_or(vec![1, 2, 4, 7, 10]);
     let order = common::Order::from_env();
-    let base = common::rods_small();
+    let mut base = common::rods_small();
+    if let Some(age) = std::env::var("SCALING_AGE").ok().map(|s| s.trim().parse::<u64>().expect("SCALING_AGE: a step count")) {
+        base.setup().unwrap();
+        let builds = base.list.builds;
+        base.run(age).unwrap();
+        println!("the 1008-sphere state stepped {age} steps before tiling ({} list builds)", base.list.builds - builds);
+    }
     let tpl = common::template(0.6);
     if order != common::Order::Tiles {
         println!("bodies stored in {order:?} order");
@@ -146,7 +157,9 @@ fn timed(pool: &rayon::ThreadPool, sim: &mut Simulation, steps: u64) -> f64 {
 /// 1.8x within minutes (BENCHMARKS.md, fourteenth session). Printed: each round's rates and its
 /// fastest over slowest (biased upwards by the drift within the round), the medians over the
 /// rounds, and their largest over smallest: the target's measure (the last line; until the
-/// sixteenth session the bold figure was the median of the rounds' spreads instead).
+/// sixteenth session the bold figure was the median of the rounds' spreads instead). Beside
+/// them, each round's list builds per size and each size's whole-run rate: a large state's
+/// rounds are a few of its steps, so its median leaves out the rounds that rebuild its list.
 fn interleaved(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: common::Order, sort_every: u64, rounds: usize) {
     let mut sims: Vec<(u64, Simulation)> = sizes
         .iter()
@@ -160,22 +173,35 @@ fn interleaved(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: c
         .collect();
     let pool = common::pool(1);
     let mut rates = vec![Vec::new(); sims.len()];
+    // Each size's sphere-steps and seconds over all rounds, for its whole-run rate.
+    let mut work = vec![(0.0, 0.0); sims.len()];
     let mut spreads = Vec::new();
-    println!("| round | {} | fastest / slowest |", sims.iter().map(|(_, sim)| format!("{} spheres", sim.spheres.len())).collect::<Vec<_>>().join(" | "));
-    println!("|---|{}---|", "---|".repeat(sims.len()));
+    let names: Vec<String> = sims.iter().map(|(_, sim)| format!("{} spheres", sim.spheres.len())).collect();
+    println!("| round | {} | fastest / slowest | list builds ({}) |", names.join(" | "), names.join(", "));
+    println!("|---|{}---|---|", "---|".repeat(sims.len()));
     // The target's measure is the largest over the smallest of the sizes' medians (bold below);
     // the rounds' own spreads are printed beside it, their median and range.
     for round in 0..rounds {
         let mut this = vec![0.0; sims.len()];
+        let mut builds = vec![0; sims.len()];
         let ks: Vec<usize> = if round % 2 == 0 { (0..sims.len()).collect() } else { (0..sims.len()).rev().collect() };
         for k in ks {
             let (steps, sim) = &mut sims[k];
+            let before = sim.list.builds;
             this[k] = timed(&pool, sim, *steps);
+            builds[k] = sim.list.builds - before;
             rates[k].push(this[k]);
+            let sphere_steps = (sim.spheres.len() as u64 * *steps) as f64;
+            work[k].0 += sphere_steps;
+            work[k].1 += sphere_steps / this[k];
         }
         let spread = this.iter().cloned().fold(0.0, f64::max) / this.iter().cloned().fold(f64::INFINITY, f64::min);
         spreads.push(spread);
-        println!("| {round} | {} | {spread:.2} |", this.iter().map(|r| format!("{r:.3e}")).collect::<Vec<_>>().join(" | "));
+        println!(
+            "| {round} | {} | {spread:.2} | {} |",
+            this.iter().map(|r| format!("{r:.3e}")).collect::<Vec<_>>().join(" | "),
+            builds.iter().map(|b| b.to_string()).collect::<Vec<_>>().join(", ")
+        );
     }
     let (least, most) = (spreads.iter().cloned().fold(f64::INFINITY, f64::min), spreads.iter().cloned().fold(0.0, f64::max));
     let medians: Vec<f64> = rates.iter().map(|r| median(r.clone())).collect();
@@ -185,6 +211,10 @@ fn interleaved(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: c
         medians.iter().map(|r| format!("{r:.3e}")).collect::<Vec<_>>().join(" | "),
         median(spreads)
     );
+    let whole: Vec<f64> = work.iter().map(|(w, t)| w / t).collect();
+    println!("| whole run | {} | | |", whole.iter().map(|r| format!("{r:.3e}")).collect::<Vec<_>>().join(" | "));
+    let whole_flat = whole.iter().cloned().fold(0.0, f64::max) / whole.iter().cloned().fold(f64::INFINITY, f64::min);
+    println!("largest over smallest whole-run rate: {whole_flat:.2}");
     println!("largest over smallest median rate: **{flatness:.2}** (target: at most 1.20)");
 }
 
