@@ -35,6 +35,12 @@ fn bench(args: &[&str], tmp: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_granalign")).arg("bench").args(args).env("TMPDIR", tmp).output().unwrap()
 }
 
+/// The stderr of a command refused as bad input (exit 2).
+fn refused(o: &Output) -> String {
+    assert_eq!(o.status.code(), Some(2), "stdout: {}\nstderr: {}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
 fn failed(o: &Output) -> String {
     assert_eq!(o.status.code(), Some(1), "stdout: {}\nstderr: {}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -75,7 +81,7 @@ fn bench_checks_the_step_as_a_run_does() {
         assert!(e.contains(&format!("time.dt = {dt} s")) && e.contains(what), "dt = {dt}: {e}");
         // A granalign run of the same scene refuses it with the same words.
         let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["run", "--quiet", "--out"]).arg(tmp.join("run_out")).arg(&scene).output().unwrap();
-        let r = failed(&o);
+        let r = refused(&o);
         assert!(r.contains(what), "run, dt = {dt}: {r}");
     }
     no_work_dir_left(&tmp);
@@ -238,7 +244,7 @@ fn deck_out_that_is_a_file_is_named() {
     let scene = root.join("rods.toml");
     std::fs::write(&scene, RODS).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_granalign")).arg("liggghts-deck").arg(&scene).arg("--out").arg(&f).output().unwrap();
-    let e = failed(&o);
+    let e = refused(&o);
     assert!(e.contains(&format!("--out {}", f.display())) && e.contains("not a directory"), "{e}");
     assert_eq!(std::fs::read_to_string(&f).unwrap(), "keep");
     let _ = std::fs::remove_dir_all(&root);

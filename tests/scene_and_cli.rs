@@ -79,10 +79,10 @@ fn run_writes_the_trajectory_and_summary_and_fails_cleanly() {
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["steps"], 1000);
     assert!(summary["kinetic_energy_end"].as_f64().unwrap() < summary["kinetic_energy_start"].as_f64().unwrap());
-    // Malformed input: exit status 1, a message naming the problem, no panic.
+    // Malformed input: exit status 2 (bad input), a message naming the problem, no panic.
     std::fs::write(&scene, "[domain\nlo = 3").unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["run"]).arg(&scene).arg("--out").arg(&out).output().unwrap();
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("error") && err.contains("two.toml") && !err.contains("panicked"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
@@ -114,7 +114,7 @@ fn the_model_subcommands_are_mounted() {
     let lib = granalign::model::steady_shear(1.0, &granalign::model::Params::from_rg(0.6).unwrap()).unwrap();
     assert!((v["zeta"].as_f64().unwrap() - granalign::model::invariants(&lib.a).zeta).abs() < 1e-12);
     let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["model", "steady", "--rg", "1.5"]).output().unwrap();
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2), "a parameter out of range is bad input");
     assert!(String::from_utf8_lossy(&o.stderr).contains("rg"));
 }
 

@@ -1,7 +1,7 @@
 //! Scene input validation: every impossible or ignored value is refused before anything runs,
 //! with a message that names the field and the limit (never a panic, NaN rows, a hang or a
 //! silently ignored field). Each test only parses and checks scenes: no simulation runs.
-use granalign::scenarios::scene::{Scene, SceneError};
+use granalign::scenarios::scene::Scene;
 use std::path::Path;
 
 fn root() -> &'static Path {
@@ -30,7 +30,7 @@ fn plain_err(text: &str) -> String {
 /// creates, since every check comes before the preparation.
 fn shear_err(text: &str) -> String {
     let out = std::env::temp_dir().join(format!("granalign-scene-input-never-{}", std::process::id()));
-    let r: Result<(), SceneError> = Scene::from_toml(text).and_then(|s| granalign::scenarios::shear_run::run_shear(&s, &out, true).map(|_| ()));
+    let r: Result<(), granalign::scenarios::error::RunError> = Scene::from_toml(text).map_err(Into::into).and_then(|s| granalign::scenarios::shear_run::run_shear(&s, &out, true).map(|_| ()));
     assert!(!out.exists(), "a refused scene must not start a run");
     match r {
         Ok(()) => panic!("the shear scene should have been refused"),

@@ -1,4 +1,5 @@
 //! The `granalign` command line.
+use crate::error::RunError;
 use crate::scene::Scene;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -59,9 +60,9 @@ pub fn main() -> ExitCode {
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     if let Err(e) = check_thread_count(std::env::var("RAYON_NUM_THREADS").ok().as_deref(), cores) {
         eprintln!("granalign: error: {e}");
-        return ExitCode::FAILURE;
+        return ExitCode::from(2);
     }
-    let result: Result<(), String> = match cli.command {
+    let result: Result<(), RunError> = match cli.command {
         // A run executes on a worker of its own rayon pool (RAYON_NUM_THREADS or one thread a
         // core): the few rayon loops of a step (the list rebuild) then fork from a worker rather
         // than being injected from outside the pool, which costs a sleeping thread's wake-up (up
@@ -69,25 +70,28 @@ pub fn main() -> ExitCode {
         Command::Run { scene, out, quiet } => match rayon::ThreadPoolBuilder::new().build() {
             Ok(pool) => pool.install(|| {
                 Scene::from_file(&scene)
+                    .map_err(RunError::from)
                     .and_then(|s| if s.shear.is_some() { crate::shear_run::run_shear(&s, &out, quiet).map(|_| ()) } else { crate::run::run_plain(&s, &out, quiet).map(|_| ()) })
-                    .map_err(|e| e.to_string())
             }),
-            Err(e) => Err(format!("thread pool: {e}")),
+            Err(e) => Err(RunError::Failed(format!("thread pool: {e}"))),
         },
-        Command::LiggghtsDeck { scene, out } => Scene::from_file(&scene).and_then(|s| crate::liggghts::deck::write_deck(&s, &out)).map_err(|e| e.to_string()),
+        Command::LiggghtsDeck { scene, out } => Scene::from_file(&scene).and_then(|s| crate::liggghts::deck::write_deck(&s, &out)).map_err(RunError::from),
         Command::Validate(args) => match crate::validate::run(&args) {
             Ok(true) => Ok(()),
             Ok(false) => return ExitCode::from(1),
-            Err(e) => Err(e),
+            Err(e) => Err(RunError::Failed(e)),
         },
-        Command::Model(cmd) => granalign_model::cli::run(&cmd).map_err(|e| e.to_string()),
-        Command::Bench(args) => crate::bench::run(&args),
+        Command::Model(cmd) => granalign_model::cli::run(&cmd).map_err(|e| match e {
+            granalign_model::ModelError::Invalid { .. } | granalign_model::ModelError::Input(_) => RunError::Input(crate::scene::SceneError(e.to_string())),
+            other => RunError::Failed(other.to_string()),
+        }),
+        Command::Bench(args) => crate::bench::run(&args).map_err(RunError::Failed),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("granalign: error: {e}");
-            ExitCode::FAILURE
+            ExitCode::from(e.exit_code())
         }
     }
 }

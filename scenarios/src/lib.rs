@@ -1,6 +1,7 @@
 //! Scene files, presets, scenario builders and the command line.
 pub mod bench;
 pub mod cli;
+pub mod error;
 pub mod liggghts;
 pub mod observe_shear;
 pub mod progress;

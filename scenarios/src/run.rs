@@ -1,4 +1,5 @@
 //! `granalign run` for plain scenes: step, write the trajectory and the summary.
+use crate::error::RunError;
 use crate::scene::{Scene, SceneError};
 use granalign_engine::Simulation;
 use serde::Serialize;
@@ -47,10 +48,7 @@ pub struct RunSummary {
 /// part way leaves only its own partial files, never an older run's summary).
 pub const OUTPUT_FILES: [&str; 4] = ["summary.json", "trajectory.csv", "timeseries.csv", "profile.csv"];
 
-/// The error of writing `file`, naming it.
-pub fn writing(file: &Path) -> impl Fn(std::io::Error) -> SceneError + '_ {
-    move |e| SceneError(format!("writing {}: {e}", file.display()))
-}
+pub use crate::error::writing;
 
 /// Create `out_dir` if needed (nothing in it is touched): done first, so that a bad `--out`
 /// is named before any work.
@@ -101,7 +99,7 @@ pub fn clear_outputs(out_dir: &Path) -> Result<(), SceneError> {
 pub const MAX_START_OVERLAP: f64 = 0.5;
 
 /// Run a plain scene into `out_dir` (trajectory.csv, summary.json).
-pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummary, SceneError> {
+pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummary, RunError> {
     let (mut sim, choice) = scene.build()?;
     if !quiet {
         eprintln!("granalign: {choice}");
@@ -112,14 +110,15 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     // A sphere by the scene particle it belongs to.
     let name = |s: usize| sim.particle_of_spheres()[s].map(|p| format!("particle[{p}]")).unwrap_or(format!("sphere {s}"));
     if let Some((i, j)) = sim.coincident_spheres() {
-        return Err(SceneError(format!("{} and {} have spheres at the same point: their contact has no normal direction; move them apart", name(i), name(j))));
+        return Err(SceneError(format!("{} and {} have spheres at the same point: their contact has no normal direction; move them apart", name(i), name(j))).into());
     }
     if let Some((i, j, depth)) = sim.deepest_overlap().filter(|o| o.2 > MAX_START_OVERLAP) {
         return Err(SceneError(format!(
             "{} and {} start overlapping by {depth:.3} of the smaller sphere's radius, more than {MAX_START_OVERLAP}: the contact law is meant for small overlaps, and this one would fling them apart far faster than the time step was chosen for; move them apart",
             name(i),
             name(j)
-        )));
+        ))
+        .into());
     }
     clear_outputs(out_dir)?;
     let traj_path = out_dir.join("trajectory.csv");
@@ -142,21 +141,21 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
             return;
         }
         if every > 0 && s.step % every == 0 {
-            failed = write_trajectory_rows(s, &mut traj).err().map(|e| io(e).0);
+            failed = write_trajectory_rows(s, &mut traj).err().map(|e| io(e).to_string());
         }
         if failed.is_none() && scene.output.vtk_every > 0 && s.step % scene.output.vtk_every == 0 {
             failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err().map(|e| format!("writing a VTK frame: {e}"));
         }
     })
-    .map_err(|e| SceneError(format!("step {}: {e}", sim.step)))?;
+    .map_err(|e| RunError::Failed(format!("step {}: {e}", sim.step)))?;
     if let Some(e) = failed {
-        return Err(SceneError(e));
+        return Err(RunError::Failed(e));
     }
     traj.flush().map_err(&io)?;
     let wall_s = t0.elapsed().as_secs_f64();
     let e1 = sim.kinetic_energy();
     if !e1.is_finite() {
-        return Err(SceneError(format!("the run became unstable (kinetic energy {e1}); reduce time.dt (now {:e} s)", sim.dt)));
+        return Err(RunError::Guard(format!("the run became unstable (kinetic energy {e1}); reduce time.dt (now {:e} s)", sim.dt)));
     }
     let summary = RunSummary {
         steps: sim.step,

@@ -3,6 +3,7 @@
 //! Output in DIR: `timeseries.csv` (one row per observation), `profile.csv` (v_x(z) per window),
 //! `summary.json` (preparation, steady legs, model side by side, cost) and, if asked, `vtk/`.
 use crate::observe_shear::{Observer, Row, TIMESERIES_HEADER};
+use crate::error::RunError;
 use crate::scene::{Scene, SceneError};
 use crate::shear::{add_walls, prepare, ObserveSpec, PrepReport};
 use crate::steady::{analyse_leg, LegSummary};
@@ -46,7 +47,7 @@ fn too_few_core_grains(step: u64, gap: f64, exclusion: f64, grains: usize) -> Sc
 }
 
 /// Run a scene that has a `[shear]` table.
-pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSummary, SceneError> {
+pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSummary, RunError> {
     if rayon::current_thread_index().is_none() {
         // Run on a worker of the global pool: the list rebuilds' parallel loops then fork
         // instead of waking the pool from outside each time (20-100 us per wake-up here).
@@ -105,7 +106,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     check_rows_per_leg(&obs, spec, spec.velocity / (2.0 * observer.gap(&sim.walls_now())) * sim.dt)?;
     let core = observer.core_grains(&sim);
     if core < 2 {
-        return Err(too_few_core_grains(sim.step, observer.gap(&sim.walls_now()), observer.exclusion(), core));
+        return Err(too_few_core_grains(sim.step, observer.gap(&sim.walls_now()), observer.exclusion(), core).into());
     }
     // Every check has passed: the run starts, and an earlier run's outputs go.
     crate::run::clear_outputs(out_dir)?;
@@ -147,21 +148,21 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
                     }
                 },
             )
-            .map_err(|e| SceneError(format!("shear, step {}: {e}", sim.step)))?;
+            .map_err(|e| RunError::Failed(format!("shear, step {}: {e}", sim.step)))?;
             if let Some(e) = failed {
-                return Err(SceneError(format!("writing a VTK frame: {e}")));
+                return Err(RunError::Failed(format!("writing a VTK frame: {e}")));
             }
             let mut row = observer.row(&sim, strain, dir, leg);
             if !row.kinetic_energy.is_finite() {
-                return Err(SceneError(format!("the run became unstable at step {} (kinetic energy {}); reduce time.dt (now {:e} s)", sim.step, row.kinetic_energy, sim.dt)));
+                return Err(RunError::Guard(format!("the run became unstable at step {} (kinetic energy {}); reduce time.dt (now {:e} s)", sim.step, row.kinetic_energy, sim.dt)));
             }
             if row.core_grains < 2 {
-                return Err(too_few_core_grains(sim.step, row.gap, observer.exclusion(), row.core_grains));
+                return Err(RunError::Guard(too_few_core_grains(sim.step, row.gap, observer.exclusion(), row.core_grains).0));
             }
             // The model along the same flow: the paper's homogeneous gamma_dot = V/(2H), signed.
             let a = match (model_a, last_sample) {
                 (Some(a), Some((t0, g0))) => {
-                    let out = model::integrate_along_shear(&[(t0, g0), (sim.time, row.gamma_dot)], a, &params, &model::AlongOptions::default()).map_err(|e| SceneError(format!("model: {e}")))?;
+                    let out = model::integrate_along_shear(&[(t0, g0), (sim.time, row.gamma_dot)], a, &params, &model::AlongOptions::default()).map_err(|e| RunError::Failed(format!("model: {e}")))?;
                     *out.last().expect("two samples in, two out")
                 }
                 _ => model::Tensor(row.a),
@@ -206,7 +207,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         model: comparison,
         cost: Cost { steps: sim.step, wall_s: total_s, sphere_steps_per_s: sim.spheres.len() as f64 * shear_steps as f64 / shear_s.max(1e-9) },
     };
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| SceneError(format!("summary: {e}")))?;
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| RunError::Failed(format!("summary: {e}")))?;
     let summary_path = out_dir.join("summary.json");
     std::fs::write(&summary_path, json).map_err(crate::run::writing(&summary_path))?;
     if !quiet {
