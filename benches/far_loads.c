@@ -8,7 +8,7 @@
 // each without and with a software prefetch 16 far accesses (128 iterations) ahead, on 4 KiB
 // pages and on 2 MiB pages (madvise(MADV_HUGEPAGE)). One thread; pin it (taskset -c 1).
 //   gcc -O2 benches/far_loads.c -o /tmp/far_loads && taskset -c 1 /tmp/far_loads
-// BENCHMARKS.md, twentieth session.
+// docs/decisions/0012-far-partners.md.
 #define _GNU_SOURCE
 #include <stdio.h>
 #include <stdlib.h>

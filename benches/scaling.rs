@@ -154,10 +154,10 @@ fn timed(pool: &rayon::ThreadPool, sim: &mut Simulation, steps: u64) -> f64 {
 /// `SCALING_ROUNDS=R`: every size's state is built first; then R rounds, each timing one repeat
 /// ([`repeat_steps`]) of every size at 1 thread, the sizes taken small to large and large to
 /// small in turn, so that every round sees one window of this host, whose speed drifts by up to
-/// 1.8x within minutes (BENCHMARKS.md, fourteenth session). Printed: each round's rates and its
+/// 1.8x within minutes (BENCHMARKS.md, Noise). Printed: each round's rates and its
 /// fastest over slowest (biased upwards by the drift within the round), the medians over the
-/// rounds, and their largest over smallest: the target's measure (the last line; until the
-/// sixteenth session the bold figure was the median of the rounds' spreads instead). Beside
+/// rounds, and their largest over smallest: the target's measure (the last line; not the
+/// median of the rounds' spreads, which the drift within a round biases upwards). Beside
 /// them, each round's list builds per size and each size's whole-run rate: a large state's
 /// rounds are a few of its steps, so its median leaves out the rounds that rebuild its list.
 fn interleaved(base: &Simulation, tpl: &ClumpTemplate, sizes: &[usize], order: common::Order, sort_every: u64, rounds: usize) {

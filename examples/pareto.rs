@@ -3,8 +3,8 @@
 //!     cargo run --release --example pareto            # runs what is not cached, ~20 min on 1 thread
 //!     PARETO_THREADS=2 PARETO_FRESH=1 cargo run ...   # threads of each run; ignore the cache
 //!
-//! One axis at a time around the preset `scenarios/presets/quick-rods-0.6.toml` as it was on
-//! 2026-12-14 (default walls, V = 0.4 m/s, 250 rods, 8d x
+//! One axis at a time around the preset `scenarios/presets/quick-rods-0.6.toml` as it was when
+//! the sweep ran (default walls, V = 0.4 m/s, 250 rods, 8d x
 //! 8d, dt = t_c/23, skin 0.2 mm), single forward legs (`strain_reverse = 0`) of `RUN_STRAIN`:
 //!
 //! * time step t_c/46, t_c/23, t_c/15, t_c/11 (`time.steps_per_contact`, `time.dt` unset);
@@ -53,7 +53,7 @@ const DEFAULT_GRAINS: usize = 250;
 /// Which scene a run shears.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Law {
-    /// The sweep's: the quick rod preset with the paper's law (as it was on 2026-12-14).
+    /// The sweep's: the quick rod preset with the paper's law (as it was when the sweep ran).
     Paper,
     /// `LIG_SCENE`: the same cell with LIGGGHTS's law and rotation step, explicit `dt`.
     Liggghts,
@@ -104,7 +104,7 @@ impl Config {
                 scene.time.steps_per_contact = self.spc;
                 scene.neighbor.skin = self.skin;
                 let sh = scene.shear.as_mut().expect("[shear]");
-                // The sweep's base is the preset as it was when the sweep ran (2026-12-14):
+                // The sweep's base is the preset as it was when the sweep ran:
                 // default walls, V = 0.4 m/s.
                 sh.velocity = 0.4;
                 sh.wall_spacing = 1.0;

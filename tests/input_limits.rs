@@ -1,5 +1,5 @@
-//! Inputs a run must refuse with the field and the limit named, found by a user probe (twelfth
-//! session): each of these once crashed, hung, wrote NaN, ran on with an impossible state or
+//! Inputs a run must refuse with the field and the limit named, found by a user probe: each of
+//! these once crashed, hung, wrote NaN, ran on with an impossible state or
 //! blamed another field. And an undefined mu_eff (walls without load over a row) is an empty
 //! field, never "NaN", and is left out of the leg's statistics rather than spoiling them.
 mod common;

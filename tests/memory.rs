@@ -1,7 +1,7 @@
 //! The state keeps no spare capacity once set up. A scene is built grain by grain, and a column
 //! grown by pushes holds up to twice its length: the bodies' columns of the 1e6-sphere rod tiles
-//! held 29.5 bytes per sphere unused (`cargo bench --bench scaling`, BENCHMARKS.md, eighteenth
-//! session), a tenth of the memory target of 300 bytes per sphere.
+//! held 29.5 bytes per sphere unused (`cargo bench --bench scaling`,
+//! docs/decisions/0009-pair-and-state-memory.md), a tenth of the memory target of 300 bytes per sphere.
 use granalign::engine::contact::LawSpec;
 use granalign::engine::domain::Domain;
 use granalign::engine::glam::{DQuat, DVec3};

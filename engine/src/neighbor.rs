@@ -12,8 +12,8 @@
 //! spheres it has just passed (still in cache), and a sphere's sums start at its own row, so no
 //! pass zeroes them first. (The other way round, partners after the row, every partner is a
 //! line the sweep has not reached yet: at 1e6 spheres the force kernel cost 121 and 165 ns per
-//! sphere-step against 89 and 118 this way, alternating on one vCPU, BENCHMARKS.md, thirteenth
-//! session.)
+//! sphere-step against 89 and 118 this way, alternating on one vCPU,
+//! docs/decisions/0008-rows-list-earlier-partners.md.)
 //!
 //! Asleep pairs: a pair listed at a gap g_0 = |d| - r_i - r_j > 0 cannot touch while every sphere
 //! has moved less than g_0/2 since the build (the Verlet argument itself: |d| shrinks by at most
@@ -61,7 +61,7 @@ const LEVELS: f64 = 255.0;
 
 /// The second sphere of a listed pair, its image counts and its asleep byte, in 8 bytes: the
 /// force kernel reads them for every pair, so they share one column (and one cache line), which
-/// made the kernel 3-4% faster than two columns (BENCHMARKS.md, fifteenth session).
+/// made the kernel 3-4% faster than two columns (docs/decisions/0009-pair-and-state-memory.md).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[repr(C)]
 pub struct Partner {
@@ -292,7 +292,7 @@ impl NeighborList {
     /// the rows' room reserved from the list being replaced, and the wake byte cast without a
     /// `floor` call: builds 5% faster (8 of 8 alternating pairs on the peers scene, 6 of 8 on
     /// 64512 tiled spheres) for 2% more instructions, 2944 -> 3008 per sphere (the candidate
-    /// loop keeps fewer values on the stack; BENCHMARKS.md, twentieth session).
+    /// loop keeps fewer values on the stack; docs/decisions/0007-list-build.md).
     pub fn build(&mut self, sp: &Spheres, domain: &Domain) -> Result<(), NeighborError> {
         self.build_on(sp, domain, None)
     }

@@ -4,7 +4,7 @@
 //! threads splits the spheres into contiguous index ranges. Both want spheres that are close in
 //! space to be close in memory: a shuffled state of 1e6 spheres costs the kernel 2.2x the tiled
 //! one, and at 27,216 spheres it takes the second thread's gain away (most pairs then cross
-//! between the threads' ranges and are evaluated twice; BENCHMARKS.md, seventh session). A scene
+//! between the threads' ranges and are evaluated twice; docs/decisions/0011-storage-order.md). A scene
 //! whose grains mix, or that lists them in no particular order, drifts towards the shuffled
 //! state; [`sort`] puts it back, at a list rebuild every `Simulation::sort_every` steps.
 //!
@@ -17,7 +17,7 @@
 //! (its rows list the partners stored before their sphere, `neighbor`), and in the plain cell
 //! order of a 1e6-sphere state the partners one cell layer down lie 16k-64k spheres back, out of
 //! the last-level cache; within a brick a layer holds a few thousand spheres. Measured on the
-//! 1e6-sphere tiled bench state sorted by the engine (BENCHMARKS.md, fourteenth session): whole
+//! 1e6-sphere tiled bench state sorted by the engine (docs/decisions/0011-storage-order.md): whole
 //! steps at 1 thread 2.02-2.05 times slower than at 1008 spheres in the plain order, 1.60-1.67
 //! in bricks of 65536 (1.67-1.78 in bricks of 1024 to 16384 and of 262144), 1.72-1.76 in the
 //! bench's own tiles (two runs of 15 interleaved rounds, the host in a slow window).

@@ -178,7 +178,7 @@ const BROKEN: &str = "a thread of this team panicked, so this one stops waiting 
 /// Why: the list build between two team runs used rayon's workers, which had slept through the
 /// team run; on this kind of machine the sleeper often woke too late to take any of the build's
 /// row pass (paper scene, 2 threads: 52 of 71 builds took the 1-thread time in a noisy window;
-/// BENCHMARKS.md, nineteenth session). A crew's helpers spin, then yield, between jobs (as a
+/// docs/decisions/0003-helper-crew.md). A crew's helpers spin, then yield, between jobs (as a
 /// [`SpinBarrier`]'s waiters), never sleeping in the kernel while the run lasts.
 pub struct Crew {
     threads: usize,

@@ -206,8 +206,8 @@ pub fn machine_speedup_2() -> f64 {
 /// As [`machine_speedup_2`], for streaming: each thread sums its own [`STREAM_BYTES`] buffer
 /// (filled before the timing) over and over. A step streams its state through the cache
 /// hierarchy several times, so where two cores share the bandwidth of the last-level cache
-/// this, not the arithmetic's figure, bounds a team's speed-up (BENCHMARKS.md, fifteenth
-/// session: this host's L3 gave two cores 1.4-1.6 times one core's bandwidth).
+/// this, not the arithmetic's figure, bounds a team's speed-up (BENCHMARKS.md, the 2-thread
+/// speed-up: a host's L3 has given two cores 1.4-1.6 times one core's bandwidth).
 pub fn machine_stream_speedup_2() -> f64 {
     const PASSES: usize = 400;
     let bufs: Vec<Vec<u64>> = (0..2).map(|k| (0..STREAM_BYTES / 8).map(|i| (i as u64) ^ k).collect()).collect();
@@ -311,7 +311,7 @@ fn start_state_of(scene: &Scene, dt: f64, path: &Path, tile: usize) -> Result<(B
     // after brick, as the engine's own sort and a large lattice store it: in the plain cell order
     // of the 1e6-sphere quick cell (`--tile 23`) a layer holds 19,000 spheres and the partners
     // one layer down lie out of the last-level cache (1 thread 9.6-9.7e6 sphere-steps/s against
-    // 1.21-1.25e7 sorted by the engine, BENCHMARKS.md, twenty-third session).
+    // 1.21-1.25e7 sorted by the engine, docs/decisions/0011-storage-order.md).
     sort_bodies_in_space(&mut state, spec.sphere_diameter);
     // LIGGGHTS's z boundary is fixed (atoms beyond it are lost) and the cell dilates under shear:
     // give the walls 5 d of room on each side (granalign's box is open in z, so nothing changes).

@@ -88,7 +88,7 @@ pub struct ShearSpec {
     pub reset_stretch: bool,
     /// Storage order of the grains: `"lattice"` (default: by lattice site, z then y then x, so
     /// that a team of threads gets slabs across the gap, see [`prepare`]) or `"drawn"` (the
-    /// shuffled order they are drawn in, as before 2026-12-16: the order the committed case (f)
+    /// shuffled order they are drawn in, the earlier default: the order the committed case (f)
     /// start of docs/validation.md was prepared with). The packing is the same grains either way;
     /// the order changes the round-off of the force sums, so runs diverge like any two runs
     /// that differ by round-off.

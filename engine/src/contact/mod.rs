@@ -297,7 +297,7 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
             // store): most apart pairs have been apart since the last rebuild, and a store to
             // each would dirty their stretch lines every step (two thirds of the listed pairs
             // are apart). Paired in one process, pinned: the 1e6-sphere step 1.03-1.07 times
-            // faster (19 of 26 pairs), 1008 spheres unchanged (BENCHMARKS.md, sixteenth session).
+            // faster (19 of 26 pairs), 1008 spheres unchanged (docs/decisions/0009-pair-and-state-memory.md).
             if T::HAS_HISTORY && !T::HISTORY_OUTLIVES_CONTACT && (xi.x.to_bits() | xi.y.to_bits() | xi.z.to_bits()) != 0 {
                 *xi = DVec3::ZERO;
             }
@@ -346,14 +346,14 @@ impl<S: Stiffness, T: Tangential, B: Boundary> Kernel<S, T, B> {
             // before them), so nothing has been added to it yet.
             let (mut f_i, mut t_i) = (DVec3::ZERO, DVec3::ZERO);
             // The row's pairs and stretch as slices, walked together: one bounds test per row
-            // instead of two per pair (3% of the kernel, BENCHMARKS.md fifteenth session).
+            // instead of two per pair (3% of the kernel, docs/decisions/0009-pair-and-state-memory.md).
             let (a, b) = (idx.rows[i] as usize, idx.rows[i + 1] as usize);
             let row = idx.partners[a..b].iter().zip(&mut xi[a - base..b - base]);
             for (q, (&Partner { j, shift: sh, wake }, xi_p)) in row.enumerate() {
                 // Asleep: apart at the build by more than the spheres can have moved since, so
                 // `pair_from` would find it apart (and its stretch zero already: a pair apart at
                 // the build carries none). About half the apart pairs: steps 4-12% faster at 1008
-                // to 64512 spheres, paired (BENCHMARKS.md, seventeenth session).
+                // to 64512 spheres, paired (docs/decisions/0010-asleep-pairs.md).
                 if wake > idx.level {
                     continue;
                 }

@@ -236,7 +236,7 @@ pub fn deck_text(state: &BoxState, legs: &[Leg], out: &DeckOutput, title: &str) 
 /// Bodies a shear-box deck inserts in one run: 2000 (the paper scene's count, so every deck of
 /// the paper's size or less inserts them in one run, as it always did). Each body is a `fix
 /// insert/pack` of its own that counts the atoms in its region; in one run of 64,000 such fixes
-/// LIGGGHTS 3.8.0 had inserted 17,000 after 6 minutes and slowing (2026-12-22); in runs of 2000,
+/// LIGGGHTS 3.8.0 had inserted 17,000 after 6 minutes and slowing; in runs of 2000,
 /// each run's time grows with the atoms already in (2 s at 55,000 atoms, 28 s at 490,000), and
 /// the 64,000 bodies go in in 11 minutes: still their number times the atoms', but a run of
 /// 489,472 spheres (`granalign bench --tile 16`) can be timed.
@@ -1036,7 +1036,7 @@ pub fn case_f_rows(val: &Path, rerun: bool, fresh_liggghts: bool) -> Result<Vec<
 }
 
 /// Rows of case (f) recorded as open differences (docs/validation.md) that `granalign validate`
-/// marks and the tests require to fail, so that a fix shows. None since the second session:
+/// marks and the tests require to fail, so that a fix shows. None today:
 /// differences 12 (the start's stretch and a short forward leg) and 13 (atoms LIGGGHTS lost at its
 /// fixed z boundary) are explained and every row passes.
 pub const QUICK_RODS_KNOWN: [&str; 0] = [];
