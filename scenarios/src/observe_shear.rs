@@ -1,6 +1,6 @@
 //! Observation of the shear cell: one timeseries row per observation, velocity profiles.
 //!
-//! Conventions (also in the README):
+//! Conventions (also in docs/physics.md and docs/outputs.md):
 //! * core region: grains whose centre of mass lies more than `core_exclusion` from both walls'
 //!   sphere-centre planes; A, solid fraction and the velocity gradient use the core only;
 //!   `A_all*` uses every grain;

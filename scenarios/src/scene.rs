@@ -1,7 +1,7 @@
 //! Scene files (TOML): the schema, its validation, and assembly into a [`Simulation`].
 //!
 //! Every table rejects unknown keys. Bad values are reported with the field's path and the
-//! limit it broke, before anything runs. See the README's scene-file reference.
+//! limit it broke, before anything runs. The reference for users: docs/scenes.md.
 use granalign_engine::contact::{LawSpec, LiggghtsHertz, LiggghtsHertzStiffness, PaperHertz, StiffnessSpec, TangentialSpec};
 use granalign_engine::domain::Domain;
 use granalign_engine::glam::{DMat3, DQuat, DVec3};

@@ -162,8 +162,8 @@ fn default_block() -> f64 {
 pub const MAX_LEG_STRAIN: f64 = 1e4;
 /// The most grains a shear cell may hold (checked before the shape is built).
 pub const MAX_GRAINS: usize = 10_000_000;
-/// The most spheres a shear cell may hold, grains and walls' grids aside: ~440 bytes per sphere
-/// at the peak of a list rebuild (BENCHMARKS.md, scaling) make 2e7 spheres ~9 GB.
+/// The most spheres a shear cell may hold, grains and walls' grids aside: ~410 bytes per sphere
+/// at the peak of a list rebuild (BENCHMARKS.md, Memory) make 2e7 spheres ~8 GB.
 pub const MAX_SPHERES: usize = 20_000_000;
 
 impl Default for ObserveSpec {
