@@ -241,3 +241,17 @@ fn every_command_shown_parses() {
     assert!(parses(&["no-such-command".into()]).is_err());
     assert!(parses(&["bench".into(), "--no-such-option".into()]).is_err());
 }
+
+#[test]
+fn the_readme_set_up_is_the_two_commands() {
+    // CI (`.ci/run`) and users rely on exactly these two.
+    let readme = read(Path::new("README.md"));
+    let start = readme.find("\n## Set-up\n").expect("a Set-up section");
+    let rest = &readme[start + 1..];
+    let section = &rest[..rest[3..].find("\n## ").map_or(rest.len(), |i| i + 3)];
+    let commands: Vec<&str> = section.lines().filter(|l| l.starts_with("    ")).map(str::trim).collect();
+    assert_eq!(
+        commands,
+        ["cargo run --release -- run scenarios/presets/quick-rods-0.6.toml --out out/quick-rods", "cargo test --release --workspace"]
+    );
+}
