@@ -88,7 +88,7 @@ pub struct ShearSpec {
     pub reset_stretch: bool,
     /// Storage order of the grains: `"lattice"` (default: by lattice site, z then y then x, so
     /// that a team of threads gets slabs across the gap, see [`prepare`]) or `"drawn"` (the
-    /// shuffled order they are drawn in, as before 2026-12-16: the order the committed case (f)
+    /// shuffled order they are drawn in, the earlier default: the order the committed case (f)
     /// start of docs/validation.md was prepared with). The packing is the same grains either way;
     /// the order changes the round-off of the force sums, so runs diverge like any two runs
     /// that differ by round-off.
@@ -162,8 +162,8 @@ fn default_block() -> f64 {
 pub const MAX_LEG_STRAIN: f64 = 1e4;
 /// The most grains a shear cell may hold (checked before the shape is built).
 pub const MAX_GRAINS: usize = 10_000_000;
-/// The most spheres a shear cell may hold, grains and walls' grids aside: ~440 bytes per sphere
-/// at the peak of a list rebuild (BENCHMARKS.md, scaling) make 2e7 spheres ~9 GB.
+/// The most spheres a shear cell may hold, grains and walls' grids aside: ~410 bytes per sphere
+/// at the peak of a list rebuild (BENCHMARKS.md, Memory) make 2e7 spheres ~8 GB.
 pub const MAX_SPHERES: usize = 20_000_000;
 
 impl Default for ObserveSpec {
