@@ -4,7 +4,7 @@
 //! Stages (each documented where it is implemented):
 //! 1. [`prepare`]: N clumps of the scene's shape ratio on a loose lattice with uniformly random
 //!    orientations (seeded) in a triply periodic box, compacted isotropically (all three box
-//!    lengths shrink together, frictionless) under feedback on the contact pressure until the
+//!    lengths shrink together, with friction `prep_mu`, by default the scene's `contact.mu`) under feedback on the contact pressure until the
 //!    pressure holds P and the packing is quiet. Isotropic shrinking keeps A at I/3: compaction by
 //!    a wall would lay rods flat.
 //! 2. [`add_walls`]: the z-periodicity is cut and a square grid of wall spheres is laid just
@@ -188,7 +188,7 @@ impl ShearSpec {
             return Err(format!("shear.grains = {} must be at least 2", self.grains));
         }
         if self.grains > MAX_GRAINS {
-            return Err(format!("shear.grains = {} is more than {MAX_GRAINS}: at ~440 bytes per sphere at a list rebuild even one-sphere-thin grains would need gigabytes; the paper's cells hold 2000 grains", self.grains));
+            return Err(format!("shear.grains = {} is more than {MAX_GRAINS}: at ~410 bytes per sphere at a list rebuild (BENCHMARKS.md) even one-sphere-thin grains would need gigabytes; the paper's cells hold 2000 grains", self.grains));
         }
         pos("cell[0]", self.cell[0])?;
         pos("cell[1]", self.cell[1])?;
@@ -309,7 +309,7 @@ impl ShearSpec {
         let spheres = self.grains.saturating_mul(tpl.spheres.len());
         if spheres > MAX_SPHERES {
             return Err(format!(
-                "shear.grains = {} grains of {} spheres each are {spheres} spheres, more than {MAX_SPHERES} (~440 bytes each at a list rebuild: ~9 GB); give fewer shear.grains",
+                "shear.grains = {} grains of {} spheres each are {spheres} spheres, more than {MAX_SPHERES} (~410 bytes each at a list rebuild: ~8 GB); give fewer shear.grains",
                 self.grains,
                 tpl.spheres.len()
             ));

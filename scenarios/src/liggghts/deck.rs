@@ -1,8 +1,8 @@
 //! `granalign liggghts-deck`: write a LIGGGHTS 3.8.0 input deck for a plain scene.
 //!
 //! The deck follows the hand-written reference decks of validation/liggghts/ that worked
-//! (see validation/liggghts/README.md and /work/shared/notes/liggghts.md for why each line is
-//! there): SI units, `atom_style sphere`, `newton off` (required by `fix multisphere`),
+//! (see validation/liggghts/README.md and docs/validation.md for why each line is there):
+//! SI units, `atom_style sphere`, `newton off` (required by `fix multisphere`),
 //! `communicate single vel yes`, `atom_modify map array sort 0 0`, one atom type, the law as
 //! `pair_style gran model hertz|hertz/stiffness tangential history` with its constants in
 //! `fix property/global`, `neighbor SKIN bin`, `neigh_modify delay 0`, and `dump custom` files
