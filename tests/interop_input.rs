@@ -41,6 +41,7 @@ fn refused(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// The stderr of a command that failed after its input was accepted (exit 1).
 fn failed(o: &Output) -> String {
     assert_eq!(o.status.code(), Some(1), "stdout: {}\nstderr: {}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -58,7 +59,7 @@ fn no_work_dir_left(tmp: &Path) {
 fn bench_refuses_counts_past_the_limits() {
     let tmp = scratch("bench-counts");
     for (flag, value, limit) in [("--steps", "18446744073709551615", "1e7"), ("--steps", "10000001", "1e7"), ("--repeats", "18446744073709551615", "100"), ("--repeats", "101", "100")] {
-        let e = failed(&bench(&["--quick", flag, value], &tmp));
+        let e = refused(&bench(&["--quick", flag, value], &tmp));
         assert!(e.contains(&format!("{flag} {value}")) && e.contains(&format!("at most {limit}")), "{flag} {value}: {e}");
     }
     no_work_dir_left(&tmp);
@@ -77,7 +78,7 @@ fn bench_checks_the_step_as_a_run_does() {
             let line = t.lines().find(|l| l.starts_with("dt =")).unwrap().to_string();
             t.replace(&line, &format!("dt = {dt}"))
         });
-        let e = failed(&bench(&["--quick", "--steps", "20", "--scene", scene.to_str().unwrap()], &tmp));
+        let e = refused(&bench(&["--quick", "--steps", "20", "--scene", scene.to_str().unwrap()], &tmp));
         assert!(e.contains(&format!("time.dt = {dt} s")) && e.contains(what), "dt = {dt}: {e}");
         // A granalign run of the same scene refuses it with the same words.
         let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["run", "--quiet", "--out"]).arg(tmp.join("run_out")).arg(&scene).output().unwrap();
@@ -95,10 +96,10 @@ fn bench_checks_the_step_as_a_run_does() {
 fn bench_vs_liggghts_refuses_what_liggghts_runs_differently() {
     let tmp = scratch("bench-rotation");
     let ns = tiny_shear_scene(&tmp, "ns.toml", |t| t.replace("rotation = \"liggghts\"", "rotation = \"no-squish\""));
-    let e = failed(&bench(&["--vs-liggghts", "--quick", "--steps", "20", "--scene", ns.to_str().unwrap()], &tmp));
+    let e = refused(&bench(&["--vs-liggghts", "--quick", "--steps", "20", "--scene", ns.to_str().unwrap()], &tmp));
     assert!(e.contains("time.rotation = \"no-squish\""), "{e}");
     let pr = tiny_shear_scene(&tmp, "pr.toml", |t| t.replace("tangential = \"project\"", "tangential = \"project-reset\""));
-    let e = failed(&bench(&["--vs-liggghts", "--quick", "--steps", "20", "--scene", pr.to_str().unwrap()], &tmp));
+    let e = refused(&bench(&["--vs-liggghts", "--quick", "--steps", "20", "--scene", pr.to_str().unwrap()], &tmp));
     assert!(e.contains("contact.tangential") && e.contains("\"project\""), "{e}");
     no_work_dir_left(&tmp);
     let _ = std::fs::remove_dir_all(&tmp);
@@ -115,7 +116,7 @@ fn bench_checks_the_liggghts_executable_first_and_cleans_up() {
     let s = scene.to_str().unwrap();
     let missing = tmp.join("no-such-liggghts");
     for (exe, what) in [("/bin/false", "failed"), ("/bin/true", "is not LIGGGHTS"), (missing.to_str().unwrap(), "cannot run it")] {
-        let e = failed(&bench(&["--vs-liggghts", "--quick", "--steps", "20", "--liggghts", exe, "--scene", s], &tmp));
+        let e = refused(&bench(&["--vs-liggghts", "--quick", "--steps", "20", "--liggghts", exe, "--scene", s], &tmp));
         assert!(e.contains(&format!("--liggghts {exe}")) && e.contains(what), "{exe}: {e}");
         assert!(!e.contains("granalign bench: granalign"), "{exe}: granalign ran before the check: {e}");
         no_work_dir_left(&tmp);
@@ -138,7 +139,7 @@ fn bench_tiles_the_start() {
     let scene = tiny_shear_scene(&tmp, "tiny.toml", |t| t);
     let s = scene.to_str().unwrap();
     for value in ["0", "33"] {
-        let e = failed(&bench(&["--quick", "--steps", "20", "--tile", value, "--scene", s], &tmp));
+        let e = refused(&bench(&["--quick", "--steps", "20", "--tile", value, "--scene", s], &tmp));
         assert!(e.contains(&format!("--tile {value}")) && e.contains("from 1") && e.contains("to 32"), "--tile {value}: {e}");
     }
     let spheres = |tile: &str| -> Vec<u64> {

@@ -19,7 +19,7 @@ fn bad_scenes_are_refused_with_the_field_and_the_limit() {
     let e = build_err(&TWO_SPHERES.replace("[output]", "[output]\nevry = 3"));
     assert!(e.contains("evry"), "unknown key not named: {e}");
     let e = build_err(&TWO_SPHERES.replacen("radius = 7.5e-4", "radius = -7.5e-4", 1));
-    assert!(e.contains("particle[0].radius") && e.contains("positive"), "{e}");
+    assert!(e.contains("particle[0].radius") && e.contains("must lie in [1e-6, 1e1] m"), "{e}");
     let e = build_err(&TWO_SPHERES.replace("steps = 1000", "steps = 1000\ndt = 1e-4"));
     assert!(e.contains("time.dt") && e.contains("stability limit"), "{e}");
     let e = build_err(&TWO_SPHERES.replace("law = \"paper\"", "law = \"paper\"\nmu = -1.0"));
@@ -45,11 +45,15 @@ fn bad_scenes_are_refused_with_the_field_and_the_limit() {
     }
     // The shear path checks the skin and the density itself (a negative skin listed no contact
     // and the grains passed through each other; a zero density was blamed on shear.shape_ratio).
-    for (line, bad, field) in [("skin = 2e-4", "skin = -1e-4", "neighbor.skin = -0.0001"), ("skin = 2e-4", "skin = 0", "neighbor.skin = 0"), ("density = 2500.0", "density = 0", "material.density = 0")] {
+    for (line, bad, field, limit) in [
+        ("skin = 2e-4", "skin = -1e-4", "neighbor.skin = -0.0001", "positive"),
+        ("skin = 2e-4", "skin = 0", "neighbor.skin = 0", "positive"),
+        ("density = 2500.0", "density = 0", "material.density = 0", "must lie in [1e0, 1e5] kg/m^3"),
+    ] {
         assert!(shear.contains(line), "the preset has no line {line}");
         let scene = Scene::from_toml(&shear.replace(line, bad)).unwrap();
         let e = granalign::scenarios::shear_run::run_shear(&scene, &std::env::temp_dir().join("granalign-never"), true).err().unwrap().to_string();
-        assert!(e.contains(field) && e.contains("positive"), "{bad}: {e}");
+        assert!(e.contains(field) && e.contains(limit), "{bad}: {e}");
     }
     // A gravity in a shear scene would be ignored (the cell builder makes the box): refused.
     let scene = Scene::from_toml(&format!("{shear}\n[domain]\ngravity = [0.0, 0.0, -9.81]\n")).unwrap();
@@ -123,7 +127,7 @@ fn bench_refuses_scenes_it_cannot_run_with_the_field() {
     let val = granalign::scenarios::validate::validation_dir().unwrap();
     let bench = |scene: &Path| {
         let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["bench", "--quick", "--scene"]).arg(scene).output().unwrap();
-        assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stdout));
+        assert_eq!(o.status.code(), Some(2), "a scene bench cannot run is bad input: {}", String::from_utf8_lossy(&o.stdout));
         String::from_utf8_lossy(&o.stderr).into_owned()
     };
     // Not a shear scene.
@@ -141,7 +145,7 @@ fn bench_refuses_scenes_it_cannot_run_with_the_field() {
     // Impossible counts: named, with the limit, before any work (no NaN rate, no silent repeat).
     for (flag, field) in [("--steps", "--steps: a run needs at least 1 step"), ("--repeats", "--repeats: at least 1 repeat")] {
         let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["bench", "--quick", flag, "0"]).output().unwrap();
-        assert_eq!(o.status.code(), Some(1), "{flag} 0: {}", String::from_utf8_lossy(&o.stdout));
+        assert_eq!(o.status.code(), Some(2), "{flag} 0 is bad input: {}", String::from_utf8_lossy(&o.stdout));
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(e.contains(field), "{flag} 0: {e}");
     }

@@ -99,8 +99,7 @@ pub fn run(cmd: &ModelCommand) -> Result<(), ModelError> {
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    print!("{out}");
-    Ok(())
+    crate::io::write_stdout(&out).map_err(ModelError::Output)
 }
 
 /// Runs a subcommand and returns what [`run`] prints to stdout.
@@ -422,24 +421,9 @@ pub fn read_summary(path: &std::path::Path) -> Result<Value, ModelError> {
     serde_json::from_str(&text).map_err(|e| ModelError::Input(format!("malformed JSON in {}: {e}", path.display())))
 }
 
-/// The text of the file `path` if it has at most `limit` bytes (reads at most `limit` + 1);
-/// errors name the file as `what` and the limit.
+/// [`crate::io::read_capped`] as a [`ModelError::Input`].
 fn read_capped(path: &std::path::Path, limit: u64, what: &str) -> Result<String, ModelError> {
-    use std::io::Read;
-    let cannot = |e: std::io::Error| ModelError::Input(format!("cannot read {what} {}: {e}", path.display()));
-    let mut bytes = Vec::new();
-    std::fs::File::open(path).map_err(cannot)?.take(limit + 1).read_to_end(&mut bytes).map_err(cannot)?;
-    if bytes.len() as u64 > limit {
-        return Err(ModelError::Input(format!(
-            "cannot read {what} {}: larger than {} bytes ({} MiB; a shear run's summary.json is tens of kB)",
-            path.display(),
-            limit,
-            limit as f64 / (1u64 << 20) as f64
-        )));
-    }
-    String::from_utf8(bytes).map_err(|e| {
-        ModelError::Input(format!("cannot read {what} {}: stream did not contain valid UTF-8 ({e})", path.display()))
-    })
+    crate::io::read_capped(path, limit, what, "a shear run's summary.json is tens of kB").map_err(|e| ModelError::Input(e.to_string()))
 }
 
 fn fit_cmd(path: &std::path::Path, as_json: bool, weighted: bool, bootstrap: Option<(usize, u64)>) -> Result<(String, Vec<String>), ModelError> {
@@ -564,7 +548,7 @@ mod tests {
     fn capped_read_refuses_a_file_over_the_limit() {
         let p = temp_file("cap", &[b' '; 101]);
         let e = read_capped(&p, 100, "summary").unwrap_err().to_string();
-        assert!(e.contains(&p.display().to_string()) && e.contains("larger than 100 bytes"), "{e}");
+        assert!(e.contains(&p.display().to_string()) && e.contains("cap of 100 bytes"), "{e}");
         assert_eq!(read_capped(&p, 101, "summary").unwrap().len(), 101);
         let _ = std::fs::remove_file(&p);
     }
@@ -648,11 +632,11 @@ mod tests {
         assert!(w.len() == 2 && w.iter().any(|x| x.contains("tr L")) && w.iter().any(|x| x.contains("extrapolated")), "{w:?}");
     }
 
-    /// `model fit /dev/zero` read until memory ran out; it is refused after 64 MiB.
+    /// `model fit /dev/zero` read until memory ran out; it is refused before it is opened.
     #[cfg(target_os = "linux")]
     #[test]
     fn endless_summary_is_refused() {
         let e = read_summary(std::path::Path::new("/dev/zero")).unwrap_err().to_string();
-        assert!(e.contains("/dev/zero") && e.contains("64 MiB") && e.contains(&SUMMARY_MAX_BYTES.to_string()), "{e}");
+        assert!(e.contains("/dev/zero") && e.contains("character device") && e.contains(&SUMMARY_MAX_BYTES.to_string()), "{e}");
     }
 }

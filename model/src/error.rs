@@ -15,6 +15,8 @@ pub enum ModelError {
     Fit(String),
     /// Reading or parsing an input file.
     Input(String),
+    /// Writing the output failed (a closed pipe, a full disk): the output is incomplete.
+    Output(String),
 }
 
 impl ModelError {
@@ -33,7 +35,7 @@ impl fmt::Display for ModelError {
             ),
             ModelError::Integration(m) => write!(f, "integration failed: {m}"),
             ModelError::Fit(m) => write!(f, "fit failed: {m}"),
-            ModelError::Input(m) => write!(f, "{m}"),
+            ModelError::Input(m) | ModelError::Output(m) => write!(f, "{m}"),
         }
     }
 }

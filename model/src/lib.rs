@@ -17,6 +17,7 @@
 //! * [`fit`]: least-squares fit of (lambda, psi) to measured steady states, with intervals.
 //! * [`transient`]: the shear-reversal transient.
 //! * [`cli`]: the `granalign model ...` subcommands.
+//! * [`io`]: input files read with a size cap, standard output that reports a closed pipe.
 
 // Index loops mirror the tensor index notation of the formulas.
 #![allow(clippy::needless_range_loop)]
@@ -25,6 +26,7 @@ pub mod cli;
 pub mod eq3;
 pub mod error;
 pub mod fit;
+pub mod io;
 pub mod integrate;
 pub mod invariants;
 mod linalg;

@@ -29,6 +29,7 @@
 //! the law and `time.rotation` LIGGGHTS can run and the `--liggghts` executable itself
 //! ([`check_liggghts`]). The working directory (`$TMPDIR/granalign-bench-PID`) is removed
 //! whether the bench succeeds or fails.
+use crate::error::RunError;
 use crate::liggghts::shear_box::{deck_text, BoxState, DeckOutput, Leg};
 use crate::scene::{Scene, SceneError};
 use granalign_engine::integrate::RotationScheme;
@@ -55,6 +56,13 @@ pub const MAX_REPEATS: usize = 100;
 
 /// How long [`check_liggghts`] waits for the executable to run its one-line input.
 const PROBE_TIMEOUT_S: u64 = 60;
+
+/// The default time-out of a LIGGGHTS run (s): an hour plus 1e-4 s a sphere-step, a rate 50
+/// times below LIGGGHTS's on the quick cell (~5e5 sphere-steps/s), which also covers the
+/// untimed insertion of the bodies of a large `--tile`. `--liggghts-timeout` overrides it.
+pub fn default_liggghts_timeout_s(spheres: usize, steps: u64) -> f64 {
+    3600.0 + 1e-4 * spheres as f64 * steps as f64
+}
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchArgs {
@@ -90,6 +98,10 @@ pub struct BenchArgs {
     /// times the atoms': 11 minutes for 64,000 rods, `--tile 16` of the quick cell.)
     #[arg(long, default_value_t = 1)]
     pub tile: usize,
+    /// Seconds each LIGGGHTS run may take before it and every process it started are ended
+    /// (default: an hour plus 1e-4 s a sphere-step; the check of --liggghts has 60 s).
+    #[arg(long)]
+    pub liggghts_timeout: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -282,14 +294,14 @@ pub fn checked_scene(path: &Path, vs_liggghts: bool) -> Result<(Scene, f64), Sce
 /// The prepared, settled start of the shear scene at `path` ([`checked_scene`]) with the walls
 /// moving at +-V/2, its description, the scene's `neighbor.sort_every` (granalign's runs sort as
 /// `run` does) and its rotation scheme.
-pub fn start_state(path: &Path, vs_liggghts: bool) -> Result<(BoxState, String, u64, RotationScheme), SceneError> {
+pub fn start_state(path: &Path, vs_liggghts: bool) -> Result<(BoxState, String, u64, RotationScheme), RunError> {
     let (scene, dt) = checked_scene(path, vs_liggghts)?;
     start_state_of(&scene, dt, path, 1)
 }
 
 /// [`start_state`] of a checked scene, as `tile` x `tile` copies in x and y
 /// ([`BoxState::tiled`]) when `tile` > 1.
-fn start_state_of(scene: &Scene, dt: f64, path: &Path, tile: usize) -> Result<(BoxState, String, u64, RotationScheme), SceneError> {
+fn start_state_of(scene: &Scene, dt: f64, path: &Path, tile: usize) -> Result<(BoxState, String, u64, RotationScheme), RunError> {
     let file = path.display();
     let spec = scene.shear_checked()?.clone();
     let law = scene.law()?;
@@ -298,7 +310,7 @@ fn start_state_of(scene: &Scene, dt: f64, path: &Path, tile: usize) -> Result<(B
     let (mut sim, _) = crate::shear::prepare(&spec, law, scene.rotation(), skin, &tpl, dt, |_| {}).map_err(SceneError)?;
     let (bottom, top) = crate::shear::add_walls(&mut sim, &spec, rho);
     sim.set_law(law);
-    sim.run(SETTLE_STEPS).map_err(|e| SceneError(format!("settling: {e}")))?;
+    sim.run(SETTLE_STEPS).map_err(|e| RunError::Failed(format!("settling: {e}")))?;
     let mut state = BoxState::from_sim(&sim, bottom, top, &scene.contact, rho);
     if tile > 1 {
         state = state.tiled(tile);
@@ -353,8 +365,8 @@ fn spheres_of(state: &BoxState) -> usize {
     state.n_wall() + state.bodies.len() * state.template.spheres.len()
 }
 
-fn run_granalign(state: &BoxState, sort_every: u64, rotation: RotationScheme, threads: usize, steps: u64, phases: bool) -> Result<BenchRun, SceneError> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SceneError(format!("thread pool: {e}")))?;
+fn run_granalign(state: &BoxState, sort_every: u64, rotation: RotationScheme, threads: usize, steps: u64, phases: bool) -> Result<BenchRun, RunError> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| RunError::Failed(format!("thread pool: {e}")))?;
     pool.install(|| {
         let mut sim = state.build()?;
         sim.sort_every = sort_every;
@@ -364,7 +376,7 @@ fn run_granalign(state: &BoxState, sort_every: u64, rotation: RotationScheme, th
             sim.profile = Some(StepProfile::default());
         }
         let t = Instant::now();
-        sim.run(steps).map_err(|e| SceneError(format!("granalign run: {e}")))?;
+        sim.run(steps).map_err(|e| RunError::Failed(format!("granalign run: {e}")))?;
         let wall_s = t.elapsed().as_secs_f64();
         let spheres = sim.spheres.len();
         Ok(BenchRun { engine: "granalign".into(), threads, spheres, steps, wall_s, sphere_steps_per_s: spheres as f64 * steps as f64 / wall_s, phases: sim.profile.take(), machine_speedup_2: None, machine_stream_speedup_2: None })
@@ -384,39 +396,27 @@ fn tail(text: &str, n: usize) -> String {
 /// `--liggghts EXE` runs and is LIGGGHTS: in `dir`, `EXE -echo none -log none -in probe.in`
 /// with a one-line input (`print`) must exit 0 within [`PROBE_TIMEOUT_S`] and print LIGGGHTS's
 /// banner and the line. Checked before the preparation, so that a wrong path (or /bin/true,
-/// which exits 0 and prints nothing) fails at once and names the option.
-pub fn check_liggghts(exe: &str, dir: &Path) -> Result<(), SceneError> {
+/// which exits 0 and prints nothing) fails at once and names the option (bad input, exit 2; a
+/// signal while it runs is [`RunError::Interrupted`]). It runs under [`crate::child::run`].
+pub fn check_liggghts(exe: &str, dir: &Path) -> Result<(), RunError> {
     const TOKEN: &str = "granalign-bench-probe-ok";
-    let e = |m: String| SceneError(format!("--liggghts {exe}: {m}"));
+    let e = |m: String| RunError::Input(SceneError(format!("--liggghts {exe}: {m}")));
     let io = |what: &str, p: &Path, err: std::io::Error| e(format!("{what} {}: {err}", p.display()));
     let input = dir.join("probe.in");
     std::fs::write(&input, format!("print \"{TOKEN}\"\n")).map_err(|err| io("writing", &input, err))?;
     let (out_p, err_p) = (dir.join("probe.out"), dir.join("probe.err"));
     let out_f = std::fs::File::create(&out_p).map_err(|err| io("creating", &out_p, err))?;
     let err_f = std::fs::File::create(&err_p).map_err(|err| io("creating", &err_p, err))?;
-    let mut child = std::process::Command::new(exe)
-        .args(["-echo", "none", "-log", "none", "-in", "probe.in"])
-        .current_dir(dir)
-        .stdin(std::process::Stdio::null())
-        .stdout(out_f)
-        .stderr(err_f)
-        .spawn()
-        .map_err(|err| e(format!("cannot run it: {err} (LIGGGHTS 3.8: apt-get install -y liggghts)")))?;
-    let start = Instant::now();
-    let status = loop {
-        match child.try_wait() {
-            Ok(Some(st)) => break st,
-            Ok(None) if start.elapsed().as_secs() < PROBE_TIMEOUT_S => std::thread::sleep(std::time::Duration::from_millis(20)),
-            Ok(None) => {
-                let _ = child.kill();
-                let _ = child.wait();
-                return Err(e(format!("did not finish a one-line input (`{exe} -echo none -log none -in probe.in`) within {PROBE_TIMEOUT_S} s; is it LIGGGHTS?")));
-            }
-            Err(err) => return Err(e(format!("waiting for it: {err}"))),
-        }
-    };
-    let out = std::fs::read_to_string(&out_p).unwrap_or_default();
-    let err_text = std::fs::read_to_string(&err_p).unwrap_or_default();
+    let mut cmd = std::process::Command::new(exe);
+    cmd.args(["-echo", "none", "-log", "none", "-in", "probe.in"]).current_dir(dir).stdin(std::process::Stdio::null()).stdout(out_f).stderr(err_f);
+    let status = crate::child::run(&mut cmd, std::time::Duration::from_secs(PROBE_TIMEOUT_S)).map_err(|err| match err {
+        crate::child::ChildError::Spawn(err) => e(format!("cannot run it: {err} (LIGGGHTS 3.8: apt-get install -y liggghts)")),
+        crate::child::ChildError::TimedOut(_) => e(format!("did not finish a one-line input (`{exe} -echo none -log none -in probe.in`) within {PROBE_TIMEOUT_S} s (it and what it started were ended); is it LIGGGHTS?")),
+        crate::child::ChildError::Interrupted(signal) => RunError::Interrupted { signal, message: format!("--liggghts {exe}: {}", crate::child::ChildError::Interrupted(signal)) },
+        other => e(other.to_string()),
+    })?;
+    let out = crate::input::CHILD_OUTPUT.read(&out_p).unwrap_or_default();
+    let err_text = crate::input::CHILD_OUTPUT.read(&err_p).unwrap_or_default();
     let printed = || {
         let both = format!("{out}{err_text}");
         if both.trim().is_empty() {
@@ -434,9 +434,13 @@ pub fn check_liggghts(exe: &str, dir: &Path) -> Result<(), SceneError> {
     Ok(())
 }
 
-fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<BenchRun, SceneError> {
+/// One LIGGGHTS run of the deck in `dir/np{ranks}` under [`crate::child::run`] with the time-out
+/// `timeout`: a failure, a time-out or an unreadable log is [`RunError::Failed`], a signal
+/// [`RunError::Interrupted`].
+fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64, timeout: std::time::Duration) -> Result<BenchRun, RunError> {
     let d = dir.join(format!("np{ranks}"));
     let what = format!("LIGGGHTS (--liggghts {exe}, {ranks} rank{})", if ranks == 1 { "" } else { "s" });
+    let fail = |m: String| RunError::Failed(m);
     let mut cmd = if ranks == 1 {
         std::process::Command::new(exe)
     } else {
@@ -444,25 +448,33 @@ fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<Bench
         c.args(["--allow-run-as-root", "--oversubscribe", "-np", &ranks.to_string(), exe]);
         c
     };
-    let out = cmd
-        .args(["-in", "in.deck", "-log", "log.liggghts"])
+    let err_p = d.join("stderr.txt");
+    let err_f = std::fs::File::create(&err_p).map_err(|e| fail(format!("creating {}: {e}", err_p.display())))?;
+    cmd.args(["-in", "in.deck", "-log", "log.liggghts"])
+        .stdin(std::process::Stdio::null())
         .stdout(std::process::Stdio::null())
+        .stderr(err_f)
         .current_dir(&d)
-        .env("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
-        .output()
-        .map_err(|e| SceneError(if ranks == 1 { format!("{what}: cannot run it: {e}") } else { format!("{what}: cannot run mpirun: {e} (apt-get install -y openmpi-bin)") }))?;
+        .env("OMPI_MCA_btl_vader_single_copy_mechanism", "none");
+    let status = crate::child::run(&mut cmd, timeout).map_err(|e| match e {
+        crate::child::ChildError::Spawn(e) => fail(if ranks == 1 { format!("{what}: cannot run it: {e}") } else { format!("{what}: cannot run mpirun: {e} (apt-get install -y openmpi-bin)") }),
+        crate::child::ChildError::Interrupted(signal) => RunError::Interrupted { signal, message: format!("{what}: {e}") },
+        crate::child::ChildError::TimedOut(_) => fail(format!("{what}: {e} (--liggghts-timeout sets it)")),
+        e => fail(format!("{what}: {e}")),
+    })?;
     let log_p = d.join("log.liggghts");
-    let log = std::fs::read_to_string(&log_p).unwrap_or_default();
-    if !out.status.success() {
-        return Err(SceneError(format!("{what} failed: {}\nlast lines of {}:\n{}\nstderr:\n{}", out.status, log_p.display(), tail(&log, 8), tail(&String::from_utf8_lossy(&out.stderr), 8))));
+    let log = crate::input::LOG.read(&log_p).unwrap_or_default();
+    if !status.success() {
+        let stderr = crate::input::CHILD_OUTPUT.read(&err_p).unwrap_or_default();
+        return Err(fail(format!("{what} failed: {status}\nlast lines of {}:\n{}\nstderr:\n{}", log_p.display(), tail(&log, 8), tail(&stderr, 8))));
     }
-    let last = crate::liggghts::dump::read_loop_runs(&log).map_err(|e| SceneError(format!("{what}: {}: {e}", log_p.display())))?.last().copied();
-    let crate::liggghts::dump::LoopRun { wall_s, steps: n, atoms } = last.ok_or_else(|| SceneError(format!("{what}: no \"Loop time\" line in {} (the run did not finish); its last lines:\n{}", log_p.display(), tail(&log, 8))))?;
+    let last = crate::liggghts::dump::read_loop_runs(&log).map_err(|e| fail(format!("{what}: {}: {e}", log_p.display())))?.last().copied();
+    let crate::liggghts::dump::LoopRun { wall_s, steps: n, atoms } = last.ok_or_else(|| fail(format!("{what}: no \"Loop time\" line in {} (the run did not finish); its last lines:\n{}", log_p.display(), tail(&log, 8))))?;
     if n != steps {
-        return Err(SceneError(format!("{what} ran {n} steps, not {steps}")));
+        return Err(fail(format!("{what} ran {n} steps, not {steps}")));
     }
     if !(wall_s > 0.0) {
-        return Err(SceneError(format!("{what}: loop time {wall_s} s in {}: no rate to measure (raise --steps)", log_p.display())));
+        return Err(fail(format!("{what}: loop time {wall_s} s in {}: no rate to measure (raise --steps)", log_p.display())));
     }
     Ok(BenchRun { engine: "liggghts".into(), threads: ranks, spheres: atoms, steps, wall_s, sphere_steps_per_s: atoms as f64 * steps as f64 / wall_s, phases: None, machine_speedup_2: None, machine_stream_speedup_2: None })
 }
@@ -471,9 +483,9 @@ fn run_liggghts(dir: &Path, exe: &str, ranks: usize, steps: u64) -> Result<Bench
 struct WorkDir(PathBuf);
 
 impl WorkDir {
-    fn new() -> Result<Self, SceneError> {
+    fn new() -> Result<Self, RunError> {
         let d = std::env::temp_dir().join(format!("granalign-bench-{}", std::process::id()));
-        std::fs::create_dir_all(&d).map_err(|e| SceneError(format!("cannot create the bench's working directory {}: {e}", d.display())))?;
+        std::fs::create_dir_all(&d).map_err(|e| RunError::Failed(format!("cannot create the bench's working directory {}: {e}", d.display())))?;
         Ok(Self(d))
     }
 }
@@ -485,24 +497,26 @@ impl Drop for WorkDir {
 }
 
 /// Prepare the start, write the decks, run everything alternating.
-pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<BenchReport, SceneError> {
+/// Bad options or a bad scene are [`RunError::Input`] (exit 2), found before any work.
+pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<BenchReport, RunError> {
     let steps = args.steps.unwrap_or(if args.quick { 500 } else { 4000 });
     let repeats = args.repeats.unwrap_or(if args.quick { 1 } else { 3 });
     if steps == 0 {
-        return Err(SceneError("--steps: a run needs at least 1 step (0 given: no rate to measure)".into()));
+        return Err(SceneError("--steps: a run needs at least 1 step (0 given: no rate to measure)".into()).into());
     }
     if steps > MAX_STEPS {
-        return Err(SceneError(format!("--steps {steps}: at most {MAX_STEPS:e} steps per run (already hours for the quick cell)")));
+        return Err(SceneError(format!("--steps {steps}: at most {MAX_STEPS:e} steps per run (already hours for the quick cell)")).into());
     }
     if repeats == 0 {
-        return Err(SceneError("--repeats: at least 1 repeat (0 given: no run to take a median of)".into()));
+        return Err(SceneError("--repeats: at least 1 repeat (0 given: no run to take a median of)".into()).into());
     }
     if repeats > MAX_REPEATS {
-        return Err(SceneError(format!("--repeats {repeats}: at most {MAX_REPEATS} repeats (each one runs every engine at 1 and 2 threads)")));
+        return Err(SceneError(format!("--repeats {repeats}: at most {MAX_REPEATS} repeats (each one runs every engine at 1 and 2 threads)")).into());
     }
     if args.tile == 0 || args.tile > MAX_TILE {
-        return Err(SceneError(format!("--tile {}: from 1 (the scene as it is) to {MAX_TILE} copies a side", args.tile)));
+        return Err(SceneError(format!("--tile {}: from 1 (the scene as it is) to {MAX_TILE} copies a side", args.tile)).into());
     }
+    let timeout = args.liggghts_timeout.map(|s| crate::child::timeout_secs("--liggghts-timeout", s)).transpose()?;
     let path = match &args.scene {
         Some(p) => p.clone(),
         None => default_scene()?,
@@ -520,10 +534,10 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
         let (deck, tplf) = deck_text(&state, &legs, &outp, &format!("granalign bench --vs-liggghts: {}", path.display()))?;
         for ranks in [1, 2] {
             let d = dir.join(format!("np{ranks}"));
-            std::fs::create_dir_all(&d).map_err(|e| SceneError(format!("{}: {e}", d.display())))?;
+            std::fs::create_dir_all(&d).map_err(|e| RunError::Failed(format!("{}: {e}", d.display())))?;
             let deck = if ranks == 1 { deck.clone() } else { deck.replace("processors      1 1 1", &format!("processors      1 1 {ranks}")) };
             for (name, text) in [("in.deck", deck.as_str()), ("rod.multisphere", tplf.as_str())] {
-                std::fs::write(d.join(name), text).map_err(|e| SceneError(format!("writing {}: {e}", d.join(name).display())))?;
+                std::fs::write(d.join(name), text).map_err(crate::error::writing(&d.join(name)))?;
             }
         }
     }
@@ -540,14 +554,15 @@ pub fn measure(args: &BenchArgs, mut progress: impl FnMut(&BenchRun)) -> Result<
                 machine_stream.push(ms);
             }
             if r.spheres != spheres_of(&state) {
-                return Err(SceneError(format!("granalign built {} spheres, the state has {}", r.spheres, spheres_of(&state))));
+                return Err(RunError::Failed(format!("granalign built {} spheres, the state has {}", r.spheres, spheres_of(&state))));
             }
             progress(&r);
             runs.push(r);
             if args.vs_liggghts {
-                let r = run_liggghts(&dir, &args.liggghts, threads, steps)?;
+                let timeout = timeout.unwrap_or_else(|| std::time::Duration::from_secs_f64(default_liggghts_timeout_s(spheres_of(&state), steps)));
+                let r = run_liggghts(&dir, &args.liggghts, threads, steps, timeout)?;
                 if r.spheres != spheres_of(&state) {
-                    return Err(SceneError(format!("LIGGGHTS ran {} atoms, the state has {} spheres", r.spheres, spheres_of(&state))));
+                    return Err(RunError::Failed(format!("LIGGGHTS ran {} atoms, the state has {} spheres", r.spheres, spheres_of(&state))));
                 }
                 progress(&r);
                 runs.push(r);
@@ -576,7 +591,7 @@ pub fn phase_line(p: &StepProfile, wall_s: f64) -> String {
 }
 
 /// The `bench` subcommand.
-pub fn run(args: &BenchArgs) -> Result<(), String> {
+pub fn run(args: &BenchArgs) -> Result<(), RunError> {
     let json = args.json;
     let rep = measure(args, |r| {
         if !json {
@@ -589,25 +604,28 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
                 eprintln!("  {}", phase_line(p, r.wall_s));
             }
         }
-    })
-    .map_err(|e| e.to_string())?;
+    })?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?);
-        return Ok(());
+        let text = serde_json::to_string_pretty(&rep).map_err(|e| RunError::Failed(e.to_string()))?;
+        return crate::error::print(&format!("{text}\n"));
     }
-    println!("scene: {}", rep.scene);
-    println!("{:<10} {:>7} {:>8} {:>6} {:>10} {:>16}", "engine", "threads", "spheres", "steps", "wall_s", "sphere-steps/s");
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let _ = writeln!(out, "scene: {}", rep.scene);
+    let _ = writeln!(out, "{:<10} {:>7} {:>8} {:>6} {:>10} {:>16}", "engine", "threads", "spheres", "steps", "wall_s", "sphere-steps/s");
     for r in &rep.runs {
-        println!("{:<10} {:>7} {:>8} {:>6} {:>10.3} {:>16.3e}", r.engine, r.threads, r.spheres, r.steps, r.wall_s, r.sphere_steps_per_s);
+        let _ = writeln!(out, "{:<10} {:>7} {:>8} {:>6} {:>10.3} {:>16.3e}", r.engine, r.threads, r.spheres, r.steps, r.wall_s, r.sphere_steps_per_s);
     }
     for t in [1, 2] {
         let g = rep.median("granalign", t).unwrap_or(f64::NAN);
         match rep.median("liggghts", t) {
-            Some(l) => println!("median at {t}: granalign {g:.3e}, LIGGGHTS {l:.3e} sphere-steps/s: ratio {:.2}", g / l),
-            None => println!("median at {t}: granalign {g:.3e} sphere-steps/s"),
+            Some(l) => writeln!(out, "median at {t}: granalign {g:.3e}, LIGGGHTS {l:.3e} sphere-steps/s: ratio {:.2}", g / l),
+            None => writeln!(out, "median at {t}: granalign {g:.3e} sphere-steps/s"),
         }
+        .expect("writing to a String");
     }
-    println!(
+    let _ = writeln!(
+        out,
         "granalign speed-up 1 -> 2 threads: {:.2} (the machine's own just before each 2-thread run: {:.2} for two independent arithmetic loops, {:.2} for two streaming {} MiB each)",
         rep.speedup_2,
         rep.machine_speedup_2,
@@ -616,12 +634,12 @@ pub fn run(args: &BenchArgs) -> Result<(), String> {
     );
     let min = granalign_engine::step::PARALLEL_MIN_SPHERES;
     if let Some(r) = rep.runs.iter().find(|r| r.engine == "granalign" && r.spheres < min) {
-        println!("note: {} spheres is below parallel_min_spheres ({min}): granalign steps on one thread at '2 threads' too (only its list build uses the second)", r.spheres);
+        let _ = writeln!(out, "note: {} spheres is below parallel_min_spheres ({min}): granalign steps on one thread at '2 threads' too (only its list build uses the second)", r.spheres);
     }
     if let Some(s) = rep.liggghts_speedup_2 {
-        println!("LIGGGHTS speed-up 1 -> 2 ranks: {s:.2}");
+        let _ = writeln!(out, "LIGGGHTS speed-up 1 -> 2 ranks: {s:.2}");
     }
-    Ok(())
+    crate::error::print(&out)
 }
 
 #[cfg(test)]

@@ -79,13 +79,13 @@ pub fn main() -> ExitCode {
         Command::Validate(args) => match crate::validate::run(&args) {
             Ok(true) => Ok(()),
             Ok(false) => return ExitCode::from(1),
-            Err(e) => Err(RunError::Failed(e)),
+            Err(e) => Err(e),
         },
         Command::Model(cmd) => granalign_model::cli::run(&cmd).map_err(|e| match e {
             granalign_model::ModelError::Invalid { .. } | granalign_model::ModelError::Input(_) => RunError::Input(crate::scene::SceneError(e.to_string())),
             other => RunError::Failed(other.to_string()),
         }),
-        Command::Bench(args) => crate::bench::run(&args).map_err(RunError::Failed),
+        Command::Bench(args) => crate::bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -39,6 +39,13 @@ impl RunError {
     }
 }
 
+/// Write a command's result to standard output ([`granalign_model::io::write_stdout`]): a closed
+/// pipe or a full disk is [`RunError::Failed`] (exit 1) with a one-line message, never a panic or
+/// a silent exit 0.
+pub fn print(text: &str) -> Result<(), RunError> {
+    granalign_model::io::write_stdout(text).map_err(RunError::Failed)
+}
+
 /// The error of writing `file`, naming it (exit 1: the input was fine).
 pub fn writing(file: &std::path::Path) -> impl Fn(std::io::Error) -> RunError + '_ {
     move |e| RunError::Failed(format!("writing {}: {e}", file.display()))

@@ -1,7 +1,10 @@
 //! Scene files, presets, scenario builders and the command line.
 pub mod bench;
+pub mod bounds;
+pub mod child;
 pub mod cli;
 pub mod error;
+pub mod input;
 pub mod liggghts;
 pub mod observe_shear;
 pub mod progress;

@@ -441,7 +441,7 @@ impl Scene {
         Ok(())
     }
     pub fn from_file(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError(format!("cannot read scene file {}: {e}", path.display())))?;
+        let text = crate::input::SCENE.read_input(path)?;
         Self::from_toml(&text).map_err(|e| SceneError(format!("{}: {}", path.display(), e.0)))
     }
 
@@ -532,7 +532,7 @@ impl Scene {
                     if t.axis.is_some() {
                         return err(format!("{f}.axis does not apply with shape_ratio (the rule's rods lie along x, discs normal to z); remove it"));
                     }
-                    let d = positive(&format!("{f}.sphere_diameter"), t.sphere_diameter.unwrap_or(1.5e-3))?;
+                    let d = crate::bounds::diameter(&format!("{f}.sphere_diameter"), t.sphere_diameter.unwrap_or(1.5e-3))?;
                     if t.mass.is_some() || t.inertia.is_some() {
                         return err(format!("{f}: mass and inertia go with explicit spheres, not with shape_ratio"));
                     }
@@ -552,7 +552,7 @@ impl Scene {
                     }
                     let specs: Vec<SphereSpec> = sph.iter().map(|s| SphereSpec { offset: DVec3::new(s[0], s[1], s[2]), radius: s[3] }).collect();
                     for (i, s) in specs.iter().enumerate() {
-                        positive(&format!("{f}.spheres[{i}] radius"), s.radius)?;
+                        crate::bounds::radius(&format!("{f}.spheres[{i}] radius"), s.radius)?;
                         finite3(&format!("{f}.spheres[{i}] centre"), s.offset.to_array())?;
                     }
                     match (t.mass, t.inertia) {
@@ -561,6 +561,10 @@ impl Scene {
                             for (a, v) in i.iter().enumerate() {
                                 positive(&format!("{f}.inertia[{a}]"), *v)?;
                             }
+                            let radii: Vec<f64> = specs.iter().map(|s| s.radius).collect();
+                            let reach: Vec<f64> = specs.iter().map(|s| s.offset.length() + s.radius).collect();
+                            crate::bounds::template_mass(&format!("{f}.mass"), m, &radii)?;
+                            crate::bounds::template_inertia(&format!("{f}.inertia"), m, i, &radii, &reach)?;
                             let inertia = DMat3::from_diagonal(DVec3::from_array(i));
                             // Checks the moments (positive, I1 + I2 >= I3); it also reorders the
                             // axes so the moments ascend, which is undone below.
@@ -658,9 +662,9 @@ impl Scene {
         self.neighbor.sort_every.unwrap_or(if self.shear.is_some() { 0 } else { granalign_engine::order::DEFAULT_SORT_EVERY })
     }
 
-    /// The grain density, checked (kg/m^3).
+    /// The grain density, checked (kg/m^3): within `bounds::MIN_DENSITY` to `MAX_DENSITY`.
     pub fn density(&self) -> Result<f64, SceneError> {
-        positive("material.density", self.material.density)
+        crate::bounds::density("material.density", self.material.density)
     }
 
     pub fn rotation(&self) -> RotationScheme {
@@ -731,7 +735,7 @@ impl Scene {
             };
             match (&p.template, p.radius) {
                 (None, Some(r)) => {
-                    positive(&format!("{f}.radius"), r)?;
+                    crate::bounds::radius(&format!("{f}.radius"), r)?;
                     if p.q.is_some() {
                         return err(format!("{f}.q does not apply to a single sphere (it has no orientation; q turns a template's clump)"));
                     }

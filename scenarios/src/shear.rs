@@ -183,7 +183,7 @@ impl ShearSpec {
         if self.shape_ratio == 0.0 {
             return Err("shear.shape_ratio = 0 makes grains of one sphere, which have no axis: a shear run measures the alignment of the grains' axes and fits the model to it, which would be noise here; give rods (r_g > 0) or discs (r_g < 0)".to_string());
         }
-        pos("sphere_diameter", self.sphere_diameter)?;
+        crate::bounds::diameter("shear.sphere_diameter", self.sphere_diameter).map_err(|e| e.0)?;
         if self.grains < 2 {
             return Err(format!("shear.grains = {} must be at least 2", self.grains));
         }
@@ -192,8 +192,8 @@ impl ShearSpec {
         }
         pos("cell[0]", self.cell[0])?;
         pos("cell[1]", self.cell[1])?;
-        pos("velocity", self.velocity)?;
-        pos("pressure", self.pressure)?;
+        crate::bounds::wall_speed("shear.velocity", self.velocity).map_err(|e| e.0)?;
+        crate::bounds::pressure("shear.pressure", self.pressure).map_err(|e| e.0)?;
         pos("strain_forward", self.strain_forward)?;
         if !(self.strain_reverse >= 0.0 && self.strain_reverse.is_finite()) {
             return Err(format!("shear.strain_reverse = {} must be >= 0 and finite", self.strain_reverse));

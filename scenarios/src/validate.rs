@@ -45,7 +45,15 @@ pub struct ValidateArgs {
     /// fresh output instead of the committed dumps; fails if `liggghts` is not installed.
     #[arg(long)]
     pub liggghts: bool,
+    /// With --liggghts: seconds each LIGGGHTS run may take before it and every process it
+    /// started are ended (default 3600; the longest, case (f), takes about 8 minutes).
+    #[arg(long)]
+    pub liggghts_timeout: Option<f64>,
 }
+
+/// The default time-out of a LIGGGHTS run of `validate --liggghts` (s): an hour, 7 times the
+/// longest run (case (f), about 8 minutes).
+pub const LIGGGHTS_TIMEOUT_S: f64 = 3600.0;
 
 /// Relative tolerance of every comparison (see the module documentation).
 pub const TOLERANCE: f64 = 1e-6;
@@ -441,27 +449,36 @@ pub fn find_liggghts() -> Option<PathBuf> {
     std::env::split_paths(&path).map(|d| d.join("liggghts")).find(|p| p.is_file())
 }
 
-/// Run LIGGGHTS on `deck` (in.deck) in `dir` (serial, `liggghts -in in.deck`).
+/// The time-out of each LIGGGHTS run of `validate --liggghts` (and of the tests that re-run the
+/// committed decks): `GRANALIGN_LIGGGHTS_TIMEOUT` (s) if set (as `--liggghts-timeout` sets it),
+/// else [`LIGGGHTS_TIMEOUT_S`].
+pub fn liggghts_timeout() -> Result<std::time::Duration, crate::scene::SceneError> {
+    match std::env::var("GRANALIGN_LIGGGHTS_TIMEOUT") {
+        Ok(v) => {
+            let s = v.trim().parse::<f64>().map_err(|_| crate::scene::SceneError(format!("GRANALIGN_LIGGGHTS_TIMEOUT = {v:?} is not a number of seconds")))?;
+            crate::child::timeout_secs("GRANALIGN_LIGGGHTS_TIMEOUT", s)
+        }
+        Err(_) => crate::child::timeout_secs("the LIGGGHTS time-out", LIGGGHTS_TIMEOUT_S),
+    }
+}
+
+/// Run LIGGGHTS on `deck` (in.deck) in `dir` (serial, `liggghts -in in.deck`) under
+/// [`crate::child::run`] with [`liggghts_timeout`]: it and every process it starts are ended on
+/// the time-out or a SIGINT/SIGTERM of granalign.
 pub fn run_liggghts(dir: &Path) -> Result<(), String> {
     let exe = find_liggghts().ok_or_else(|| "liggghts is not installed (no `liggghts` on PATH; Debian/Ubuntu: apt-get install liggghts)".to_string())?;
-    let out = std::process::Command::new(&exe)
-        .args(["-in", "in.deck"])
-        .current_dir(dir)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .output()
-        .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
+    let timeout = liggghts_timeout().map_err(|e| e.to_string())?;
+    let err_p = dir.join("stderr.txt");
+    let err_f = std::fs::File::create(&err_p).map_err(|e| format!("creating {}: {e}", err_p.display()))?;
+    let mut cmd = std::process::Command::new(&exe);
+    cmd.args(["-in", "in.deck"]).current_dir(dir).stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).stderr(err_f);
+    let status = crate::child::run(&mut cmd, timeout).map_err(|e| format!("liggghts ({}) in {}: {e}", exe.display(), dir.display()))?;
     // LIGGGHTS may exit 0 after an ERROR line; check both.
-    let log = std::fs::read_to_string(dir.join("log.liggghts")).unwrap_or_default();
-    if !out.status.success() || log.lines().any(|l| l.starts_with("ERROR")) {
+    let log = crate::input::LOG.read(&dir.join("log.liggghts")).unwrap_or_default();
+    if !status.success() || log.lines().any(|l| l.starts_with("ERROR")) {
         let msg: Vec<&str> = log.lines().filter(|l| l.starts_with("ERROR")).collect();
-        return Err(format!(
-            "liggghts failed in {} ({}): {}{}",
-            dir.display(),
-            out.status,
-            msg.join("; "),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ));
+        let stderr = crate::input::CHILD_OUTPUT.read(&err_p).unwrap_or_default();
+        return Err(format!("liggghts failed in {} ({status}): {}{}", dir.display(), msg.join("; "), stderr.trim()));
     }
     Ok(())
 }
@@ -586,17 +603,59 @@ pub fn format_json(rows: &[Row]) -> String {
     serde_json::to_string_pretty(&serde_json::json!({ "cases": rows })).expect("rows serialise")
 }
 
-/// Returns Ok(true) when every case passes.
-pub fn run(args: &ValidateArgs) -> Result<bool, String> {
-    use std::io::Write;
-    let rows = run_cases(args)?;
+/// The inputs of `validate` checked before any work, each refusal bad input (exit 2): the
+/// options, the validation folder, `liggghts` on PATH for `--liggghts`, and every committed
+/// reference file a regular file within its cap ([`crate::input`]).
+pub fn check_inputs(args: &ValidateArgs) -> Result<PathBuf, crate::scene::SceneError> {
+    use crate::input::{check_file, DUMP, LOG, REFERENCE, SCENE};
+    use crate::scene::SceneError;
+    if let Some(s) = args.liggghts_timeout {
+        if !args.liggghts {
+            return Err(SceneError(format!("--liggghts-timeout {s}: applies only with --liggghts (nothing else runs LIGGGHTS)")));
+        }
+        crate::child::timeout_secs("--liggghts-timeout", s)?;
+    }
+    liggghts_timeout()?;
+    let val = validation_dir().map_err(SceneError)?;
+    if args.liggghts && find_liggghts().is_none() {
+        return Err(SceneError("--liggghts: liggghts is not installed (no `liggghts` on PATH; Debian/Ubuntu: apt-get install liggghts)".into()));
+    }
+    for c in CASES {
+        check_file(&SCENE, &val.join("cases").join(format!("{}.toml", c.name)))?;
+        let dir = val.join("liggghts").join(c.name);
+        for f in c.atom_dumps.iter().chain(c.quick_atom_dumps).chain(c.body_dump.iter()) {
+            check_file(&DUMP, &dir.join(f))?;
+        }
+    }
+    let sb = val.join("liggghts/shear_box");
+    check_file(&REFERENCE, &sb.join("state.json"))?;
+    check_file(&LOG, &sb.join("log.liggghts"))?;
+    let qr = val.join("liggghts/quick_rods");
+    check_file(&SCENE, &val.join("cases/quick_rods_liggghts.toml"))?;
+    for f in ["state.json", "liggghts_timeseries.csv", "granalign_timeseries.csv", "seeds.json"] {
+        check_file(&REFERENCE, &qr.join(f))?;
+    }
+    check_file(&LOG, &qr.join("log.liggghts"))?;
+    Ok(val)
+}
+
+/// Returns Ok(true) when every case passes. Bad input ([`check_inputs`]) is
+/// [`crate::error::RunError::Input`]; a failure to run or to read a case is `Failed`; the report
+/// goes through [`crate::error::print`] (a closed pipe or a full disk is an error, exit 1).
+pub fn run(args: &ValidateArgs) -> Result<bool, crate::error::RunError> {
+    use crate::error::RunError;
+    check_inputs(args)?;
+    if let Some(s) = args.liggghts_timeout {
+        // The time-out reaches run_liggghts (also called by the tests) through the environment.
+        std::env::set_var("GRANALIGN_LIGGGHTS_TIMEOUT", s.to_string());
+    }
+    let rows = run_cases(args).map_err(RunError::Failed)?;
     let text = if args.json {
         format_json(&rows) + "\n"
     } else {
         let failed = rows.iter().filter(|r| !r.pass).count();
         format!("{}{} of {} comparisons pass (tolerance {:e} relative per step; statistics rows: their own tol column)\n", format_table(&rows), rows.len() - failed, rows.len(), TOLERANCE)
     };
-    // A closed pipe (e.g. `| head`) is not an error of the validation.
-    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+    crate::error::print(&text)?;
     Ok(rows.iter().all(|r| r.pass))
 }

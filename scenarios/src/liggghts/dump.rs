@@ -135,9 +135,15 @@ impl fmt::Display for DumpError {
 
 impl std::error::Error for DumpError {}
 
-/// Parse one number as LIGGGHTS prints it (`%d`, `%g`, `%.17g`, also `nan`, `-nan`, `inf`).
+/// Parse one number as LIGGGHTS prints it (`%d`, `%g`, `%.17g`, also `nan`, `-nan`, `inf`: a
+/// run that blew up prints them, and `validate` fails the row that meets one, naming it). A
+/// numeral past the range of an f64 (`1e999`, which Rust's parser reads as infinity) is not a
+/// number LIGGGHTS writes: refused.
 fn parse_f64(tok: &str) -> Option<f64> {
     if let Ok(v) = tok.parse::<f64>() {
+        if v.is_infinite() && !tok.to_ascii_lowercase().contains("inf") {
+            return None;
+        }
         return Some(v);
     }
     match tok.to_ascii_lowercase().as_str() {
@@ -376,11 +382,11 @@ pub fn read_dump_custom(text: &str) -> Result<Vec<DumpFrame>, DumpError> {
     Ok(frames)
 }
 
-/// Read and parse a dump file (see [`read_dump_custom`]).
+/// Read and parse a dump file (see [`read_dump_custom`]), of at most [`crate::input::DUMP`].
 pub fn read_dump_file(path: &Path) -> Result<Vec<DumpFrame>, DumpError> {
-    let text = std::fs::read_to_string(path).map_err(|e| DumpError::Io {
+    let text = crate::input::DUMP.read(path).map_err(|e| DumpError::Io {
         path: path.display().to_string(),
-        message: e.to_string(),
+        message: e.reason,
     })?;
     read_dump_custom(&text)
 }
@@ -425,7 +431,8 @@ pub struct LoopRun {
     pub atoms: usize,
 }
 
-/// Every "Loop time" line of a LIGGGHTS log, in order; an unreadable one is an error.
+/// Every "Loop time" line of a LIGGGHTS log, in order; an unreadable one (also a loop time that
+/// is not a finite number of seconds >= 0) is an error.
 pub fn read_loop_runs(text: &str) -> Result<Vec<LoopRun>, String> {
     text.lines()
         .filter(|l| l.starts_with("Loop time of"))
@@ -434,7 +441,7 @@ pub fn read_loop_runs(text: &str) -> Result<Vec<LoopRun>, String> {
             let field = |k: usize| w.get(k).copied().ok_or_else(|| format!("unreadable LIGGGHTS loop line: {line}"));
             let bad = || format!("unreadable LIGGGHTS loop line: {line}");
             Ok(LoopRun {
-                wall_s: field(3)?.parse().map_err(|_| bad())?,
+                wall_s: field(3)?.parse().ok().filter(|t: &f64| t.is_finite() && *t >= 0.0).ok_or_else(bad)?,
                 steps: field(8)?.parse().map_err(|_| bad())?,
                 atoms: field(11)?.parse().map_err(|_| bad())?,
             })

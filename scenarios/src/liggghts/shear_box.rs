@@ -395,7 +395,7 @@ pub struct BoxReference {
 impl BoxReference {
     /// The thermo table of the sheared run in `dir/log.liggghts` (its legs' tables joined).
     pub fn read_thermo(dir: &Path) -> Result<ThermoBlock, String> {
-        let log = std::fs::read_to_string(dir.join("log.liggghts")).map_err(|e| format!("{}: {e}", dir.join("log.liggghts").display()))?;
+        let log = crate::input::LOG.read_text(&dir.join("log.liggghts"))?;
         let thermo = read_thermo_log(&log)
             .map_err(|e| format!("{}: {e}", dir.join("log.liggghts").display()))?
             .into_iter()
@@ -805,9 +805,9 @@ pub fn wall_rigidity_rows(case: &str, state: &BoxState, reference: &BoxReference
     Ok(vec![row("LIGGGHTS wall rigidity: v_z spread", vz_spread, vmax), row("LIGGGHTS wall rigidity: z-shift spread", dz_spread, d)])
 }
 
-/// The text of a reference file; an error names the file.
+/// The text of a reference file (at most [`crate::input::REFERENCE`]); an error names the file.
 fn read_text(p: &Path) -> Result<String, String> {
-    std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))
+    crate::input::REFERENCE.read_text(p)
 }
 
 /// A committed [`BoxState`] (`state.json`); an error names the file.
@@ -883,7 +883,7 @@ pub fn prepared_start(scene: &crate::scene::Scene) -> Result<(BoxState, Simulati
 /// summaries (`steady::analyse_leg`, profiles as granalign's).
 pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &Path, legs: &[Leg]) -> Result<(Vec<crate::observe_shear::Row>, Vec<crate::steady::LegSummary>), String> {
     use crate::observe_shear::Observer;
-    let log = std::fs::read_to_string(dir.join("log.liggghts")).map_err(|e| format!("{}: {e}", dir.join("log.liggghts").display()))?;
+    let log = crate::input::LOG.read_text(&dir.join("log.liggghts"))?;
     check_no_atoms_lost(&log, state.n_wall() + state.bodies.len() * state.template.spheres.len())?;
     let spec = scene.shear.as_ref().ok_or("no [shear] table")?;
     let obs = scene.observe.clone().unwrap_or_default();
@@ -896,7 +896,7 @@ pub fn liggghts_shear_rows(scene: &crate::scene::Scene, state: &BoxState, dir: &
     let (cs, czb, czt) = (tc("Step")?, tc("zb")?, tc("zt")?);
     let zmean: BTreeMap<u64, [f64; 2]> = thermo.rows.iter().map(|r| (r[cs] as u64, [r[czb], r[czt]])).collect();
     // walls.avg: "# ..." comment lines, then "step v1 .. v6".
-    let avg_text = std::fs::read_to_string(dir.join("walls.avg")).map_err(|e| format!("{}: {e}", dir.join("walls.avg").display()))?;
+    let avg_text = crate::input::REFERENCE.read_text(&dir.join("walls.avg"))?;
     let mut avg: BTreeMap<u64, [f64; 6]> = BTreeMap::new();
     for l in avg_text.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty()) {
         let v: Vec<f64> = l.split_whitespace().map(|t| t.parse::<f64>()).collect::<Result<_, _>>().map_err(|e| format!("walls.avg: {e}: {l}"))?;
@@ -1012,7 +1012,7 @@ pub fn case_f_rows(val: &Path, rerun: bool, fresh_liggghts: bool) -> Result<Vec<
         rows
     } else {
         let state = read_state(&dir.join("state.json"))?;
-        let log = read_text(&dir.join("log.liggghts"))?;
+        let log = crate::input::LOG.read_text(&dir.join("log.liggghts"))?;
         check_no_atoms_lost(&log, state.n_wall() + state.bodies.len() * state.template.spheres.len()).map_err(|e| format!("{}: {e}", dir.join("log.liggghts").display()))?;
         read(&dir.join("liggghts_timeseries.csv"))?
     };
