@@ -116,21 +116,36 @@ fn defined(v: f64) -> String {
 }
 
 /// Read back a timeseries written by [`Row::write`] (header [`TIMESERIES_HEADER`]); the leg
-/// index (not a column) counts the changes of `direction`.
+/// index (not a column) counts the changes of `direction`. Every value must be a finite number
+/// (the writer writes no NaN or infinity; an undefined mu_eff is an empty field, read as NaN),
+/// and `step` and `core_grains` whole numbers from 0 to 2^53.
 pub fn read_timeseries(text: &str) -> Result<Vec<Row>, String> {
     let mut lines = text.lines();
     if lines.next() != Some(TIMESERIES_HEADER) {
         return Err("timeseries: the first line is not TIMESERIES_HEADER".into());
     }
+    let names: Vec<&str> = TIMESERIES_HEADER.split(',').collect();
     let mut rows: Vec<Row> = Vec::new();
     for (n, l) in lines.enumerate() {
+        let at = |k: usize| format!("timeseries line {}, column {} ({})", n + 2, k + 1, names.get(k).copied().unwrap_or("beyond the header"));
         // An empty mu_eff (column 7) is an undefined one ([`Row::write`]).
         let v: Vec<f64> = l
             .split(',')
             .enumerate()
-            .map(|(k, t)| if k == 6 && t.is_empty() { Ok(f64::NAN) } else { t.parse::<f64>() })
-            .collect::<Result<_, _>>()
-            .map_err(|e| format!("timeseries line {}: {e}", n + 2))?;
+            .map(|(k, t)| {
+                if k == 6 && t.is_empty() {
+                    return Ok(f64::NAN);
+                }
+                let x = t.parse::<f64>().map_err(|e| format!("{}: {t:?}: {e}", at(k)))?;
+                if !x.is_finite() {
+                    return Err(format!("{}: {t:?} is not a finite number", at(k)));
+                }
+                if (k == 0 || k == 32) && !(x >= 0.0 && x.fract() == 0.0 && x <= (1u64 << 53) as f64) {
+                    return Err(format!("{}: {t:?} is not a whole number from 0 to 2^53", at(k)));
+                }
+                Ok(x)
+            })
+            .collect::<Result<_, _>>()?;
         if v.len() != 41 {
             return Err(format!("timeseries line {}: {} values, the header names 41", n + 2, v.len()));
         }
