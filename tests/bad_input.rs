@@ -100,6 +100,12 @@ fn bad_scenes_exit_2_naming_the_field() {
         ("outside", plain().replace("x = [-8.0e-4, 0.0, 0.0]", "x = [-0.5, 0.0, 0.0]"), &["particle[0].x"], &[]),
         ("unknown key", plain().replace("[time]", "[time]\nstep = 3"), &["unknown field `step`"], &[]),
         ("kn", plain().replace("law = \"paper\"", "law = \"paper\"\nkn = -1.0"), &["contact.kn"], &[]),
+        // kn = 1e-300 was blamed on contact.gamma_n; 1e300 and a modulus of 1e-300 ran with steps of 4e-124 s and 2e117 s.
+        ("kn tiny", plain().replace("law = \"paper\"", "law = \"paper\"\nkn = 1e-300"), &["contact.kn = 1e-300", "[1e0, 1e14] N m^-3/2"], &["gamma_n"]),
+        ("kn huge", plain().replace("law = \"paper\"", "law = \"paper\"\nkn = 1e300"), &["contact.kn = 1e300"], &[]),
+        ("modulus tiny", plain().replace("law = \"paper\"", "law = \"liggghts-hertz\"\nyoungs_modulus = 1e-300"), &["contact.youngs_modulus = 1e-300", "[1e3, 1e13] Pa"], &[]),
+        ("modulus huge", plain().replace("law = \"paper\"", "law = \"liggghts-hertz\"\nyoungs_modulus = 1e300"), &["contact.youngs_modulus = 1e300"], &[]),
+        ("stiffness kn", plain().replace("law = \"paper\"", "law = \"liggghts-hertz-stiffness\"\nkn = 1e-300\nkt = 1e-300\ngamma_n = 0.0\ngamma_t = 0.0"), &["contact.kn = 1e-300", "Pa"], &[]),
         ("gamma_n", plain().replace("law = \"paper\"", "law = \"paper\"\ngamma_n = -1.0"), &["contact.gamma_n"], &[]),
         ("restitution", plain().replace("law = \"paper\"", "law = \"liggghts-hertz\"\nrestitution = 2.0"), &["contact.restitution"], &[]),
         ("poisson", plain().replace("law = \"paper\"", "law = \"liggghts-hertz\"\npoisson_ratio = 0.7"), &["contact.poisson_ratio"], &[]),

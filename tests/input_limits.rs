@@ -225,8 +225,9 @@ fn absurd_particle_speeds_and_sizes_are_refused_naming_the_particle() {
     // A spin whose surface speed is past the bound names w as well.
     let e = build_err(plain().replace("v = [0.25, 0.0, 0.0]", "v = [0.25, 0.0, 0.0]\nw = [1e12, 0.0, 0.0]"));
     assert!(e.contains("particle[0].w"), "{e}");
-    // A sphere wider than its closed 2 cm box (radius 1e3 m launched the other to 7e8 m/s).
-    let e = build_err(plain().replacen("radius = 7.5e-4", "radius = 1e3", 1));
+    // A sphere wider than its closed 2 cm box (radius 1e3 m launched the other to 7e8 m/s; that
+    // radius is now past the bound of 10 m, tests/bad_input.rs).
+    let e = build_err(plain().replacen("radius = 7.5e-4", "radius = 1.5e-2", 1));
     assert!(e.contains("particle[0].radius") && e.contains("wider than the closed box"), "{e}");
     // Gravity of 1e30 m/s^2 ran a sphere to z = 2e22 m.
     let e = build_err(plain().replace("[contact]", "gravity = [0.0, 0.0, -1e30]\n[contact]"));

@@ -1,6 +1,7 @@
 //! Plausibility bounds on the physical parameters of a scene that set the time step and the
-//! masses: sphere radii, grain densities, a template's explicit mass and principal moments, and
-//! the shear cell's pressure and wall speed. Each is checked where its field is read, before any
+//! masses: sphere radii, grain densities, a template's explicit mass and principal moments, the
+//! normal stiffness (Young's modulus, `contact.kn`), and the shear cell's pressure and wall
+//! speed. Each is checked where its field is read, before any
 //! quantity derived from it (m*, the contact time, the damping limit), so that an extreme value
 //! is refused naming its own field and bound, not a derived one (a radius of 1e-300 m was
 //! refused as "m* = 0 kg", a density of 1e-30 kg/m^3 as a damping limit of contact.gamma_n).
@@ -31,6 +32,24 @@ pub const MAX_DENSITY: f64 = 1e5;
 /// alone, about an axis through its centre): 1e-3, slack for a body whose mass is not uniform.
 /// 1e-300 kg m^2 gave a spin of 1e280 rad/s from the first contact.
 pub const MIN_INERTIA_FRACTION: f64 = 1e-3;
+
+/// Smallest Young's modulus, and `contact.kn` of `liggghts-hertz-stiffness` (N/m^2, a modulus
+/// too): 1e3 Pa, a soft hydrogel. 1e-300 Pa gave a step of 2e117 s, through which the spheres
+/// passed each other unseen.
+pub const MIN_MODULUS: f64 = 1e3;
+
+/// Largest Young's modulus (and hertz/stiffness `kn`): 1e13 Pa, ten times diamond's; 1e300 Pa
+/// gave a step of 2e-123 s.
+pub const MAX_MODULUS: f64 = 1e13;
+
+/// Smallest `contact.kn` of the paper's law (N m^-3/2): 1, the Hertz prefactor (4/3) E* sqrt(R*)
+/// of the softest modulus on the smallest spheres (1e3 Pa, R* = 5e-7 m: 0.94). 1e-300 was
+/// refused as a damping limit of contact.gamma_n.
+pub const MIN_PAPER_KN: f64 = 1.0;
+
+/// Largest `contact.kn` of the paper's law (N m^-3/2): 1e14, that prefactor of the stiffest
+/// modulus on the largest spheres (1e13 Pa, R* = 5 m: 3e13).
+pub const MAX_PAPER_KN: f64 = 1e14;
 
 /// Largest shear-cell pressure (Pa): 1e9, a GPa, past the crushing strength of rock; 1e300 Pa
 /// blew the preparation up in its first step.
@@ -66,6 +85,16 @@ pub fn diameter(field: &str, d: f64) -> Result<f64, SceneError> {
 /// A grain density (kg/m^3), in [[`MIN_DENSITY`], [`MAX_DENSITY`]].
 pub fn density(field: &str, rho: f64) -> Result<f64, SceneError> {
     within(field, rho, MIN_DENSITY, MAX_DENSITY, "kg/m^3", "from lighter than polystyrene foam to four times osmium; a units mistake?")
+}
+
+/// A Young's modulus or a hertz/stiffness `kn` (Pa = N/m^2), in [[`MIN_MODULUS`], [`MAX_MODULUS`]].
+pub fn modulus(field: &str, y: f64) -> Result<f64, SceneError> {
+    within(field, y, MIN_MODULUS, MAX_MODULUS, "Pa", "from a soft hydrogel to ten times diamond; a units mistake?")
+}
+
+/// The paper law's `kn` (N m^-3/2), in [[`MIN_PAPER_KN`], [`MAX_PAPER_KN`]].
+pub fn paper_kn(field: &str, k: f64) -> Result<f64, SceneError> {
+    within(field, k, MIN_PAPER_KN, MAX_PAPER_KN, "N m^-3/2", "the Hertz prefactor (4/3) E* sqrt(R*) from a soft hydrogel on a powder grain to ten times diamond on a boulder")
 }
 
 /// A shear cell's pressure (Pa), in [[`MIN_PRESSURE`], [`MAX_PRESSURE`]].

@@ -477,7 +477,7 @@ impl Scene {
                 unused(&[("youngs_modulus", c.youngs_modulus), ("poisson_ratio", c.poisson_ratio), ("restitution", c.restitution)])?;
                 let d = PaperHertz::default();
                 let s = PaperHertz {
-                    kn: positive("contact.kn", c.kn.unwrap_or(d.kn))?,
+                    kn: crate::bounds::paper_kn("contact.kn", c.kn.unwrap_or(d.kn))?,
                     kt: nonneg("kt", c.kt.unwrap_or(d.kt))?,
                     gamma_n: nonneg("gamma_n", c.gamma_n.unwrap_or(d.gamma_n))?,
                     gamma_t: nonneg("gamma_t", c.gamma_t.unwrap_or(d.gamma_t))?,
@@ -486,7 +486,7 @@ impl Scene {
             }
             LawName::LiggghtsHertz => {
                 unused(&[("kn", c.kn), ("kt", c.kt), ("gamma_n", c.gamma_n), ("gamma_t", c.gamma_t)])?;
-                let y = positive("contact.youngs_modulus", c.youngs_modulus.unwrap_or(5e6))?;
+                let y = crate::bounds::modulus("contact.youngs_modulus", c.youngs_modulus.unwrap_or(5e6))?;
                 let nu = c.poisson_ratio.unwrap_or(0.45);
                 if !(nu > -1.0 && nu < 0.5) {
                     return err(format!("contact.poisson_ratio = {nu} must lie in (-1, 0.5)"));
@@ -501,7 +501,7 @@ impl Scene {
                 unused(&[("youngs_modulus", c.youngs_modulus), ("poisson_ratio", c.poisson_ratio), ("restitution", c.restitution)])?;
                 let need = |f: &str, v: Option<f64>| v.ok_or_else(|| SceneError(format!("contact.{f} is required by law \"liggghts-hertz-stiffness\"")));
                 let s = LiggghtsHertzStiffness {
-                    kn: positive("contact.kn", need("kn", c.kn)?)?,
+                    kn: crate::bounds::modulus("contact.kn", need("kn", c.kn)?)?,
                     kt: nonneg("kt", need("kt", c.kt)?)?,
                     gamma_n: nonneg("gamma_n", need("gamma_n", c.gamma_n)?)?,
                     gamma_t: nonneg("gamma_t", need("gamma_t", c.gamma_t)?)?,
