@@ -227,6 +227,9 @@ fn a_full_disk_on_stdout_exits_non_zero() {
         assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
         assert!(err.contains("writing to standard output: No space left on device"), "{args:?}: {err}");
     }
+    // The error itself on a full stderr: still its exit code, not a panic's 101.
+    let o = Command::new(env!("CARGO_BIN_EXE_granalign")).args(["run", "/dev/zero"]).stderr(full()).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
 }
 
 /// A fake `liggghts` for the bench: answers the probe as LIGGGHTS, and on the deck starts a

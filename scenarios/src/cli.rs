@@ -55,11 +55,18 @@ pub fn check_thread_count(value: Option<&str>, cores: usize) -> Result<(), Strin
     }
 }
 
+/// The command's error on stderr. Not `eprintln!`, which panics when stderr cannot be written
+/// (`2> /dev/full`): the exit code still tells the failure then.
+fn report(e: &dyn std::fmt::Display) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "granalign: error: {e}");
+}
+
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     if let Err(e) = check_thread_count(std::env::var("RAYON_NUM_THREADS").ok().as_deref(), cores) {
-        eprintln!("granalign: error: {e}");
+        report(&e);
         return ExitCode::from(2);
     }
     let result: Result<(), RunError> = match cli.command {
@@ -90,7 +97,7 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("granalign: error: {e}");
+            report(&e);
             ExitCode::from(e.exit_code())
         }
     }

@@ -449,10 +449,16 @@ pub fn find_liggghts() -> Option<PathBuf> {
     std::env::split_paths(&path).map(|d| d.join("liggghts")).find(|p| p.is_file())
 }
 
+/// The time-out `--liggghts-timeout` gave this process (set once by [`run`]).
+static TIMEOUT_OPTION: std::sync::OnceLock<std::time::Duration> = std::sync::OnceLock::new();
+
 /// The time-out of each LIGGGHTS run of `validate --liggghts` (and of the tests that re-run the
-/// committed decks): `GRANALIGN_LIGGGHTS_TIMEOUT` (s) if set (as `--liggghts-timeout` sets it),
-/// else [`LIGGGHTS_TIMEOUT_S`].
+/// committed decks): `--liggghts-timeout`, else `GRANALIGN_LIGGGHTS_TIMEOUT` (s) if set, else
+/// [`LIGGGHTS_TIMEOUT_S`].
 pub fn liggghts_timeout() -> Result<std::time::Duration, crate::scene::SceneError> {
+    if let Some(t) = TIMEOUT_OPTION.get() {
+        return Ok(*t);
+    }
     match std::env::var("GRANALIGN_LIGGGHTS_TIMEOUT") {
         Ok(v) => {
             let s = v.trim().parse::<f64>().map_err(|_| crate::scene::SceneError(format!("GRANALIGN_LIGGGHTS_TIMEOUT = {v:?} is not a number of seconds")))?;
@@ -646,8 +652,7 @@ pub fn run(args: &ValidateArgs) -> Result<bool, crate::error::RunError> {
     use crate::error::RunError;
     check_inputs(args)?;
     if let Some(s) = args.liggghts_timeout {
-        // The time-out reaches run_liggghts (also called by the tests) through the environment.
-        std::env::set_var("GRANALIGN_LIGGGHTS_TIMEOUT", s.to_string());
+        let _ = TIMEOUT_OPTION.set(crate::child::timeout_secs("--liggghts-timeout", s)?);
     }
     let rows = run_cases(args).map_err(RunError::Failed)?;
     let text = if args.json {
