@@ -55,11 +55,18 @@ pub fn check_thread_count(value: Option<&str>, cores: usize) -> Result<(), Strin
     }
 }
 
+/// The command's error on stderr. Not `eprintln!`, which panics when stderr cannot be written
+/// (`2> /dev/full`): the exit code still tells the failure then.
+fn report(e: &dyn std::fmt::Display) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "granalign: error: {e}");
+}
+
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     if let Err(e) = check_thread_count(std::env::var("RAYON_NUM_THREADS").ok().as_deref(), cores) {
-        eprintln!("granalign: error: {e}");
+        report(&e);
         return ExitCode::from(2);
     }
     let result: Result<(), RunError> = match cli.command {
@@ -79,18 +86,18 @@ pub fn main() -> ExitCode {
         Command::Validate(args) => match crate::validate::run(&args) {
             Ok(true) => Ok(()),
             Ok(false) => return ExitCode::from(1),
-            Err(e) => Err(RunError::Failed(e)),
+            Err(e) => Err(e),
         },
         Command::Model(cmd) => granalign_model::cli::run(&cmd).map_err(|e| match e {
             granalign_model::ModelError::Invalid { .. } | granalign_model::ModelError::Input(_) => RunError::Input(crate::scene::SceneError(e.to_string())),
             other => RunError::Failed(other.to_string()),
         }),
-        Command::Bench(args) => crate::bench::run(&args).map_err(RunError::Failed),
+        Command::Bench(args) => crate::bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("granalign: error: {e}");
+            report(&e);
             ExitCode::from(e.exit_code())
         }
     }
