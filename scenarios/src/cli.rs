@@ -23,6 +23,13 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Continue the run in DIR (stopped by a signal, or killed) from its newest checkpoint, with the scene recorded beside it (DIR/checkpoint/scene.json); the outputs end as an uninterrupted run's would.
+    Resume {
+        dir: PathBuf,
+        /// No progress or messages on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Write a LIGGGHTS input deck (and template/data files) for the same scene into DIR.
     LiggghtsDeck {
         scene: PathBuf,
@@ -55,6 +62,20 @@ pub fn check_thread_count(value: Option<&str>, cores: usize) -> Result<(), Strin
     }
 }
 
+/// Run `f` on a worker of a rayon pool of its own (RAYON_NUM_THREADS or one thread a core),
+/// with SIGINT and SIGTERM asking it to stop at a checkpoint. The few rayon loops of a step
+/// (the list rebuild) then fork from a worker rather than being injected from outside the
+/// pool, which costs a sleeping thread's wake-up (up to 0.1 ms here) per loop. The steps
+/// themselves run on a team (engine/src/team.rs).
+fn in_run_pool(quiet: bool, f: impl FnOnce(&crate::checkpoint::RunOptions) -> Result<(), RunError> + Send) -> Result<(), RunError> {
+    let opts = crate::checkpoint::RunOptions::from_env(quiet)?;
+    crate::checkpoint::install_signal_handlers()?;
+    match rayon::ThreadPoolBuilder::new().build() {
+        Ok(pool) => pool.install(|| f(&opts)),
+        Err(e) => Err(RunError::Failed(format!("thread pool: {e}"))),
+    }
+}
+
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
@@ -63,18 +84,16 @@ pub fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     let result: Result<(), RunError> = match cli.command {
-        // A run executes on a worker of its own rayon pool (RAYON_NUM_THREADS or one thread a
-        // core): the few rayon loops of a step (the list rebuild) then fork from a worker rather
-        // than being injected from outside the pool, which costs a sleeping thread's wake-up (up
-        // to 0.1 ms here) per loop. The steps themselves run on a team (engine/src/team.rs).
-        Command::Run { scene, out, quiet } => match rayon::ThreadPoolBuilder::new().build() {
-            Ok(pool) => pool.install(|| {
-                Scene::from_file(&scene)
-                    .map_err(RunError::from)
-                    .and_then(|s| if s.shear.is_some() { crate::shear_run::run_shear(&s, &out, quiet).map(|_| ()) } else { crate::run::run_plain(&s, &out, quiet).map(|_| ()) })
-            }),
-            Err(e) => Err(RunError::Failed(format!("thread pool: {e}"))),
-        },
+        Command::Run { scene, out, quiet } => in_run_pool(quiet, |opts| {
+            let s = Scene::from_file(&scene)?;
+            crate::checkpoint::refuse_scene_among_outputs(&scene, &out)?;
+            if s.shear.is_some() {
+                crate::shear_run::run_shear_with(&s, &out, opts).map(|_| ())
+            } else {
+                crate::run::run_plain_with(&s, &out, opts).map(|_| ())
+            }
+        }),
+        Command::Resume { dir, quiet } => in_run_pool(quiet, |opts| crate::checkpoint::resume(&dir, opts)),
         Command::LiggghtsDeck { scene, out } => Scene::from_file(&scene).and_then(|s| crate::liggghts::deck::write_deck(&s, &out)).map_err(RunError::from),
         Command::Validate(args) => match crate::validate::run(&args) {
             Ok(true) => Ok(()),

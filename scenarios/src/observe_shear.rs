@@ -22,6 +22,7 @@ use granalign_engine::wall::WallsNow;
 use granalign_engine::Simulation;
 use granalign_engine::glam::DVec3;
 use granalign_model as model;
+use serde::{Deserialize, Serialize};
 use std::io::Write;
 
 pub const TIMESERIES_HEADER: &str = "step,time,strain,gap,solid_fraction,inertial_number,mu_eff,coordination,kinetic_energy,max_overlap,A11,A22,A33,A12,A13,A23,zeta,zeta1,alpha_deg,A_all11,A_all22,A_all33,A_all12,A_all13,A_all23,zeta_all,alpha_all_deg,normal_stress,shear_stress,gamma_dot,core_shear_rate,direction,core_grains,model_A11,model_A22,model_A33,model_A12,model_A13,model_A23,model_zeta,model_alpha_deg";
@@ -34,7 +35,7 @@ pub fn sym6(a: &[[f64; 3]; 3]) -> [f64; 6] {
 }
 
 /// One observation.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
     pub step: u64,
     pub time: f64,
@@ -174,7 +175,7 @@ pub fn read_timeseries(text: &str) -> Result<Vec<Row>, String> {
 }
 
 /// Averaged v_x(z) of one window.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Profile {
     pub leg: usize,
     pub strain: f64,
@@ -183,6 +184,8 @@ pub struct Profile {
     pub gap: f64,
 }
 
+/// The observer's state (accumulators, profile windows) is saved in a run's checkpoints.
+#[derive(Serialize, Deserialize)]
 pub struct Observer {
     offset_top: f64,
     offset_bottom: f64,

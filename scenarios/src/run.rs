@@ -1,10 +1,10 @@
 //! `granalign run` for plain scenes: step, write the trajectory and the summary.
+use crate::checkpoint::{Kind, RunControl, RunOptions, Start};
 use crate::error::RunError;
 use crate::scene::{Scene, SceneError};
 use granalign_engine::Simulation;
-use serde::Serialize;
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
@@ -42,10 +42,10 @@ pub struct RunSummary {
     pub sphere_steps_per_s: f64,
 }
 
-/// The files a run writes into its output directory: `clear_outputs` removes them when a run
-/// starts (after every check of the scene has passed: a refused scene leaves an earlier run's
-/// results untouched), so that the directory never mixes two runs' results (a run that fails
-/// part way leaves only its own partial files, never an older run's summary).
+/// The files a run writes into its output directory. A new run writes its own beside them and
+/// they replace the earlier run's only when the run publishes (`crate::outdir`), so a refused
+/// or early-failing run leaves an earlier run's results untouched and the directory never
+/// mixes two runs' results.
 pub const OUTPUT_FILES: [&str; 4] = ["summary.json", "trajectory.csv", "timeseries.csv", "profile.csv"];
 
 pub use crate::error::writing;
@@ -60,35 +60,12 @@ pub fn ensure_out_dir(out_dir: &Path) -> Result<(), SceneError> {
 }
 
 /// With VTK frames asked for (`output.vtk_every` > 0), their directory `out_dir/vtk` must be
-/// one or not exist yet: checked before anything is cleared (a file there failed the run at its
-/// first frame, after the earlier run's outputs were gone).
+/// one or not exist yet: checked before the run starts (a file there failed the run at its
+/// first frame).
 pub fn ensure_vtk_dir(out_dir: &Path, vtk_every: u64) -> Result<(), SceneError> {
     let dir = out_dir.join("vtk");
     if vtk_every > 0 && dir.exists() && !dir.is_dir() {
         return Err(SceneError(format!("output.vtk_every = {vtk_every}: {} exists and is not a directory (the VTK frames go there)", dir.display())));
-    }
-    Ok(())
-}
-
-/// Create `out_dir` and remove what an earlier run wrote there ([`OUTPUT_FILES`] and the VTK
-/// frames `vtk/spheres_*.vtk`, `vtk/grains_*.vtk`); nothing else is touched. Called when the
-/// run starts, once every check of the scene has passed.
-pub fn clear_outputs(out_dir: &Path) -> Result<(), SceneError> {
-    ensure_out_dir(out_dir)?;
-    let remove = |p: &Path| match std::fs::remove_file(p) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(SceneError(format!("cannot remove the earlier run's {}: {e}", p.display()))),
-        _ => Ok(()),
-    };
-    for f in OUTPUT_FILES {
-        remove(&out_dir.join(f))?;
-    }
-    if let Ok(frames) = std::fs::read_dir(out_dir.join("vtk")) {
-        for e in frames.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.ends_with(".vtk") && (name.starts_with("spheres_") || name.starts_with("grains_")) {
-                remove(&e.path())?;
-            }
-        }
     }
     Ok(())
 }
@@ -100,56 +77,100 @@ pub const MAX_START_OVERLAP: f64 = 0.5;
 
 /// Run a plain scene into `out_dir` (trajectory.csv, summary.json).
 pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummary, RunError> {
+    plain(scene, Start::Fresh(out_dir), &RunOptions::new(quiet))
+}
+
+/// [`run_plain`] with the options of [`RunOptions`] (a stop after some steps).
+pub fn run_plain_with(scene: &Scene, out_dir: &Path, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    plain(scene, Start::Fresh(out_dir), opts)
+}
+
+/// The loop state of a plain run beyond the engine's (for its checkpoints).
+#[derive(Serialize, Deserialize)]
+pub struct PlainState {
+    pub kinetic_energy_start: f64,
+}
+
+/// Steps between two safe points of a plain run (checkpoints due and stop requests are looked
+/// at there).
+pub const PLAIN_CHUNK: u64 = 200;
+
+/// A plain run, new or resumed from a checkpoint ([`crate::checkpoint::resume`]).
+pub(crate) fn plain(scene: &Scene, start: Start<'_, PlainState>, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let (mut sim, choice) = scene.build()?;
-    if !quiet {
+    if !opts.quiet {
         eprintln!("granalign: {choice}");
     }
-    ensure_out_dir(out_dir)?;
-    ensure_vtk_dir(out_dir, scene.output.vtk_every)?;
-    sim.setup().map_err(|e| SceneError(e.to_string()))?;
-    // A sphere by the scene particle it belongs to.
-    let name = |s: usize| sim.particle_of_spheres()[s].map(|p| format!("particle[{p}]")).unwrap_or(format!("sphere {s}"));
-    if let Some((i, j)) = sim.coincident_spheres() {
-        return Err(SceneError(format!("{} and {} have spheres at the same point: their contact has no normal direction; move them apart", name(i), name(j))).into());
-    }
-    if let Some((i, j, depth)) = sim.deepest_overlap().filter(|o| o.2 > MAX_START_OVERLAP) {
-        return Err(SceneError(format!(
-            "{} and {} start overlapping by {depth:.3} of the smaller sphere's radius, more than {MAX_START_OVERLAP}: the contact law is meant for small overlaps, and this one would fling them apart far faster than the time step was chosen for; move them apart",
-            name(i),
-            name(j)
-        ))
-        .into());
-    }
-    clear_outputs(out_dir)?;
-    let traj_path = out_dir.join("trajectory.csv");
+    let (mut ctl, state) = match start {
+        Start::Fresh(out_dir) => {
+            let ctl = RunControl::open(out_dir, scene, Kind::Plain, opts)?;
+            ensure_vtk_dir(out_dir, scene.output.vtk_every)?;
+            sim.setup().map_err(|e| SceneError(e.to_string()))?;
+            // A sphere by the scene particle it belongs to.
+            let name = |s: usize| sim.particle_of_spheres()[s].map(|p| format!("particle[{p}]")).unwrap_or(format!("sphere {s}"));
+            if let Some((i, j)) = sim.coincident_spheres() {
+                return Err(SceneError(format!("{} and {} have spheres at the same point: their contact has no normal direction; move them apart", name(i), name(j))).into());
+            }
+            if let Some((i, j, depth)) = sim.deepest_overlap().filter(|o| o.2 > MAX_START_OVERLAP) {
+                return Err(SceneError(format!(
+                    "{} and {} start overlapping by {depth:.3} of the smaller sphere's radius, more than {MAX_START_OVERLAP}: the contact law is meant for small overlaps, and this one would fling them apart far faster than the time step was chosen for; move them apart",
+                    name(i),
+                    name(j)
+                ))
+                .into());
+            }
+            (ctl, PlainState { kinetic_energy_start: sim.kinetic_energy() })
+        }
+        Start::Resumed(r) => {
+            let r = *r;
+            sim = r.sim;
+            (r.control, r.state)
+        }
+    };
+    let result = plain_steps(scene, &mut sim, &choice, &mut ctl, &state);
+    ctl.finish(result)
+}
+
+/// The steps of a plain run from `sim` (new: at step 0, set up and checked) to the end.
+fn plain_steps(scene: &Scene, sim: &mut Simulation, choice: &granalign_engine::timestep::StepChoice, ctl: &mut RunControl, state: &PlainState) -> Result<RunSummary, RunError> {
+    let resumed = ctl.is_resumed();
+    ctl.begin()?;
+    let traj_path = ctl.dir().join("trajectory.csv");
     let io = writing(&traj_path);
-    let mut traj = BufWriter::new(File::create(&traj_path).map_err(&io)?);
-    writeln!(traj, "{TRAJECTORY_HEADER}").map_err(&io)?;
-    let e0 = sim.kinetic_energy();
+    let mut traj = ctl.output("trajectory.csv")?;
     let every = scene.output.every;
-    let t0 = Instant::now();
-    if every > 0 {
-        write_trajectory_rows(&sim, &mut traj).map_err(&io)?;
+    if !resumed {
+        writeln!(traj, "{TRAJECTORY_HEADER}").map_err(&io)?;
+        if every > 0 {
+            write_trajectory_rows(sim, &mut traj).map_err(&io)?;
+        }
     }
-    // The first write error, as its message (naming the file); the run then stops writing.
-    let mut failed: Option<String> = None;
+    let e0 = state.kinetic_energy_start;
+    let t0 = Instant::now();
     // The whole state only at the steps written (so the team steps between them in one pass
     // per step, `Simulation::run_watching`).
     let seen_every = gcd(every, scene.output.vtk_every);
-    sim.run_watching(scene.time.steps, seen_every, |_| {}, |s| {
-        if failed.is_some() {
-            return;
+    while sim.step < scene.time.steps {
+        let end = ctl.chunk_end(sim.step, scene.time.steps, PLAIN_CHUNK);
+        let vtk_dir = ctl.vtk_dir();
+        // The first write error, as its message (naming the file); the run then stops writing.
+        let mut failed: Option<String> = None;
+        sim.run_watching(end - sim.step, seen_every, |_| {}, |s| {
+            if failed.is_some() {
+                return;
+            }
+            if every > 0 && s.step % every == 0 {
+                failed = write_trajectory_rows(s, &mut traj).err().map(|e| io(e).to_string());
+            }
+            if failed.is_none() && scene.output.vtk_every > 0 && s.step % scene.output.vtk_every == 0 {
+                failed = crate::vtk::write_frame(s, &vtk_dir, s.step).err().map(|e| format!("writing a VTK frame: {e}"));
+            }
+        })
+        .map_err(|e| RunError::Failed(format!("step {}: {e}", sim.step)))?;
+        if let Some(e) = failed {
+            return Err(RunError::Failed(e));
         }
-        if every > 0 && s.step % every == 0 {
-            failed = write_trajectory_rows(s, &mut traj).err().map(|e| io(e).to_string());
-        }
-        if failed.is_none() && scene.output.vtk_every > 0 && s.step % scene.output.vtk_every == 0 {
-            failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err().map(|e| format!("writing a VTK frame: {e}"));
-        }
-    })
-    .map_err(|e| RunError::Failed(format!("step {}: {e}", sim.step)))?;
-    if let Some(e) = failed {
-        return Err(RunError::Failed(e));
+        ctl.safe_point(sim, state, &mut [&mut traj])?;
     }
     traj.flush().map_err(&io)?;
     let wall_s = t0.elapsed().as_secs_f64();
@@ -157,7 +178,7 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     if !e1.is_finite() {
         return Err(RunError::Guard(format!("the run became unstable (kinetic energy {e1}); reduce time.dt (now {:e} s)", sim.dt)));
     }
-    let summary = RunSummary {
+    Ok(RunSummary {
         steps: sim.step,
         time: sim.time,
         dt: sim.dt,
@@ -171,11 +192,7 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
         kinetic_energy_end: e1,
         wall_s,
         sphere_steps_per_s: if wall_s > 0.0 { sim.spheres.len() as f64 * sim.step as f64 / wall_s } else { 0.0 },
-    };
-    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    let summary_path = out_dir.join("summary.json");
-    std::fs::write(&summary_path, json).map_err(writing(&summary_path))?;
-    Ok(summary)
+    })
 }
 
 /// Greatest common divisor, gcd(a, 0) = a: the steps that are multiples of both periods'

@@ -42,6 +42,9 @@ pub struct Scene {
     /// What a shear scene records.
     #[serde(default)]
     pub observe: Option<crate::shear::ObserveSpec>,
+    /// Checkpoints (`[checkpoint]`, docs/reliability.md).
+    #[serde(default)]
+    pub checkpoint: crate::checkpoint::CheckpointSpec,
     /// The keys the scene file gave, as `table` and `table.key` (filled by [`Scene::from_toml`];
     /// empty for a scene made in code). Some fields do not apply in some scenes; those with a
     /// default are refused only when given (see [`Scene::given`]).

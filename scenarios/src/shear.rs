@@ -367,7 +367,7 @@ pub fn random_rotation(rng: &mut impl rand::Rng) -> DQuat {
 }
 
 /// What the preparation did, for the summary.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PrepReport {
     pub steps: u64,
     pub time: f64,

@@ -3,14 +3,14 @@
 //! Output in DIR: `timeseries.csv` (one row per observation), `profile.csv` (v_x(z) per window),
 //! `summary.json` (preparation, steady legs, model side by side, cost) and, if asked, `vtk/`.
 use crate::observe_shear::{Observer, Row, TIMESERIES_HEADER};
+use crate::checkpoint::{Kind, RunControl, RunOptions, Start};
 use crate::error::RunError;
 use crate::scene::{Scene, SceneError};
 use crate::shear::{add_walls, prepare, ObserveSpec, PrepReport};
 use crate::steady::{analyse_leg, LegSummary};
 use granalign_model as model;
-use serde::Serialize;
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
@@ -48,11 +48,44 @@ fn too_few_core_grains(step: u64, gap: f64, exclusion: f64, grains: usize) -> Sc
 
 /// Run a scene that has a `[shear]` table.
 pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSummary, RunError> {
+    shear(scene, Start::Fresh(out_dir), &RunOptions::new(quiet))
+}
+
+/// [`run_shear`] with the options of [`RunOptions`] (a stop after some steps).
+pub fn run_shear_with(scene: &Scene, out_dir: &Path, opts: &RunOptions) -> Result<ShearSummary, RunError> {
+    shear(scene, Start::Fresh(out_dir), opts)
+}
+
+/// Everything of a shear run's loop beyond the engine's state, for its checkpoints: what the
+/// preparation and the settling reported, the observer (wall-force accumulators, profile
+/// windows), the rows so far, the leg and strain reached and the model's state.
+#[derive(Serialize, Deserialize)]
+pub struct ShearProgress {
+    pub prep: PrepReport,
+    pub settle: Settle,
+    pub bottom: usize,
+    pub top: usize,
+    pub observer: Observer,
+    /// A (core) at the start of shear.
+    pub start_a: [[f64; 3]; 3],
+    pub steps_before_shear: u64,
+    pub rows: Vec<Row>,
+    pub strain: f64,
+    /// The leg being run, and its end strain once it has started.
+    pub leg: usize,
+    pub leg_end: Option<f64>,
+    pub model_a: Option<model::Tensor>,
+    pub last_sample: Option<(f64, f64)>,
+}
+
+/// A shear run, new or resumed from a checkpoint ([`crate::checkpoint::resume`]).
+pub(crate) fn shear(scene: &Scene, start: Start<'_, ShearProgress>, opts: &RunOptions) -> Result<ShearSummary, RunError> {
     if rayon::current_thread_index().is_none() {
         // Run on a worker of the global pool: the list rebuilds' parallel loops then fork
         // instead of waking the pool from outside each time (20-100 us per wake-up here).
-        return rayon::scope(|_| run_shear(scene, out_dir, quiet));
+        return rayon::scope(|_| shear(scene, start, opts));
     }
+    let quiet = opts.quiet;
     let spec = scene.shear_checked()?;
     let obs = scene.observe.clone().unwrap_or_default();
     validate_observe(&obs)?;
@@ -69,11 +102,44 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         eprintln!("granalign: {choice}");
         eprintln!("granalign: grains of r_g = {} (realised {:.4}): {} spheres each, bumpiness {:.3}", spec.shape_ratio, tpl.rg_actual, tpl.spheres.len(), tpl.bumpiness);
     }
-    crate::run::ensure_out_dir(out_dir)?;
-    crate::run::ensure_vtk_dir(out_dir, scene.output.vtk_every)?;
     let t_start = Instant::now();
     let progress = crate::progress::Progress::new(quiet, spec.strain_forward + spec.strain_reverse);
-    let (mut sim, prep) = prepare(spec, law, scene.rotation(), skin, &tpl, choice.dt, |s| progress.prep(s.time, spec.prep_max_time)).map_err(SceneError)?;
+    let (mut ctl, mut sim, mut st) = match start {
+        Start::Fresh(out_dir) => {
+            let ctl = RunControl::open(out_dir, scene, Kind::Shear, opts)?;
+            crate::run::ensure_vtk_dir(out_dir, scene.output.vtk_every)?;
+            let (sim, st) = prepare_and_settle(scene, spec, &obs, law, rho, skin, &tpl, &choice, &progress, quiet)?;
+            (ctl, sim, st)
+        }
+        Start::Resumed(r) => {
+            let r = *r;
+            (r.control, r.sim, r.state)
+        }
+    };
+    let result = shear_legs(scene, spec, &obs, &tpl, &choice, &mut ctl, &mut sim, &mut st, &progress, t_start, quiet);
+    progress.finish();
+    let summary = ctl.finish(result)?;
+    if !quiet {
+        eprintln!("{}", crate::steady::side_by_side_table(&summary.legs, &summary.model, spec.pressure));
+    }
+    Ok(summary)
+}
+
+/// Prepare the packing, lay and settle the walls, and check the cell before shear.
+#[allow(clippy::too_many_arguments)]
+fn prepare_and_settle(
+    scene: &Scene,
+    spec: &crate::shear::ShearSpec,
+    obs: &ObserveSpec,
+    law: granalign_engine::contact::LawSpec,
+    rho: f64,
+    skin: f64,
+    tpl: &granalign_engine::shape::ClumpTemplate,
+    choice: &granalign_engine::timestep::StepChoice,
+    progress: &crate::progress::Progress,
+    quiet: bool,
+) -> Result<(granalign_engine::Simulation, ShearProgress), RunError> {
+    let (mut sim, prep) = prepare(spec, law, scene.rotation(), skin, tpl, choice.dt, |s| progress.prep(s.time, spec.prep_max_time)).map_err(SceneError)?;
     if !quiet {
         eprintln!(
             "granalign: prepared in {} steps ({:.1} s): p = {:.1} Pa, solid fraction {:.3}, max |A - I/3| = {:.4} (isotropic s.e. {:.4}){}",
@@ -92,7 +158,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     sim.sort_every = scene.sort_every();
     let (l_axis, _) = tpl.extents();
     let exclusion = spec.core_exclusion.unwrap_or(l_axis);
-    let mut observer = Observer::new(&sim, bottom, top, exclusion, spec, &tpl, rho, &obs)?;
+    let mut observer = Observer::new(&sim, bottom, top, exclusion, spec, tpl, rho, obs)?;
     let settle = settle_walls(&mut sim, &mut observer, spec)?;
     if spec.reset_stretch {
         // LIGGGHTS's start from the prepared state: no stretch, forces evaluated at set-up.
@@ -103,96 +169,127 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         eprintln!("granalign: walls settled in {} steps: normal stress {:.1} Pa{}", settle.steps, settle.normal_stress, if settle.converged { "" } else { " -- NOT within 2% of P" });
     }
     check_settled(&settle, spec)?;
-    check_rows_per_leg(&obs, spec, spec.velocity / (2.0 * observer.gap(&sim.walls_now())) * sim.dt)?;
+    check_rows_per_leg(obs, spec, spec.velocity / (2.0 * observer.gap(&sim.walls_now())) * sim.dt)?;
     let core = observer.core_grains(&sim);
     if core < 2 {
         return Err(too_few_core_grains(sim.step, observer.gap(&sim.walls_now()), observer.exclusion(), core).into());
     }
-    // Every check has passed: the run starts, and an earlier run's outputs go.
-    crate::run::clear_outputs(out_dir)?;
+    let start_a = observer.core_tensor(&sim);
+    let steps_before_shear = sim.step;
+    let st = ShearProgress { prep, settle, bottom, top, observer, start_a, steps_before_shear, rows: Vec::new(), strain: 0.0, leg: 0, leg_end: None, model_a: None, last_sample: None };
+    Ok((sim, st))
+}
+
+/// The shear legs from where `st` is (new: the start of shear) to the end, and the summary.
+#[allow(clippy::too_many_arguments)]
+fn shear_legs(
+    scene: &Scene,
+    spec: &crate::shear::ShearSpec,
+    obs: &ObserveSpec,
+    tpl: &granalign_engine::shape::ClumpTemplate,
+    choice: &granalign_engine::timestep::StepChoice,
+    ctl: &mut RunControl,
+    sim: &mut granalign_engine::Simulation,
+    st: &mut ShearProgress,
+    progress: &crate::progress::Progress,
+    t_start: Instant,
+    quiet: bool,
+) -> Result<ShearSummary, RunError> {
+    // Every check has passed: the run starts (its files beside the earlier run's results).
+    let resumed = ctl.is_resumed();
+    ctl.begin()?;
     let params = model::Params::from_rg(spec.shape_ratio.clamp(-0.99, 0.99)).map_err(|e| SceneError(format!("model parameters: {e}")))?;
-    let (ts_path, prof_path) = (out_dir.join("timeseries.csv"), out_dir.join("profile.csv"));
+    let (ts_path, prof_path) = (ctl.dir().join("timeseries.csv"), ctl.dir().join("profile.csv"));
     let (io, io_prof) = (crate::run::writing(&ts_path), crate::run::writing(&prof_path));
-    let mut ts = BufWriter::new(File::create(&ts_path).map_err(&io)?);
-    writeln!(ts, "{TIMESERIES_HEADER}").map_err(&io)?;
-    let mut prof = BufWriter::new(File::create(&prof_path).map_err(&io_prof)?);
-    writeln!(prof, "{}", crate::observe_shear::PROFILE_HEADER).map_err(&io_prof)?;
+    let mut ts = ctl.output("timeseries.csv")?;
+    let mut prof = ctl.output("profile.csv")?;
+    if !resumed {
+        writeln!(ts, "{TIMESERIES_HEADER}").map_err(&io)?;
+        writeln!(prof, "{}", crate::observe_shear::PROFILE_HEADER).map_err(&io_prof)?;
+        // The prepared, settled cell: a resume never repeats the preparation.
+        ctl.checkpoint(sim, st, &mut [&mut ts, &mut prof])?;
+    }
+    let _ = quiet;
     let vtk_every = scene.output.vtk_every;
     let legs_plan = legs_of(spec);
-    let mut rows: Vec<Row> = Vec::new();
-    let mut strain = 0.0;
-    let steps_before_shear = sim.step;
     let t_shear = Instant::now();
-    let mut model_a: Option<model::Tensor> = None;
-    let mut last_sample: Option<(f64, f64)> = None;
-    let start_a = observer.core_tensor(&sim);
-    for (leg, &(dir, leg_strain)) in legs_plan.iter().enumerate() {
+    let steps_at_start = sim.step;
+    while st.leg < legs_plan.len() {
+        let (leg, (dir, leg_strain)) = (st.leg, legs_plan[st.leg]);
         let v = 0.5 * spec.velocity * dir;
-        sim.walls[top].vx = v;
-        sim.walls[bottom].vx = -v;
-        let leg_end = strain + leg_strain;
-        while strain < leg_end {
+        sim.walls[st.top].vx = v;
+        sim.walls[st.bottom].vx = -v;
+        let leg_end = *st.leg_end.get_or_insert(st.strain + leg_strain);
+        while st.strain < leg_end {
             let mut failed: Option<std::io::Error> = None;
+            let vtk_dir = ctl.vtk_dir();
+            let (strain, observer) = (&mut st.strain, &mut st.observer);
             // The walls at every step; the whole state only for the VTK frames (so the team
             // steps between frames in one pass per step, `Simulation::run_watching`).
             sim.run_watching(
                 obs.every,
                 vtk_every,
                 |w| {
-                    strain += spec.velocity / (2.0 * observer.gap(w)) * w.dt;
+                    *strain += spec.velocity / (2.0 * observer.gap(w)) * w.dt;
                     observer.accumulate_walls(w);
                 },
                 |s| {
                     if failed.is_none() {
-                        failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err();
+                        failed = crate::vtk::write_frame(s, &vtk_dir, s.step).err();
                     }
                 },
             )
             .map_err(|e| RunError::Failed(format!("shear, step {}: {e}", sim.step)))?;
+            ctl.note_step(sim.step);
             if let Some(e) = failed {
                 return Err(RunError::Failed(format!("writing a VTK frame: {e}")));
             }
-            let mut row = observer.row(&sim, strain, dir, leg);
+            let strain = st.strain;
+            let mut row = st.observer.row(sim, strain, dir, leg);
             if !row.kinetic_energy.is_finite() {
                 return Err(RunError::Guard(format!("the run became unstable at step {} (kinetic energy {}); reduce time.dt (now {:e} s)", sim.step, row.kinetic_energy, sim.dt)));
             }
             if row.core_grains < 2 {
-                return Err(RunError::Guard(too_few_core_grains(sim.step, row.gap, observer.exclusion(), row.core_grains).0));
+                return Err(RunError::Guard(too_few_core_grains(sim.step, row.gap, st.observer.exclusion(), row.core_grains).0));
             }
             // The model along the same flow: the paper's homogeneous gamma_dot = V/(2H), signed.
-            let a = match (model_a, last_sample) {
+            let a = match (st.model_a, st.last_sample) {
                 (Some(a), Some((t0, g0))) => {
                     let out = model::integrate_along_shear(&[(t0, g0), (sim.time, row.gamma_dot)], a, &params, &model::AlongOptions::default()).map_err(|e| RunError::Failed(format!("model: {e}")))?;
                     *out.last().expect("two samples in, two out")
                 }
                 _ => model::Tensor(row.a),
             };
-            model_a = Some(a);
-            last_sample = Some((sim.time, row.gamma_dot));
+            st.model_a = Some(a);
+            st.last_sample = Some((sim.time, row.gamma_dot));
             row.set_model(&a);
             row.write(&mut ts).map_err(&io)?;
-            observer.profile_window(&sim, strain, leg, &mut prof).map_err(&io_prof)?;
-            progress.shear(strain, &row, sim.spheres.len(), sim.step - steps_before_shear, t_shear.elapsed().as_secs_f64());
-            rows.push(row);
+            st.observer.profile_window(sim, strain, leg, &mut prof).map_err(&io_prof)?;
+            progress.shear(strain, &row, sim.spheres.len(), sim.step - steps_at_start, t_shear.elapsed().as_secs_f64());
+            st.rows.push(row);
+            if st.strain >= leg_end {
+                st.leg += 1;
+                st.leg_end = None;
+            }
+            ctl.safe_point(sim, st, &mut [&mut ts, &mut prof])?;
         }
         ts.flush().map_err(&io)?;
     }
     ts.flush().map_err(&io)?;
     prof.flush().map_err(&io_prof)?;
-    progress.finish();
-    let shear_steps = sim.step - steps_before_shear;
+    let shear_steps = sim.step - steps_at_start;
     let shear_s = t_shear.elapsed().as_secs_f64();
     let legs: Vec<LegSummary> = legs_plan
         .iter()
         .enumerate()
         .map(|(k, &(dir, _))| {
-            let leg_rows: Vec<&Row> = rows.iter().filter(|r| r.leg == k).collect();
-            analyse_leg(&leg_rows, dir, &obs, &observer.profiles_of_leg(k), observer.exclusion())
+            let leg_rows: Vec<&Row> = st.rows.iter().filter(|r| r.leg == k).collect();
+            analyse_leg(&leg_rows, dir, obs, &st.observer.profiles_of_leg(k), st.observer.exclusion())
         })
         .collect();
     let comparison = crate::steady::compare_with_model(&legs, spec.shape_ratio, spec.pressure);
     let total_s = t_start.elapsed().as_secs_f64();
-    let summary = ShearSummary {
+    Ok(ShearSummary {
         pressure: spec.pressure,
         rg: spec.shape_ratio,
         rg_actual: tpl.rg_actual,
@@ -200,24 +297,17 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         grains: spec.grains,
         dt: sim.dt,
         contact_time: choice.t_c,
-        preparation: prep,
-        settle,
-        start_a,
+        preparation: st.prep.clone(),
+        settle: st.settle.clone(),
+        start_a: st.start_a,
         legs,
         model: comparison,
         cost: Cost { steps: sim.step, wall_s: total_s, sphere_steps_per_s: sim.spheres.len() as f64 * shear_steps as f64 / shear_s.max(1e-9) },
-    };
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| RunError::Failed(format!("summary: {e}")))?;
-    let summary_path = out_dir.join("summary.json");
-    std::fs::write(&summary_path, json).map_err(crate::run::writing(&summary_path))?;
-    if !quiet {
-        eprintln!("{}", crate::steady::side_by_side_table(&summary.legs, &summary.model, spec.pressure));
-    }
-    Ok(summary)
+    })
 }
 
 /// How the walls settled onto the packing before shear.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Settle {
     pub steps: u64,
     pub normal_stress: f64,
