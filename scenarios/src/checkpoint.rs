@@ -37,18 +37,18 @@ pub const FORMAT_VERSION: u32 = 1;
 pub const EXTENSION: &str = ".ckpt";
 /// The scene record next to the checkpoints.
 pub const SCENE_FILE: &str = "scene.json";
-/// The largest checkpoint read (bytes): the engine state is ~0.3 kB a sphere (measured on the
-/// paper preset, docs/decisions/0001-checkpoint-format.md), so 16 GiB is ~5e7 spheres, past the
-/// largest cell a run accepts ([`crate::shear::MAX_SPHERES`]).
-pub const MAX_CHECKPOINT_BYTES: u64 = 16 << 30;
+/// The largest checkpoint read (bytes): the paper preset's state is 252 bytes a sphere
+/// (docs/decisions/0001-checkpoint-format.md), so the largest shear cell a run accepts
+/// ([`crate::shear::MAX_SPHERES`], 2e7 spheres) makes ~5 GB.
+pub const MAX_CHECKPOINT_BYTES: u64 = 8 << 30;
 /// The largest scene record read (bytes).
 pub const MAX_SCENE_BYTES: u64 = 64 << 20;
 /// A hidden test hook: stop at the first safe point at or after this many steps, exactly as a
 /// SIGINT arriving then would.
 pub const STOP_AFTER_ENV: &str = "GRANALIGN_STOP_AFTER_STEPS";
 /// `checkpoint.every` of a shear scene when the scene does not give it (steps): the paper
-/// preset's checkpoint (~4 MB, ~10 ms) every 1e5 steps (a few minutes of its run) costs well
-/// under 0.1% of the run time.
+/// preset's checkpoint (3.6 MB, encoded in 2 ms) every 1e5 steps (about a minute of its run on
+/// two cores) costs well under 0.1% of the run time, and an interruption loses at most that.
 pub const DEFAULT_SHEAR_EVERY: u64 = 100_000;
 const HEADER_BYTES: usize = 28;
 
@@ -126,14 +126,35 @@ pub fn unseal(bytes: &[u8]) -> Result<&[u8], String> {
     Ok(payload)
 }
 
+/// A checkpoint's payload: postcard of (header, engine state, run-loop state)
+/// (docs/decisions/0001-checkpoint-format.md).
+pub fn encode<S: Serialize>(header: &Header, sim: &Simulation, state: &S) -> Result<Vec<u8>, String> {
+    postcard::to_stdvec(&(header, sim, state)).map_err(|e| e.to_string())
+}
+
+/// Read the checkpoint at `path` (capped, unsealed, decoded; not checked against a scene):
+/// for library callers that look into a run's saved state.
+pub fn read<S: DeserializeOwned>(path: &Path) -> Result<(Header, Simulation, S), RunError> {
+    let bytes = read_capped(path, MAX_CHECKPOINT_BYTES, "checkpoint")?;
+    let bad = |m: String| RunError::Input(SceneError(format!("checkpoint {}: {m}", path.display())));
+    let payload = unseal(&bytes).map_err(bad)?;
+    let (header, rest): (Header, &[u8]) = postcard::take_from_bytes(payload).map_err(|e| bad(format!("damaged: its header does not decode ({e})")))?;
+    let (sim, state) = decode(rest, path)?;
+    Ok((header, sim, state))
+}
+
 /// Read at most `cap` bytes of `path` (refusing a longer file), as a bad-input error naming it.
 fn read_capped(path: &Path, cap: u64, what: &str) -> Result<Vec<u8>, RunError> {
     let bad = |m: String| RunError::Input(SceneError(format!("{what} {}: {m}", path.display())));
     let f = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
+    let too_long = || bad(format!("longer than {cap} bytes, the most read"));
+    if f.metadata().map_err(|e| bad(e.to_string()))?.len() > cap {
+        return Err(too_long());
+    }
     let mut bytes = Vec::new();
     f.take(cap + 1).read_to_end(&mut bytes).map_err(|e| bad(e.to_string()))?;
     if bytes.len() as u64 > cap {
-        return Err(bad(format!("longer than {cap} bytes, the most read")));
+        return Err(too_long());
     }
     Ok(bytes)
 }
@@ -298,8 +319,8 @@ impl RunControl {
     /// cut into chunks of at most `chunk`: a checkpoint due, the test stop, or the end.
     pub fn chunk_end(&self, step: u64, steps: u64, chunk: u64) -> u64 {
         let mut end = steps.min(step + chunk.max(1));
-        if self.every > 0 {
-            end = end.min((step / self.every + 1) * self.every);
+        if let Some(k) = step.checked_div(self.every) {
+            end = end.min((k + 1) * self.every);
         }
         if let Some(n) = self.stop_after.filter(|&n| n > step) {
             end = end.min(n);
@@ -353,7 +374,7 @@ impl RunControl {
             lengths.push((o.name.to_string(), len));
         }
         let header = Header { granalign: env!("CARGO_PKG_VERSION").into(), scene_hash: self.scene_hash, kind: self.kind, step: sim.step, outputs: lengths };
-        let payload = postcard::to_stdvec(&(&header, sim, state)).map_err(|e| RunError::Failed(format!("checkpoint at step {}: {e}", sim.step)))?;
+        let payload = encode(&header, sim, state).map_err(|e| RunError::Failed(format!("checkpoint at step {}: {e}", sim.step)))?;
         let dir = self.out.checkpoint_dir();
         let path = dir.join(format!("step-{:015}{EXTENSION}", sim.step));
         crate::outdir::write_atomic(&path, &seal(&payload))?;

@@ -85,8 +85,8 @@ pub fn main() -> ExitCode {
     }
     let result: Result<(), RunError> = match cli.command {
         Command::Run { scene, out, quiet } => in_run_pool(quiet, |opts| {
-            let s = Scene::from_file(&scene)?;
             crate::checkpoint::refuse_scene_among_outputs(&scene, &out)?;
+            let s = Scene::from_file(&scene)?;
             if s.shear.is_some() {
                 crate::shear_run::run_shear_with(&s, &out, opts).map(|_| ())
             } else {
