@@ -36,27 +36,9 @@ fn two_rods() -> Scene {
     scene
 }
 
-/// The quick rod preset cut to a few seconds (as tests/run_guards.rs): 60 rods in a 6d x 6d
-/// cell, 0.6 + 0.3 strain, with VTK frames.
+/// The quick rod preset cut to a few seconds (`common::tiny_shear_text`), with VTK frames.
 fn tiny_shear() -> String {
-    let text = std::fs::read_to_string(root().join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
-    let mut out = String::new();
-    for l in text.lines() {
-        let l = match l.split('#').next().unwrap().trim() {
-            "grains = 375" => "grains = 60",
-            "cell = [12.0, 8.0]" => "cell = [6.0, 6.0]",
-            "strain_forward = 16.0" => "strain_forward = 0.6\nprep_max_time = 0.05",
-            "strain_reverse = 10.0" => "strain_reverse = 0.3",
-            "every = 100" => "every = 20",
-            "profile_every = 10" => "profile_every = 3",
-            "block_strain = 0.5" => "block_strain = 0.05",
-            _ => l,
-        };
-        out += l;
-        out += "\n";
-    }
-    assert!(out.contains("grains = 60") && out.contains("strain_reverse = 0.3"), "the preset changed");
-    out + "\n[output]\nvtk_every = 400\n"
+    common::tiny_shear_text() + "\n[output]\nvtk_every = 400\n"
 }
 
 /// Every file of a finished run, by path relative to `dir`: the outputs and VTK frames
@@ -215,6 +197,16 @@ fn wait_for_checkpoint(dir: &Path, child: &mut std::process::Child) {
     }
 }
 
+/// Wait until `file` is longer than `len` bytes (the child still running).
+fn wait_for_rows(file: &Path, len: u64, child: &mut std::process::Child) {
+    let t0 = Instant::now();
+    while std::fs::metadata(file).map(|m| m.len()).unwrap_or(0) <= len {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before {} reached {len} bytes", file.display());
+        assert!(t0.elapsed() < Duration::from_secs(300), "{} not past {len} bytes after 300 s", file.display());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 fn kill(child: &std::process::Child, signal: &str) {
     let ok = Command::new("kill").args(["-s", signal, &child.id().to_string()]).status().unwrap().success();
     assert!(ok, "kill -s {signal} failed");
@@ -241,11 +233,7 @@ fn signals_stop_a_child_run_and_resume_gives_the_same_bytes() {
     // The resume, interrupted in its turn once it has run a little.
     let before = std::fs::metadata(dir.join("timeseries.csv")).unwrap().len();
     let mut child = granalign().arg("resume").arg(&dir).arg("--quiet").stderr(std::process::Stdio::piped()).spawn().unwrap();
-    let t0 = Instant::now();
-    while std::fs::metadata(dir.join("timeseries.csv")).map(|m| m.len()).unwrap_or(0) <= before + 4096 && t0.elapsed() < Duration::from_secs(300) {
-        assert!(child.try_wait().unwrap().is_none(), "the resumed run ended before the signal");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for_rows(&dir.join("timeseries.csv"), before + 4096, &mut child);
     kill(&child, "INT");
     let out = child.wait_with_output().unwrap();
     let e = String::from_utf8_lossy(&out.stderr);
@@ -270,11 +258,7 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     std::fs::write(&scene, tiny_shear()).unwrap();
     let mut child = granalign().arg("run").arg(&scene).arg("--out").arg(&dir).arg("--quiet").spawn().unwrap();
     wait_for_checkpoint(&dir, &mut child);
-    let t0 = Instant::now();
-    while std::fs::metadata(dir.join("timeseries.csv")).map(|m| m.len()).unwrap_or(0) < 8192 && t0.elapsed() < Duration::from_secs(300) {
-        assert!(child.try_wait().unwrap().is_none(), "the run ended before the kill");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for_rows(&dir.join("timeseries.csv"), 8192, &mut child);
     kill(&child, "KILL");
     child.wait().unwrap();
     let s = summary(&dir);
