@@ -221,7 +221,19 @@ fn signals_stop_a_child_run_and_resume_gives_the_same_bytes() {
     std::fs::create_dir_all(&dir).unwrap();
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, tiny_shear()).unwrap();
+    // An earlier (plain) run's results in the same directory.
+    run_plain_with(&Scene::from_toml(common::TWO_SPHERES).unwrap(), &dir, &RunOptions::new(true)).unwrap();
+    let earlier = outputs(&dir);
     let mut child = granalign().arg("run").arg(&scene).arg("--out").arg(&dir).arg("--quiet").stderr(std::process::Stdio::piped()).spawn().unwrap();
+    // Once the new run holds the lock it prepares its cell (about a second): the earlier
+    // results stay until its first checkpoint replaces them.
+    let t0 = Instant::now();
+    while !std::fs::read_to_string(dir.join(".granalign.lock")).unwrap_or_default().contains(&format!("process {}", child.id())) {
+        assert!(t0.elapsed() < Duration::from_secs(60), "the run did not take the lock");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let kept = outputs(&dir);
+    assert!(checkpoint::newest_checkpoint(&dir.join("checkpoint")).is_some() || kept == earlier, "the earlier results went before the new run had anything to replace them");
     wait_for_checkpoint(&dir, &mut child);
     std::thread::sleep(Duration::from_millis(300));
     kill(&child, "TERM");
@@ -230,6 +242,10 @@ fn signals_stop_a_child_run_and_resume_gives_the_same_bytes() {
     assert_eq!(out.status.code(), Some(143), "{e}");
     assert!(e.contains("SIGTERM") && e.contains("granalign resume"), "{e}");
     assert_eq!(summary(&dir)["complete"], false);
+    assert!(!dir.join("trajectory.csv").exists(), "the earlier run's trajectory is mixed with the new run's files");
+    for f in ["timeseries.csv", "profile.csv"] {
+        assert!(std::fs::read_to_string(dir.join(f)).unwrap().ends_with('\n'), "{f} ends in a cut line");
+    }
     // The resume, interrupted in its turn once it has run a little.
     let before = std::fs::metadata(dir.join("timeseries.csv")).unwrap().len();
     let mut child = granalign().arg("resume").arg(&dir).arg("--quiet").stderr(std::process::Stdio::piped()).spawn().unwrap();
