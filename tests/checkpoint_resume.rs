@@ -227,11 +227,7 @@ fn signals_stop_a_child_run_and_resume_gives_the_same_bytes() {
     let mut child = granalign().arg("run").arg(&scene).arg("--out").arg(&dir).arg("--quiet").stderr(std::process::Stdio::piped()).spawn().unwrap();
     // Once the new run holds the lock it prepares its cell (about a second): the earlier
     // results stay until its first checkpoint replaces them.
-    let t0 = Instant::now();
-    while !std::fs::read_to_string(dir.join(".granalign.lock")).unwrap_or_default().contains(&format!("process {}", child.id())) {
-        assert!(t0.elapsed() < Duration::from_secs(60), "the run did not take the lock");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_lock(&dir, &child);
     let kept = outputs(&dir);
     assert!(checkpoint::newest_checkpoint(&dir.join("checkpoint")).is_some() || kept == earlier, "the earlier results went before the new run had anything to replace them");
     wait_for_checkpoint(&dir, &mut child);
@@ -461,4 +457,57 @@ fn the_stop_hook_exits_like_sigint() {
     assert_eq!(s["step"], 250);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains(checkpoint::STOP_AFTER_ENV));
+}
+
+/// Start `granalign run` of the tiny shear cell into `dir` and wait until it holds the lock (its
+/// signal handlers are installed by then); it is then preparing its cell for about a second.
+fn run_preparing(dir: &Path) -> std::process::Child {
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, tiny_shear()).unwrap();
+    let child = granalign().arg("run").arg(&scene).arg("--out").arg(dir).arg("--quiet").stderr(std::process::Stdio::piped()).spawn().unwrap();
+    wait_for_lock(dir, &child);
+    child
+}
+
+/// Wait until `child` holds the lock of `dir` (it names itself in the lock file).
+fn wait_for_lock(dir: &Path, child: &std::process::Child) {
+    let t0 = Instant::now();
+    while !std::fs::read_to_string(dir.join(".granalign.lock")).unwrap_or_default().contains(&format!("process {}", child.id())) {
+        assert!(t0.elapsed() < Duration::from_secs(60), "the run did not take the lock");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// A SIGINT during the preparation stops the run once the cell is prepared, at its first
+/// checkpoint (the start of shear); a second SIGINT ends it at once, with no checkpoint, the
+/// earlier results left as they were.
+#[test]
+fn a_signal_during_the_preparation_stops_at_the_start_of_shear() {
+    let dir = out_dir("prep-once");
+    std::fs::create_dir_all(&dir).unwrap();
+    let child = run_preparing(&dir);
+    kill(&child, "INT");
+    let out = child.wait_with_output().unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{e}");
+    let s = summary(&dir);
+    let step = s["step"].as_u64().unwrap();
+    let rows = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap().lines().count() - 1;
+    std::fs::remove_dir_all(&dir).ok();
+    assert!((3000..5000).contains(&step) && rows <= 1, "stopped at step {step} after {rows} rows: {e}");
+
+    let dir = out_dir("prep-twice");
+    run_plain_with(&Scene::from_toml(common::TWO_SPHERES).unwrap(), &dir, &RunOptions::new(true)).unwrap();
+    let earlier = outputs(&dir);
+    let child = run_preparing(&dir);
+    kill(&child, "INT");
+    std::thread::sleep(Duration::from_millis(50));
+    kill(&child, "INT");
+    let out = child.wait_with_output().unwrap();
+    let after = outputs(&dir);
+    let ckpt = checkpoint::newest_checkpoint(&dir.join("checkpoint"));
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(ckpt.is_none(), "a second signal should end the preparation at once, not at a checkpoint");
+    assert_same(&earlier, &after, "a run ended during its preparation");
 }

@@ -136,7 +136,7 @@ impl OutDir {
         }
         let staging = self.dir.join(STAGING_DIR);
         if staging.is_dir() {
-            remove_outputs(&staging).map_err(RunError::Input)?;
+            remove_outputs(&staging).map_err(|e| RunError::Failed(e.0))?;
         }
         std::fs::create_dir_all(&staging).map_err(|e| RunError::Failed(format!("cannot create {}: {e}", staging.display())))
     }
@@ -168,7 +168,7 @@ impl OutDir {
             return Ok(());
         }
         let staging = self.dir.join(STAGING_DIR);
-        remove_outputs(&self.dir).map_err(RunError::Input)?;
+        remove_outputs(&self.dir).map_err(|e| RunError::Failed(e.0))?;
         remove_checkpoints(&self.checkpoint_dir()).map_err(RunError::Failed)?;
         let moved = |from: &Path, to: &Path| std::fs::rename(from, to).map_err(|e| RunError::Failed(format!("cannot move {} to {}: {e}", from.display(), to.display())));
         for f in crate::run::OUTPUT_FILES {
