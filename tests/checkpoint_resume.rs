@@ -127,7 +127,10 @@ fn a_plain_run_resumed_twice_is_bit_identical() {
     // A killed run's rows after its last checkpoint.
     use std::io::Write;
     std::fs::OpenOptions::new().append(true).open(b.join("trajectory.csv")).unwrap().write_all(b"2010,0.00201,0,1,2,3\n2020,0.0").unwrap();
-    checkpoint::resume(&b, &RunOptions::new(true)).unwrap();
+    assert!(checkpoint::resumable(&b).is_some());
+    let Ok(checkpoint::Finished::Plain(done)) = checkpoint::resume(&b, &RunOptions::new(true)) else { panic!("the resume of a plain run failed or was not plain") };
+    assert_eq!(done.steps, 3000);
+    assert!(checkpoint::resumable(&b).is_none(), "a completed run is not resumable");
     let (oa, ob) = (outputs(&a), outputs(&b));
     assert!(oa.contains_key("vtk/spheres_0000003000.vtk") && oa["trajectory.csv"].len() > 50_000);
     assert_same(&oa, &ob, "plain run resumed at 1234 and 2001");

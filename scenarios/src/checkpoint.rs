@@ -515,9 +515,20 @@ fn decode<S: DeserializeOwned>(rest: &[u8], path: &Path) -> Result<(Simulation, 
     postcard::from_bytes(rest).map_err(|e| RunError::Input(SceneError(format!("checkpoint {}: damaged: its state does not decode ({e})", path.display()))))
 }
 
+/// The newest checkpoint of the run in `dir` (its `--out`), if it can be resumed.
+pub fn resumable(dir: &Path) -> Option<PathBuf> {
+    newest_checkpoint(&dir.join(CHECKPOINT_DIR))
+}
+
+/// The summary of a run that [`resume`] brought to its end.
+pub enum Finished {
+    Plain(crate::run::RunSummary),
+    Shear(Box<crate::shear_run::ShearSummary>),
+}
+
 /// Continue the run in `dir` from its newest checkpoint, with the scene recorded beside it;
 /// the run then goes on exactly as the uninterrupted run would have, to the same bytes.
-pub fn resume(dir: &Path, opts: &RunOptions) -> Result<(), RunError> {
+pub fn resume(dir: &Path, opts: &RunOptions) -> Result<Finished, RunError> {
     let out = OutDir::lock_existing(dir)?;
     let ckpt_dir = dir.join(CHECKPOINT_DIR);
     let scene_path = ckpt_dir.join(SCENE_FILE);
@@ -526,7 +537,7 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<(), RunError> {
     let record: SceneRecord = serde_json::from_str(&scene_json).map_err(|e| RunError::Input(SceneError(format!("scene record {}: {e}", scene_path.display()))))?;
     let mut scene = record.scene;
     scene.given = record.given;
-    let path = newest_checkpoint(&ckpt_dir).ok_or_else(|| RunError::Input(SceneError(format!("resume {}: no checkpoint in {} (none was written, or the run completed)", dir.display(), ckpt_dir.display()))))?;
+    let path = resumable(dir).ok_or_else(|| RunError::Input(SceneError(format!("resume {}: no checkpoint in {} (none was written, or the run completed)", dir.display(), ckpt_dir.display()))))?;
     let bytes = read_capped(&path, MAX_CHECKPOINT_BYTES, "checkpoint")?;
     let (header, rest) = open_checkpoint(&bytes, &path, fnv1a(scene_json.as_bytes()))?;
     let kind = if scene.shear.is_some() { Kind::Shear } else { Kind::Plain };
@@ -545,11 +556,11 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> Result<(), RunError> {
     match kind {
         Kind::Plain => {
             let (sim, state) = decode(rest, &path)?;
-            crate::run::plain(&scene, Start::Resumed(Box::new(Resumed { control, sim, state })), opts).map(|_| ())
+            crate::run::plain(&scene, Start::Resumed(Box::new(Resumed { control, sim, state })), opts).map(Finished::Plain)
         }
         Kind::Shear => {
             let (sim, state) = decode(rest, &path)?;
-            crate::shear_run::shear(&scene, Start::Resumed(Box::new(Resumed { control, sim, state })), opts).map(|_| ())
+            crate::shear_run::shear(&scene, Start::Resumed(Box::new(Resumed { control, sim, state })), opts).map(|s| Finished::Shear(Box::new(s)))
         }
     }
 }

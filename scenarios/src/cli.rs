@@ -93,7 +93,7 @@ pub fn main() -> ExitCode {
                 crate::run::run_plain_with(&s, &out, opts).map(|_| ())
             }
         }),
-        Command::Resume { dir, quiet } => in_run_pool(quiet, |opts| crate::checkpoint::resume(&dir, opts)),
+        Command::Resume { dir, quiet } => in_run_pool(quiet, |opts| crate::checkpoint::resume(&dir, opts).map(|_| ())),
         Command::LiggghtsDeck { scene, out } => Scene::from_file(&scene).and_then(|s| crate::liggghts::deck::write_deck(&s, &out)).map_err(RunError::from),
         Command::Validate(args) => match crate::validate::run(&args) {
             Ok(true) => Ok(()),
