@@ -263,6 +263,14 @@ impl RunControl {
     /// Lock `out` (created if needed) for a new run of `scene`.
     pub fn open(out: &Path, scene: &Scene, kind: Kind, opts: &RunOptions) -> Result<Self, RunError> {
         let out = OutDir::lock(out)?;
+        if let (false, Some(old)) = (opts.quiet, resumable(out.dir())) {
+            eprintln!(
+                "granalign: note: {} holds the checkpoint {} of an unfinished run; this new run replaces it at its first checkpoint (`granalign resume {}` continues the old one instead)",
+                out.dir().display(),
+                old.display(),
+                out.dir().display()
+            );
+        }
         let scene_json = serde_json::to_string_pretty(&SceneRecord { scene: scene.clone(), given: scene.given.clone() }).map_err(|e| RunError::Failed(format!("scene record: {e}")))?;
         Ok(Self::new(out, scene_json, scene, kind, opts))
     }
