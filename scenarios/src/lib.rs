@@ -2,11 +2,13 @@
 pub mod bench;
 pub mod bounds;
 pub mod child;
+pub mod checkpoint;
 pub mod cli;
 pub mod error;
 pub mod input;
 pub mod liggghts;
 pub mod observe_shear;
+pub mod outdir;
 pub mod progress;
 pub mod run;
 pub mod scene;
