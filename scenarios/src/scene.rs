@@ -463,12 +463,24 @@ impl Scene {
         if !(c.mu >= 0.0 && c.mu.is_finite()) {
             return err(format!("contact.mu = {} must be >= 0 and finite", c.mu));
         }
+        if c.mu > MAX_MU {
+            return err(format!("contact.mu = {} is more than {MAX_MU}: grains' friction lies between 0.1 and 1.5, and past {MAX_MU} no contact slips anyway (see docs/stability.md)", c.mu));
+        }
         let nonneg = |f: &str, x: f64| if x >= 0.0 && x.is_finite() { Ok(x) } else { err(format!("contact.{f} = {x} must be >= 0 and finite")) };
         let unused = |names: &[(&str, Option<f64>)]| -> Result<(), SceneError> {
             for (n, v) in names {
                 if v.is_some() {
                     return err(format!("contact.{n} is not a parameter of law \"{}\"", c.law.name()));
                 }
+            }
+            Ok(())
+        };
+        let kt_bound = |kn: f64, kt: f64| -> Result<(), SceneError> {
+            if kt > MAX_KT_OVER_KN * kn {
+                return err(format!(
+                    "contact.kt = {kt:e} is {:.4} times contact.kn = {kn:e}, more than {MAX_KT_OVER_KN}: elastic spheres have k_t/k_n between 1 and 2, and a stiffer tangential spring needs a step that much finer (see docs/stability.md)",
+                    kt / kn
+                ));
             }
             Ok(())
         };
@@ -482,6 +494,7 @@ impl Scene {
                     gamma_n: nonneg("gamma_n", c.gamma_n.unwrap_or(d.gamma_n))?,
                     gamma_t: nonneg("gamma_t", c.gamma_t.unwrap_or(d.gamma_t))?,
                 };
+                kt_bound(s.kn, s.kt)?;
                 (StiffnessSpec::Paper(s), TangentialName::Rotate, TensileName::Clip)
             }
             LawName::LiggghtsHertz => {
@@ -506,6 +519,7 @@ impl Scene {
                     gamma_n: nonneg("gamma_n", need("gamma_n", c.gamma_n)?)?,
                     gamma_t: nonneg("gamma_t", need("gamma_t", c.gamma_t)?)?,
                 };
+                kt_bound(s.kn, s.kt)?;
                 (StiffnessSpec::LiggghtsHertzStiffness(s), TangentialName::Project, TensileName::Allow)
             }
         };
@@ -837,6 +851,18 @@ pub fn step_for_grains(law: &LawSpec, d: f64, rho: f64, v_ref: f64, dt: Option<f
     let k = law.hertz_prefactor(0.25 * d);
     granalign_engine::timestep::choose(law, 0.5 * m, k, 0.25 * d, v_ref, dt, steps_per_contact).map_err(SceneError)
 }
+
+/// The largest friction coefficient accepted (contact.mu). Measured friction between grains
+/// lies between 0.1 and 1.5; the stability map (docs/stability.md) finds no step that matters
+/// past it for the two-sphere impact, so larger values only mean "no slip", which this bound
+/// still gives in every contact.
+pub const MAX_MU: f64 = 10.0;
+
+/// The largest tangential over normal stiffness accepted (contact.kt / contact.kn, paper and
+/// liggghts-hertz-stiffness laws). Elastic spheres (Mindlin) have k_t/k_n between 1 and 2 (the
+/// paper law's constants for Poisson ratios 0.5 down to -1); the step rule's tangential limit
+/// then costs at most 1.4 times the steps of t_c/50.
+pub const MAX_KT_OVER_KN: f64 = 10.0;
 
 /// The strongest gravity a plain scene may give (m/s^2): 1e4 g, past the strongest geotechnical
 /// centrifuges (~1e3 g).
