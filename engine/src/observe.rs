@@ -119,3 +119,37 @@ pub fn touching_pairs(sim: &Simulation) -> (usize, usize) {
     });
     (gg, gw)
 }
+
+/// The touching pair that overlaps deepest relative to its smaller sphere at the current
+/// positions, (i, j, delta / min(r_i, r_j)) with delta = r_i + r_j - |d| (m), `None` when no
+/// listed pair touches. Cheaper than [`for_touching`] for a run's guard: it reads each pair's
+/// stored image counts (d = x_i - x_j - n L, the kernel's separation) and skips the pairs asleep
+/// at this step's level, which the kernel finds apart without looking.
+pub fn deepest_touching(sim: &Simulation) -> Option<(usize, usize, f64)> {
+    let sp = &sim.spheres;
+    let list = &sim.list;
+    let l = sim.domain.length();
+    let periodic = sim.domain.periodic;
+    let l = DVec3::new(if periodic[0] { l.x } else { 0.0 }, if periodic[1] { l.y } else { 0.0 }, if periodic[2] { l.z } else { 0.0 });
+    let rows = list.row_starts();
+    let mut worst: Option<(usize, usize, f64)> = None;
+    for i in 0..rows.len().saturating_sub(1) {
+        let (x_i, r_i) = (sp.x[i], sp.radius[i]);
+        for p in &list.partners[rows[i] as usize..rows[i + 1] as usize] {
+            if p.wake > list.level {
+                continue;
+            }
+            let j = p.j as usize;
+            let n = DVec3::new(p.shift[0] as f64, p.shift[1] as f64, p.shift[2] as f64);
+            let d2 = (x_i - sp.x[j] - n * l).length_squared();
+            let rsum = r_i + sp.radius[j];
+            if d2 < rsum * rsum {
+                let depth = (rsum - d2.sqrt()) / r_i.min(sp.radius[j]);
+                if worst.is_none_or(|w| depth > w.2) {
+                    worst = Some((i, j, depth));
+                }
+            }
+        }
+    }
+    worst
+}

@@ -36,6 +36,8 @@ enum Command {
     Model(granalign_model::cli::ModelCommand),
     /// Time a shear scene (default: the quick rod cell, LIGGGHTS law) in granalign (and with --vs-liggghts in LIGGGHTS) at 1 and 2 threads/ranks.
     Bench(crate::bench::BenchArgs),
+    /// The stability map: sweep the step, speed, k_t/k_n, mu, mass and stiffness on small scenes; writes DIR/stability.csv, .svg and .png.
+    Stress(crate::stress::StressArgs),
 }
 
 /// The most threads a run may ask for through `RAYON_NUM_THREADS`, per hardware thread: the
@@ -86,6 +88,7 @@ pub fn main() -> ExitCode {
             other => RunError::Failed(other.to_string()),
         }),
         Command::Bench(args) => crate::bench::run(&args).map_err(RunError::Failed),
+        Command::Stress(args) => crate::stress::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

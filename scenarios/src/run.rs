@@ -100,7 +100,13 @@ pub const MAX_START_OVERLAP: f64 = 0.5;
 
 /// Run a plain scene into `out_dir` (trajectory.csv, summary.json).
 pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummary, RunError> {
-    let (mut sim, choice) = scene.build()?;
+    let (sim, choice) = scene.build()?;
+    run_plain_built(scene, sim, choice, out_dir, quiet)
+}
+
+/// [`run_plain`] of the simulation `scene` built (`Scene::build`), for tests that change the
+/// built state first.
+pub fn run_plain_built(scene: &Scene, mut sim: Simulation, choice: granalign_engine::timestep::StepChoice, out_dir: &Path, quiet: bool) -> Result<RunSummary, RunError> {
     if !quiet {
         eprintln!("granalign: {choice}");
     }
@@ -128,35 +134,45 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     let e0 = sim.kinetic_energy();
     let every = scene.output.every;
     let t0 = Instant::now();
+    let mut guard = crate::guard::Guard::plain(&sim, &choice);
     if every > 0 {
+        crate::guard::trajectory_rows_finite(&sim).map_err(RunError::Guard)?;
         write_trajectory_rows(&sim, &mut traj).map_err(&io)?;
     }
-    // The first write error, as its message (naming the file); the run then stops writing.
-    let mut failed: Option<String> = None;
-    // The whole state only at the steps written (so the team steps between them in one pass
-    // per step, `Simulation::run_watching`).
-    let seen_every = gcd(every, scene.output.vtk_every);
-    sim.run_watching(scene.time.steps, seen_every, |_| {}, |s| {
-        if failed.is_some() {
-            return;
-        }
-        if every > 0 && s.step % every == 0 {
-            failed = write_trajectory_rows(s, &mut traj).err().map(|e| io(e).to_string());
-        }
-        if failed.is_none() && scene.output.vtk_every > 0 && s.step % scene.output.vtk_every == 0 {
-            failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err().map(|e| format!("writing a VTK frame: {e}"));
-        }
-    })
-    .map_err(|e| RunError::Failed(format!("step {}: {e}", sim.step)))?;
+    // The first write error, as its message (naming the file), or the guard's stop: the run
+    // then stops at the end of its chunk of steps, writing nothing more.
+    let mut failed: Option<RunError> = None;
+    while sim.step < scene.time.steps && failed.is_none() {
+        // The whole state only at the steps written or guarded (so the team steps between them
+        // in one pass per step, `Simulation::run_watching`).
+        let seen_every = gcd(gcd(every, scene.output.vtk_every), guard.start_chunk());
+        sim.run_watching(GUARD_CHUNK.min(scene.time.steps - sim.step), seen_every, |_| {}, |s| {
+            if failed.is_some() {
+                return;
+            }
+            let writes = every > 0 && s.step % every == 0;
+            if guard.due(s.step) || writes {
+                failed = guard.check(s).and_then(|_| if writes { crate::guard::trajectory_rows_finite(s) } else { Ok(()) }).err().map(RunError::Guard);
+            }
+            if failed.is_none() && writes {
+                failed = write_trajectory_rows(s, &mut traj).err().map(|e| io(e));
+            }
+            if failed.is_none() && scene.output.vtk_every > 0 && s.step % scene.output.vtk_every == 0 {
+                failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err().map(|e| RunError::Failed(format!("writing a VTK frame: {e}")));
+            }
+        })
+        .map_err(|e| guard.step_error(&sim, e))?;
+    }
     if let Some(e) = failed {
-        return Err(RunError::Failed(e));
+        traj.flush().map_err(&io)?;
+        if matches!(e, RunError::Guard(_)) {
+            crate::guard::checkpoint_on_guard_stop(&sim, &guard, out_dir);
+        }
+        return Err(e);
     }
     traj.flush().map_err(&io)?;
     let wall_s = t0.elapsed().as_secs_f64();
     let e1 = sim.kinetic_energy();
-    if !e1.is_finite() {
-        return Err(RunError::Guard(format!("the run became unstable (kinetic energy {e1}); reduce time.dt (now {:e} s)", sim.dt)));
-    }
     let summary = RunSummary {
         steps: sim.step,
         time: sim.time,
@@ -178,8 +194,12 @@ pub fn run_plain(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<RunSummar
     Ok(summary)
 }
 
+/// The most steps a plain run takes between two looks at whether a guard stopped it (and
+/// between two updates of the guard's cadence).
+const GUARD_CHUNK: u64 = 200;
+
 /// Greatest common divisor, gcd(a, 0) = a: the steps that are multiples of both periods'
 /// divisor include every step either writes at.
-fn gcd(a: u64, b: u64) -> u64 {
+pub fn gcd(a: u64, b: u64) -> u64 {
     if b == 0 { a } else { gcd(b, a % b) }
 }

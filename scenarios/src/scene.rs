@@ -853,15 +853,16 @@ pub fn step_for_grains(law: &LawSpec, d: f64, rho: f64, v_ref: f64, dt: Option<f
 }
 
 /// The largest friction coefficient accepted (contact.mu). Measured friction between grains
-/// lies between 0.1 and 1.5; the stability map (docs/stability.md) finds no step that matters
-/// past it for the two-sphere impact, so larger values only mean "no slip", which this bound
-/// still gives in every contact.
+/// lies between 0.1 and 1.5. Past about 1 a contact seldom slips, and a large mu only lets the
+/// tangential spring ring without a cap, which the step rule's tangential limit keeps stable
+/// (docs/stability.md): so a larger value is a slip of the scene file, not a need.
 pub const MAX_MU: f64 = 10.0;
 
 /// The largest tangential over normal stiffness accepted (contact.kt / contact.kn, paper and
 /// liggghts-hertz-stiffness laws). Elastic spheres (Mindlin) have k_t/k_n between 1 and 2 (the
-/// paper law's constants for Poisson ratios 0.5 down to -1); the step rule's tangential limit
-/// then costs at most 1.4 times the steps of t_c/50.
+/// paper law's constants for Poisson ratios 0.5 down to -1). The step rule's tangential limit
+/// cures a stiffer spring too (docs/stability.md), at a cost: at the default t_c/50 it binds
+/// from k_t/k_n = 32 on, at t_c/10 from 1.3.
 pub const MAX_KT_OVER_KN: f64 = 10.0;
 
 /// The strongest gravity a plain scene may give (m/s^2): 1e4 g, past the strongest geotechnical

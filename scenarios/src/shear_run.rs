@@ -104,6 +104,7 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
     }
     check_settled(&settle, spec)?;
     check_rows_per_leg(&obs, spec, spec.velocity / (2.0 * observer.gap(&sim.walls_now())) * sim.dt)?;
+    let mut guard = crate::guard::Guard::shear(&sim, &choice, bottom, top);
     let core = observer.core_grains(&sim);
     if core < 2 {
         return Err(too_few_core_grains(sim.step, observer.gap(&sim.walls_now()), observer.exclusion(), core).into());
@@ -132,30 +133,36 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
         sim.walls[bottom].vx = -v;
         let leg_end = strain + leg_strain;
         while strain < leg_end {
-            let mut failed: Option<std::io::Error> = None;
-            // The walls at every step; the whole state only for the VTK frames (so the team
-            // steps between frames in one pass per step, `Simulation::run_watching`).
+            let mut failed: Option<RunError> = None;
+            // The walls at every step; the whole state only for the VTK frames and the guard
+            // (so the team steps between them in one pass per step, `Simulation::run_watching`).
             sim.run_watching(
                 obs.every,
-                vtk_every,
+                crate::run::gcd(vtk_every, guard.start_chunk()),
                 |w| {
                     strain += spec.velocity / (2.0 * observer.gap(w)) * w.dt;
                     observer.accumulate_walls(w);
                 },
                 |s| {
-                    if failed.is_none() {
-                        failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err();
+                    if failed.is_none() && guard.due(s.step) {
+                        failed = guard.check(s).err().map(RunError::Guard);
+                    }
+                    if failed.is_none() && vtk_every > 0 && s.step % vtk_every == 0 {
+                        failed = crate::vtk::write_frame(s, &out_dir.join("vtk"), s.step).err().map(|e| RunError::Failed(format!("writing a VTK frame: {e}")));
                     }
                 },
             )
-            .map_err(|e| RunError::Failed(format!("shear, step {}: {e}", sim.step)))?;
+            .map_err(|e| guard.step_error(&sim, e))?;
+            if failed.is_none() {
+                failed = guard.check(&sim).err().map(RunError::Guard);
+            }
             if let Some(e) = failed {
-                return Err(RunError::Failed(format!("writing a VTK frame: {e}")));
+                if matches!(e, RunError::Guard(_)) {
+                    crate::guard::checkpoint_on_guard_stop(&sim, &guard, out_dir);
+                }
+                return Err(e);
             }
             let mut row = observer.row(&sim, strain, dir, leg);
-            if !row.kinetic_energy.is_finite() {
-                return Err(RunError::Guard(format!("the run became unstable at step {} (kinetic energy {}); reduce time.dt (now {:e} s)", sim.step, row.kinetic_energy, sim.dt)));
-            }
             if row.core_grains < 2 {
                 return Err(RunError::Guard(too_few_core_grains(sim.step, row.gap, observer.exclusion(), row.core_grains).0));
             }
@@ -170,8 +177,10 @@ pub fn run_shear(scene: &Scene, out_dir: &Path, quiet: bool) -> Result<ShearSumm
             model_a = Some(a);
             last_sample = Some((sim.time, row.gamma_dot));
             row.set_model(&a);
-            row.write(&mut ts).map_err(&io)?;
-            observer.profile_window(&sim, strain, leg, &mut prof).map_err(&io_prof)?;
+            let line = crate::guard::checked_row(sim.step, "timeseries.csv", |b| row.write(b)).map_err(RunError::Guard)?;
+            let window = crate::guard::checked_row(sim.step, "profile.csv", |b| observer.profile_window(&sim, strain, leg, b)).map_err(RunError::Guard)?;
+            ts.write_all(&line).map_err(&io)?;
+            prof.write_all(&window).map_err(&io_prof)?;
             progress.shear(strain, &row, sim.spheres.len(), sim.step - steps_before_shear, t_shear.elapsed().as_secs_f64());
             rows.push(row);
         }
