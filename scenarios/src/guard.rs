@@ -6,7 +6,7 @@
 //!
 //! | guard | limit | stops |
 //! |---|---|---|
-//! | non-finite state | a position, velocity, angular momentum or orientation that is NaN or infinite | always |
+//! | non-finite state | a position, velocity, spin, angular momentum or orientation that is NaN or infinite | always |
 //! | overlap | the deepest touching pair's overlap over its smaller radius past [`MAX_OVERLAP`] | always |
 //! | passed through | a pair whose overlap is past its smaller radius (one centre inside the other sphere) | always |
 //! | speed | a particle's surface speed \|v\| + \|w\| reach, or a wall's normal speed, past [`SPEED_FACTOR`] v_ref | always |
@@ -26,10 +26,11 @@ use granalign_engine::timestep::StepChoice;
 use granalign_engine::Simulation;
 
 /// The deepest overlap a run may reach, as a fraction of the pair's smaller radius. Hertz's law
-/// is meant for overlaps small against the radius; the presets stay below 0.05 (the quick rod
-/// cell's 1e6 steps peak at the value in docs/stability.md), the shear cell at 20 m/s reached
-/// 0.67.
-pub const MAX_OVERLAP: f64 = 0.25;
+/// is meant for overlaps small against the radius, but the paper's soft constants at 900 Pa
+/// already give the quick rod cell overlaps of 0.10 radii on average and 0.19 at the deepest
+/// over 0.96e6 steps (docs/stability.md); 0.35 leaves a margin of 1.8 to that, and stops the
+/// shear cell at 20 m/s (which ran at 0.67) and pairs passing through each other.
+pub const MAX_OVERLAP: f64 = 0.35;
 
 /// The fastest surface speed a run may reach, in units of the v_ref its step was checked at.
 /// The contact time falls as v^(-1/5): at 10 v_ref a contact is 0.63 times as long, so a step
@@ -61,7 +62,7 @@ pub struct Guard {
     pub max_overlap: f64,
     /// The speed limit (m/s): [`SPEED_FACTOR`] v_ref.
     pub max_speed: f64,
-    /// The energy limit (J) when the energy guard applies (undamped or load-free scenes).
+    /// The energy limit (J) when the energy guard applies (load-free plain scenes).
     pub max_energy: Option<f64>,
     /// The farthest reach of each body's surface from its centre (m), for its surface speed.
     reach: Vec<f64>,

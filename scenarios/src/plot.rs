@@ -119,16 +119,12 @@ fn draw_stability<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, pts: &[Point
         let mut c = log_chart(&panels[1], "(b) impact at the rule's step: friction against k_t/k_n", font, (5e-3f64..2e4f64, 0.05f64..2e3f64), ("mu", "k_t / k_n"), false)?;
         for p in pts.iter().filter(|p| p.sweep == "mu-kt") {
             let at = (p.mu, p.kt_over_kn);
-            if p.outcome.starts_with("refused") {
-                c.draw_series(std::iter::once(Cross::new(at, 6, BLACK.stroke_width(2)))).map_err(e)?;
-            } else {
-                c.draw_series(std::iter::once(Circle::new(at, 5, mark(p)))).map_err(e)?;
-            }
+            c.draw_series(std::iter::once(Circle::new(at, 5, mark(p)))).map_err(e)?;
         }
         let (mu_max, kt_max) = (crate::scene::MAX_MU, crate::scene::MAX_KT_OVER_KN);
         c.draw_series(LineSeries::new(vec![(5e-3, kt_max), (mu_max, kt_max), (mu_max, 0.05)], rule.stroke_width(3)))
             .map_err(e)?
-            .label("scene bounds on mu and k_t/k_n (x: refused)")
+            .label("the scene bounds on mu and k_t/k_n")
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rule));
         c.configure_series_labels().label_font(xy_font).background_style(WHITE.mix(0.8)).border_style(BLACK).position(SeriesLabelPosition::LowerRight).draw().map_err(e)?;
     }

@@ -9,8 +9,8 @@
 //!   off head-on) at speed v, stepped raw (no rule, no guard) until they part;
 //! - `packing`: the tiny rod packing (60 rods of 7 spheres, periodic) compacted to a pressure P,
 //!   then held for a number of steps with the swept law and step;
-//! - `shear`: the tiny shear cell through `run_shear` (step rule and guards on), at wall speeds
-//!   up to 20 m/s: the outcome is the run's (accepted, refused with exit 2, stopped by a guard).
+//! - `shear`: the tiny shear cell through `run_shear` (step rule and guards on), 0.6 strain at
+//!   wall speeds up to 20 m/s: the outcome is the run's (accepted, refused with exit 2, stopped by a guard).
 //!
 //! Measured: the energy ratio (kinetic energy at the end over kinetic plus elastic at the start;
 //! the packing's over the start's plus the largest it may gain by damping-free rattling,
@@ -156,7 +156,9 @@ pub fn impact_point(dt_over_tc: f64, v: f64, kt_over_kn: f64, mu: f64, density: 
     let e0 = sim.kinetic_energy();
     // Until apart after a contact (or 20 contact times, or 1e5 steps).
     let max_steps = ((20.0 / dt_over_tc).ceil() as u64).clamp(100, 100_000);
-    let mut first_normal: Option<DVec3> = None;
+    // The centre line at the start: a bounce (even a sticking one) turns it by less than 90
+    // degrees, a pass-through reverses it (also when a step jumps past the whole contact).
+    let d0 = sim.spheres.x[1] - sim.spheres.x[0];
     let mut touched = false;
     let rsum = 2.0 * r;
     for _ in 0..max_steps {
@@ -170,14 +172,13 @@ pub fn impact_point(dt_over_tc: f64, v: f64, kt_over_kn: f64, mu: f64, density: 
             break;
         }
         let delta = rsum - d.length();
+        if d.dot(d0) < 0.0 {
+            p.crossed = true;
+        }
         if delta > 0.0 {
             touched = true;
-            let n = *first_normal.get_or_insert(d);
             p.max_overlap = p.max_overlap.max(delta / r);
-            if d.dot(n) < 0.0 {
-                p.crossed = true;
-            }
-        } else if touched {
+        } else if touched || p.crossed {
             break;
         }
     }
@@ -277,14 +278,12 @@ pub fn tiny_cell_text(v: f64, strain: f64) -> String {
 pub fn shear_point(v: f64, dt_over_tc: Option<f64>, dir: &Path) -> Point {
     let m = RHO * std::f64::consts::PI / 6.0 * D.powi(3);
     let t_c = hertz_contact_time(0.5 * m, KN, v.max(timestep::MIN_V_REF));
-    let mut text = tiny_cell_text(v, 0.3);
+    // Rows every 10 steps: at 20 m/s and t_c/15 the 0.6 strain still gets 15 rows.
+    let mut text = tiny_cell_text(v, 0.6).replace("every = 20", "every = 10");
     let frac = dt_over_tc.unwrap_or(1.0 / 50.0);
     if let Some(f) = dt_over_tc {
         text = text.replace("[time]", &format!("[time]\ndt = {:e}", f * t_c));
     }
-    // At 1 m/s and faster the rows of 20 steps are too many for MAX_ROWS in a cell this small.
-    let every = ((v / 0.38) * 20.0).ceil().max(20.0) as u64;
-    text = text.replace("every = 20", &format!("every = {every}"));
     let lawspec = law(KN, 86.0 / 81.0, 0.5);
     let omega_t = timestep::tangential_frequency(&lawspec, 0.5 * m, KN, 0.25 * D, v);
     let mut p = Point { scene: "shear", dt_over_tc: frac, omega_t_dt: omega_t * frac * t_c, v, kt_over_kn: 86.0 / 81.0, mu: 0.5, density: RHO, kn: KN, pressure: 900.0, ..Default::default() };
