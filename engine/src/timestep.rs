@@ -55,8 +55,9 @@ pub fn hertz_max_overlap(mstar: f64, k: f64, v: f64) -> f64 {
 
 /// Largest tangential phase per step accepted, omega_t dt (rad), see [`tangential_frequency`].
 /// Velocity Verlet on an undamped spring is stable for omega dt < 2; the stability map
-/// (`granalign stress`, docs/stability.md) finds the two-sphere oblique impact gaining energy
-/// from omega_t dt of about 1.9 on, whatever mu. 0.7 keeps a margin of 2.7 to that, and accepts
+/// (`granalign stress`, docs/stability.md) finds the two-sphere oblique impact without slip
+/// gaining energy from omega_t dt of 1.4 on (by 240 times and more from 2.2); with slip the
+/// Coulomb cap bounds the spring. 0.7 keeps a margin of 2 to that, and accepts
 /// every scene whose k_t/k_n is near the elastic value (about 1) at any steps_per_contact >= 10:
 /// there omega_t dt = 4.03 x 1.57 / steps_per_contact <= 0.63 (the presets and the validation
 /// cases sit at 0.14-0.42), so their steps are unchanged.
