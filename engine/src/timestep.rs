@@ -60,7 +60,7 @@ pub fn hertz_max_overlap(mstar: f64, k: f64, v: f64) -> f64 {
 /// Coulomb cap bounds the spring. 0.7 keeps a margin of 2 to that, and accepts
 /// every scene whose k_t/k_n is near the elastic value (about 1) at any steps_per_contact >= 10:
 /// there omega_t dt = 4.03 x 1.57 / steps_per_contact <= 0.63 (the presets and the validation
-/// cases sit at 0.14-0.42), so their steps are unchanged.
+/// cases sit at 0.03-0.41), so their steps are unchanged.
 pub const MAX_TANGENTIAL_PHASE: f64 = 0.7;
 
 /// omega t_c of the normal Hertz contact at its deepest overlap: omega_n = sqrt(1.5 K
