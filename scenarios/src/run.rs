@@ -2,6 +2,7 @@
 use crate::checkpoint::{Kind, RunControl, RunOptions, Start};
 use crate::error::RunError;
 use crate::scene::{Scene, SceneError};
+use granalign_engine::timestep::StepChoice;
 use granalign_engine::Simulation;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -95,9 +96,19 @@ pub struct PlainState {
 /// at there).
 pub const PLAIN_CHUNK: u64 = 200;
 
+/// [`run_plain`] of the simulation `scene` built (`Scene::build`) and then changed, for tests
+/// that set a state no scene file can give (e.g. moments of inertia past the scene's bounds).
+pub fn run_plain_built(scene: &Scene, sim: Simulation, choice: StepChoice, out_dir: &Path, quiet: bool) -> Result<RunSummary, RunError> {
+    plain_from(scene, sim, choice, Start::Fresh(out_dir), &RunOptions::new(quiet))
+}
+
 /// A plain run, new or resumed from a checkpoint ([`crate::checkpoint::resume`]).
 pub(crate) fn plain(scene: &Scene, start: Start<'_, PlainState>, opts: &RunOptions) -> Result<RunSummary, RunError> {
-    let (mut sim, choice) = scene.build()?;
+    let (sim, choice) = scene.build()?;
+    plain_from(scene, sim, choice, start, opts)
+}
+
+fn plain_from(scene: &Scene, mut sim: Simulation, choice: StepChoice, start: Start<'_, PlainState>, opts: &RunOptions) -> Result<RunSummary, RunError> {
     if !opts.quiet {
         eprintln!("granalign: {choice}");
     }
@@ -132,52 +143,62 @@ pub(crate) fn plain(scene: &Scene, start: Start<'_, PlainState>, opts: &RunOptio
 }
 
 /// The steps of a plain run from `sim` (new: at step 0, set up and checked) to the end.
-fn plain_steps(scene: &Scene, sim: &mut Simulation, choice: &granalign_engine::timestep::StepChoice, ctl: &mut RunControl, state: &PlainState) -> Result<RunSummary, RunError> {
+fn plain_steps(scene: &Scene, sim: &mut Simulation, choice: &StepChoice, ctl: &mut RunControl, state: &PlainState) -> Result<RunSummary, RunError> {
     let resumed = ctl.is_resumed();
     ctl.begin()?;
     let traj_path = ctl.dir().join("trajectory.csv");
     let io = writing(&traj_path);
     let mut traj = ctl.output("trajectory.csv")?;
     let every = scene.output.every;
+    // The guards (scenarios/src/guard.rs): set up from the state the steps start from; every
+    // row written has passed them, and so has every checkpoint (taken after a chunk's check).
+    let mut guard = crate::guard::Guard::plain(sim, choice);
     if !resumed {
         writeln!(traj, "{TRAJECTORY_HEADER}").map_err(&io)?;
         if every > 0 {
+            crate::guard::trajectory_rows_finite(sim).map_err(RunError::Guard)?;
             write_trajectory_rows(sim, &mut traj).map_err(&io)?;
         }
     }
     let e0 = state.kinetic_energy_start;
     let t0 = Instant::now();
-    // The whole state only at the steps written (so the team steps between them in one pass
-    // per step, `Simulation::run_watching`).
-    let seen_every = gcd(every, scene.output.vtk_every);
     while sim.step < scene.time.steps {
         let end = ctl.chunk_end(sim.step, scene.time.steps, PLAIN_CHUNK);
         let vtk_dir = ctl.vtk_dir();
-        // The first write error, as its message (naming the file); the run then stops writing.
-        let mut failed: Option<String> = None;
+        // The whole state only at the steps written or guarded (so the team steps between them
+        // in one pass per step, `Simulation::run_watching`).
+        let seen_every = gcd(gcd(every, scene.output.vtk_every), guard.start_chunk());
+        // The first write error (naming the file) or the guard's stop; the run then stops writing.
+        let mut failed: Option<RunError> = None;
         sim.run_watching(end - sim.step, seen_every, |_| {}, |s| {
             if failed.is_some() {
                 return;
             }
-            if every > 0 && s.step % every == 0 {
-                failed = write_trajectory_rows(s, &mut traj).err().map(|e| io(e).to_string());
+            let writes = every > 0 && s.step % every == 0;
+            if guard.due(s.step) || writes {
+                failed = guard.check(s).and_then(|_| if writes { crate::guard::trajectory_rows_finite(s) } else { Ok(()) }).err().map(RunError::Guard);
+            }
+            if failed.is_none() && writes {
+                failed = write_trajectory_rows(s, &mut traj).err().map(&io);
             }
             if failed.is_none() && scene.output.vtk_every > 0 && s.step % scene.output.vtk_every == 0 {
-                failed = crate::vtk::write_frame(s, &vtk_dir, s.step).err().map(|e| format!("writing a VTK frame: {e}"));
+                failed = crate::vtk::write_frame(s, &vtk_dir, s.step).err().map(|e| RunError::Failed(format!("writing a VTK frame: {e}")));
             }
         })
-        .map_err(|e| RunError::Failed(format!("step {}: {e}", sim.step)))?;
+        .map_err(|e| guard.step_error(sim, e))?;
+        if failed.is_none() {
+            failed = guard.check(sim).err().map(RunError::Guard);
+        }
         if let Some(e) = failed {
-            return Err(RunError::Failed(e));
+            ctl.note_step(sim.step);
+            traj.flush().map_err(&io)?;
+            return Err(e);
         }
         ctl.safe_point(sim, state, &mut [&mut traj])?;
     }
     traj.flush().map_err(&io)?;
     let wall_s = t0.elapsed().as_secs_f64();
     let e1 = sim.kinetic_energy();
-    if !e1.is_finite() {
-        return Err(RunError::Guard(format!("the run became unstable (kinetic energy {e1}); reduce time.dt (now {:e} s)", sim.dt)));
-    }
     Ok(RunSummary {
         steps: sim.step,
         time: sim.time,
@@ -197,6 +218,6 @@ fn plain_steps(scene: &Scene, sim: &mut Simulation, choice: &granalign_engine::t
 
 /// Greatest common divisor, gcd(a, 0) = a: the steps that are multiples of both periods'
 /// divisor include every step either writes at.
-fn gcd(a: u64, b: u64) -> u64 {
+pub fn gcd(a: u64, b: u64) -> u64 {
     if b == 0 { a } else { gcd(b, a % b) }
 }

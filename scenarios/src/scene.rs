@@ -466,12 +466,24 @@ impl Scene {
         if !(c.mu >= 0.0 && c.mu.is_finite()) {
             return err(format!("contact.mu = {} must be >= 0 and finite", c.mu));
         }
+        if c.mu > MAX_MU {
+            return err(format!("contact.mu = {} is more than {MAX_MU}: grains' friction lies between 0.1 and 1.5, and past {MAX_MU} no contact slips anyway (see docs/stability.md)", c.mu));
+        }
         let nonneg = |f: &str, x: f64| if x >= 0.0 && x.is_finite() { Ok(x) } else { err(format!("contact.{f} = {x} must be >= 0 and finite")) };
         let unused = |names: &[(&str, Option<f64>)]| -> Result<(), SceneError> {
             for (n, v) in names {
                 if v.is_some() {
                     return err(format!("contact.{n} is not a parameter of law \"{}\"", c.law.name()));
                 }
+            }
+            Ok(())
+        };
+        let kt_bound = |kn: f64, kt: f64| -> Result<(), SceneError> {
+            if kt > MAX_KT_OVER_KN * kn {
+                return err(format!(
+                    "contact.kt = {kt:e} is {:.4} times contact.kn = {kn:e}, more than {MAX_KT_OVER_KN}: elastic spheres have k_t/k_n between 1 and 2, and a stiffer tangential spring needs a step that much finer (see docs/stability.md)",
+                    kt / kn
+                ));
             }
             Ok(())
         };
@@ -485,6 +497,7 @@ impl Scene {
                     gamma_n: nonneg("gamma_n", c.gamma_n.unwrap_or(d.gamma_n))?,
                     gamma_t: nonneg("gamma_t", c.gamma_t.unwrap_or(d.gamma_t))?,
                 };
+                kt_bound(s.kn, s.kt)?;
                 (StiffnessSpec::Paper(s), TangentialName::Rotate, TensileName::Clip)
             }
             LawName::LiggghtsHertz => {
@@ -509,6 +522,7 @@ impl Scene {
                     gamma_n: nonneg("gamma_n", need("gamma_n", c.gamma_n)?)?,
                     gamma_t: nonneg("gamma_t", need("gamma_t", c.gamma_t)?)?,
                 };
+                kt_bound(s.kn, s.kt)?;
                 (StiffnessSpec::LiggghtsHertzStiffness(s), TangentialName::Project, TensileName::Allow)
             }
         };
@@ -844,6 +858,19 @@ pub fn step_for_grains(law: &LawSpec, d: f64, rho: f64, v_ref: f64, dt: Option<f
     let k = law.hertz_prefactor(0.25 * d);
     granalign_engine::timestep::choose(law, 0.5 * m, k, 0.25 * d, v_ref, dt, steps_per_contact).map_err(SceneError)
 }
+
+/// The largest friction coefficient accepted (contact.mu). Measured friction between grains
+/// lies between 0.1 and 1.5. Past about 1 a contact seldom slips, and a large mu only lets the
+/// tangential spring ring without a cap, which the step rule's tangential limit keeps stable
+/// (docs/stability.md): so a larger value is a slip of the scene file, not a need.
+pub const MAX_MU: f64 = 10.0;
+
+/// The largest tangential over normal stiffness accepted (contact.kt / contact.kn, paper and
+/// liggghts-hertz-stiffness laws). Elastic spheres (Mindlin) have k_t/k_n between 1 and 2 (the
+/// paper law's constants for Poisson ratios 0.5 down to -1). The step rule's tangential limit
+/// cures a stiffer spring too (docs/stability.md), at a cost: at the default t_c/50 it binds
+/// from k_t/k_n = 32 on, at t_c/10 from 1.3.
+pub const MAX_KT_OVER_KN: f64 = 10.0;
 
 /// The strongest gravity a plain scene may give (m/s^2): 1e4 g, past the strongest geotechnical
 /// centrifuges (~1e3 g).

@@ -214,6 +214,9 @@ fn shear_legs(
     let legs_plan = legs_of(spec);
     let t_shear = Instant::now();
     let steps_at_start = sim.step;
+    // The guards (scenarios/src/guard.rs) over the shear legs: every row written and every
+    // checkpoint taken has passed them.
+    let mut guard = crate::guard::Guard::shear(sim, choice, st.bottom, st.top);
     while st.leg < legs_plan.len() {
         let (leg, (dir, leg_strain)) = (st.leg, legs_plan[st.leg]);
         let v = 0.5 * spec.velocity * dir;
@@ -221,34 +224,37 @@ fn shear_legs(
         sim.walls[st.bottom].vx = -v;
         let leg_end = *st.leg_end.get_or_insert(st.strain + leg_strain);
         while st.strain < leg_end {
-            let mut failed: Option<std::io::Error> = None;
+            let mut failed: Option<RunError> = None;
             let vtk_dir = ctl.vtk_dir();
             let (strain, observer) = (&mut st.strain, &mut st.observer);
-            // The walls at every step; the whole state only for the VTK frames (so the team
-            // steps between frames in one pass per step, `Simulation::run_watching`).
+            // The walls at every step; the whole state only for the VTK frames and the guard
+            // (so the team steps between them in one pass per step, `Simulation::run_watching`).
             sim.run_watching(
                 obs.every,
-                vtk_every,
+                crate::run::gcd(vtk_every, guard.start_chunk()),
                 |w| {
                     *strain += spec.velocity / (2.0 * observer.gap(w)) * w.dt;
                     observer.accumulate_walls(w);
                 },
                 |s| {
-                    if failed.is_none() {
-                        failed = crate::vtk::write_frame(s, &vtk_dir, s.step).err();
+                    if failed.is_none() && guard.due(s.step) {
+                        failed = guard.check(s).err().map(RunError::Guard);
+                    }
+                    if failed.is_none() && vtk_every > 0 && s.step % vtk_every == 0 {
+                        failed = crate::vtk::write_frame(s, &vtk_dir, s.step).err().map(|e| RunError::Failed(format!("writing a VTK frame: {e}")));
                     }
                 },
             )
-            .map_err(|e| RunError::Failed(format!("shear, step {}: {e}", sim.step)))?;
+            .map_err(|e| guard.step_error(sim, e))?;
             ctl.note_step(sim.step);
+            if failed.is_none() {
+                failed = guard.check(sim).err().map(RunError::Guard);
+            }
             if let Some(e) = failed {
-                return Err(RunError::Failed(format!("writing a VTK frame: {e}")));
+                return Err(e);
             }
             let strain = st.strain;
             let mut row = st.observer.row(sim, strain, dir, leg);
-            if !row.kinetic_energy.is_finite() {
-                return Err(RunError::Guard(format!("the run became unstable at step {} (kinetic energy {}); reduce time.dt (now {:e} s)", sim.step, row.kinetic_energy, sim.dt)));
-            }
             if row.core_grains < 2 {
                 return Err(RunError::Guard(too_few_core_grains(sim.step, row.gap, st.observer.exclusion(), row.core_grains).0));
             }
@@ -263,8 +269,11 @@ fn shear_legs(
             st.model_a = Some(a);
             st.last_sample = Some((sim.time, row.gamma_dot));
             row.set_model(&a);
-            row.write(&mut ts).map_err(&io)?;
-            st.observer.profile_window(sim, strain, leg, &mut prof).map_err(&io_prof)?;
+            // Each row whole and finite before it is written (no NaN and no half line in a file).
+            let line = crate::guard::checked_row(sim.step, "timeseries.csv", |b| row.write(b)).map_err(RunError::Guard)?;
+            let window = crate::guard::checked_row(sim.step, "profile.csv", |b| st.observer.profile_window(sim, strain, leg, b)).map_err(RunError::Guard)?;
+            ts.write_all(&line).map_err(&io)?;
+            prof.write_all(&window).map_err(&io_prof)?;
             progress.shear(strain, &row, sim.spheres.len(), sim.step - steps_at_start, t_shear.elapsed().as_secs_f64());
             st.rows.push(row);
             if st.strain >= leg_end {
