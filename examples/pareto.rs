@@ -36,7 +36,7 @@
 //! are cached in target/pareto/<name>/ (summary.json, timeseries.csv, cpu.txt).
 use granalign::scenarios::scene::Scene;
 use granalign::scenarios::shear_run::run_shear;
-use plotters::prelude::*;
+use granalign::scenarios::plot::plotters::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

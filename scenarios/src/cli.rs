@@ -36,6 +36,8 @@ enum Command {
     Model(granalign_model::cli::ModelCommand),
     /// Time a shear scene (default: the quick rod cell, LIGGGHTS law) in granalign (and with --vs-liggghts in LIGGGHTS) at 1 and 2 threads/ranks.
     Bench(crate::bench::BenchArgs),
+    /// Run time against error, resolved: ensembles of shear runs per setting (time step, skin, ...), each setting's bias against a t_c/50 reference with its standard error; resumes where an earlier invocation stopped. With --deterministic, the errors against analytic results by time step.
+    Accuracy(crate::accuracy::AccuracyArgs),
 }
 
 /// The most threads a run may ask for through `RAYON_NUM_THREADS`, per hardware thread: the
@@ -86,6 +88,7 @@ pub fn main() -> ExitCode {
             other => RunError::Failed(other.to_string()),
         }),
         Command::Bench(args) => crate::bench::run(&args).map_err(RunError::Failed),
+        Command::Accuracy(args) => crate::accuracy::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -49,3 +49,28 @@ pub fn sheared_quick_cell(grains: usize, rotation: RotationScheme, order: GrainO
     sim.parallel_min_spheres = 0;
     sim
 }
+
+/// The quick rod preset cut to about a second: 60 rods in a 6d x 6d cell, 0.6 + 0.3 strain.
+#[allow(dead_code)]
+pub fn tiny_shear_text() -> String {
+    let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/presets/quick-rods-0.6.toml")).unwrap();
+    let mut out = String::new();
+    for l in text.lines() {
+        let l = match l.split('#').next().unwrap().trim() {
+            "grains = 375" => "grains = 60",
+            "cell = [12.0, 8.0]" => "cell = [6.0, 6.0]",
+            "strain_forward = 16.0" => "strain_forward = 0.6\nprep_max_time = 0.05",
+            "strain_reverse = 10.0" => "strain_reverse = 0.3",
+            "every = 100" => "every = 20",
+            "profile_every = 10" => "profile_every = 3",
+            "block_strain = 0.5" => "block_strain = 0.05",
+            _ => l,
+        };
+        out += l;
+        out += "\n";
+    }
+    for cut in ["grains = 60", "cell = [6.0, 6.0]", "strain_reverse = 0.3", "every = 20", "block_strain = 0.05"] {
+        assert!(out.contains(cut), "the preset changed: no line for {cut}");
+    }
+    out
+}
