@@ -116,29 +116,32 @@ fn bias_and_its_error_follow_the_hand_computation() {
     let axes = vec!["dt".to_string()];
     let all = settings(&axes, (10.0, 8.0), 375, [12.0, 8.0]).unwrap();
     let mut results: BTreeMap<String, Vec<RunResult>> = BTreeMap::new();
-    // Reference: zeta 0.5 and 0.6 (forward legs), A13 0.2 forward and -0.3 on a reverse leg
-    // (mirrored: +0.3), so the runs' A13 are 0.2 and 0.3; a second, unsteady leg of seed 1 is
-    // left out (its zeta 9 would show).
+    // Reference: seed 1 zeta 0.4 forward and 0.6 on an unsteady reverse leg (both count: 0.5),
+    // seed 2 zeta 0.6 on its one leg; A13 0.2 forward and -0.3 on seed 2's reverse leg
+    // (mirrored: +0.3), seed 1's reverse leg A13 -0.2 (mirrored 0.2), so the runs' A13 are 0.2
+    // and 0.3.
     results.insert(
         REFERENCE.into(),
         vec![
-            result(REFERENCE, 1, 100.0, vec![leg(1.0, true, &values(1.0, &[("zeta", 0.5), ("A13", 0.2)])), leg(-1.0, false, &values(-1.0, &[("zeta", 9.0)]))]),
+            result(REFERENCE, 1, 100.0, vec![leg(1.0, true, &values(1.0, &[("zeta", 0.4), ("A13", 0.2)])), leg(-1.0, false, &values(-1.0, &[("zeta", 0.6), ("A13", -0.2)]))]),
             result(REFERENCE, 2, 120.0, vec![leg(-1.0, true, &values(-1.0, &[("zeta", 0.6), ("A13", -0.3)]))]),
         ],
     );
-    // t_c/10: zeta 0.7 and 0.9 (seed 2 the mean of two steady legs, 0.8 and 1.0); A13 0.5 and
-    // 0.5; a third run without a steady leg is counted as finished but not used.
+    // t_c/10: zeta 0.7 and 0.9 (seed 2 the mean of two legs, 0.8 and 1.0); A13 0.5 and 0.5; a
+    // third run failed: counted as finished, not used.
+    let mut failed = result("dt-10", 3, 40.0, vec![]);
+    failed.error = Some("unstable".into());
     results.insert(
         "dt-10".into(),
         vec![
             result("dt-10", 1, 20.0, vec![leg(1.0, true, &values(1.0, &[("zeta", 0.7), ("A13", 0.5)]))]),
-            result("dt-10", 2, 30.0, vec![leg(1.0, true, &values(1.0, &[("zeta", 0.8), ("A13", 0.5)])), leg(-1.0, true, &values(-1.0, &[("zeta", 1.0), ("A13", -0.5)]))]),
-            result("dt-10", 3, 40.0, vec![leg(1.0, false, &values(1.0, &[]))]),
+            result("dt-10", 2, 40.0, vec![leg(1.0, true, &values(1.0, &[("zeta", 0.8), ("A13", 0.5)])), leg(-1.0, false, &values(-1.0, &[("zeta", 1.0), ("A13", -0.5)]))]),
+            failed,
         ],
     );
     let r = analyse(&all, &results, 2);
     let s = r.settings.iter().find(|s| s.name == "dt-10").unwrap();
-    assert_eq!((s.finished, s.replicas, s.failed), (3, 2, 0));
+    assert_eq!((s.finished, s.replicas, s.failed, s.steady_legs, s.legs), (3, 2, 1, 2, 3));
     let z = s.quantities["zeta"];
     // By hand: ref mean 0.55, sd 0.0707, se 0.05; setting mean 0.8, sd 0.1414, se 0.1;
     // bias 0.25, se sqrt(0.05^2 + 0.1^2) = 0.1118, resolved (0.25 > 0.2236).
@@ -152,8 +155,8 @@ fn bias_and_its_error_follow_the_hand_computation() {
     // A quantity equal everywhere: no bias, and 0 > 0 is not resolved.
     let m = s.quantities["mu_eff"];
     assert!(m.bias == 0.0 && !m.resolved, "{m:?}");
-    // CPU: the mean over the finished runs that did not fail, all three.
-    assert!(close(s.cpu_s.mean, 30.0) && close(s.cpu_s.se, 10.0 / 3f64.sqrt()), "{:?}", s.cpu_s);
+    // CPU: the mean over the runs that did not fail, 20 and 40 s: 30 +- 10.
+    assert!(close(s.cpu_s.mean, 30.0) && close(s.cpu_s.se, 10.0), "{:?}", s.cpu_s);
     // A setting without results: NaN, not resolved.
     let t15 = r.settings.iter().find(|s| s.name == "dt-15").unwrap();
     assert!(t15.quantities["zeta"].bias.is_nan() && !t15.quantities["zeta"].resolved && t15.finished == 0);

@@ -7,10 +7,14 @@
 //! `DIR/runs/<setting>/<seed>/`; a run with its `result.json` there is not run again
 //! ([`crate::ensemble`]), so the command resumes where an earlier one stopped.
 //!
-//! Per run: each leg's steady statistics as `summary.json` has them, mirrored to the forward
-//! direction (reversing the shear is the mirror x -> -x, which changes the sign of A12, A13 and
-//! alpha), and averaged over the run's steady legs; a run without a steady leg is left out (and
-//! counted). Per setting: the mean over its replicas q_s and its standard error
+//! Per run: each leg's steady statistics as `summary.json` has them (from the leg's detected
+//! steady start, or its second half), mirrored to the forward direction (reversing the shear is
+//! the mirror x -> -x, which changes the sign of A12, A13 and alpha), and averaged over the
+//! run's two legs. Both legs count whatever their `steady` flag says: on legs of 10 and 8
+//! strain the flag comes and goes from one packing to the next, and the reversed leg's zeta
+//! runs 0.03 to 0.05 below the forward leg's, so a selection by the flag would mix
+//! forward-only and reverse-only replicas and add that difference to the scatter. The flags
+//! are counted ([`SettingReport::steady_legs`]). Per setting: the mean over its replicas q_s and its standard error
 //! se_s = sd/sqrt(R). Bias against the reference setting: b = q_s - q_ref,
 //! se_b = sqrt(se_s^2 + se_ref^2), *resolved* when |b| > 2 se_b. For A as a whole:
 //! |A_s - A_ref|_F (all nine components), with the error it would have from the standard errors
@@ -21,7 +25,7 @@
 //! `DIR/accuracy.svg`, `DIR/accuracy.png` (error against CPU seconds per run). With
 //! `--deterministic`: the deterministic accuracy table ([`crate::deterministic`]) in
 //! `DIR/deterministic.{json,csv,md}`.
-use crate::ensemble::{self, RunId};
+use crate::ensemble::{self, Failure, RunId};
 use crate::error::RunError;
 use crate::scene::{Scene, SceneError};
 use serde::{Deserialize, Serialize};
@@ -220,10 +224,10 @@ pub struct RunResult {
 }
 
 impl RunResult {
-    /// The run's value of `q`: the mean over its steady legs, mirrored to the forward
-    /// direction; `None` without a steady leg.
+    /// The run's value of `q`: the mean over its legs, mirrored to the forward direction;
+    /// `None` without a leg that has it.
     pub fn value(&self, q: &str) -> Option<f64> {
-        let v: Vec<f64> = self.legs.iter().filter(|l| l.steady).filter_map(|l| l.mean.get(q).map(|m| if mirrored(q) { l.direction * m } else { *m })).collect();
+        let v: Vec<f64> = self.legs.iter().filter_map(|l| l.mean.get(q).map(|m| if mirrored(q) { l.direction * m } else { *m })).collect();
         if v.is_empty() {
             None
         } else {
@@ -293,10 +297,13 @@ pub struct SettingReport {
     pub label: String,
     /// t_c/dt of its runs.
     pub steps_per_contact: f64,
-    /// Runs with a result, runs used (a steady leg), failed runs.
+    /// Runs with a result, runs used (every run that did not fail), failed runs.
     pub finished: usize,
     pub replicas: usize,
     pub failed: usize,
+    /// Legs of the runs used that `summary.json` calls steady, of all their legs.
+    pub steady_legs: usize,
+    pub legs: usize,
     /// CPU seconds per run: mean and standard error.
     pub cpu_s: MeanSe,
     pub a_norm: NormBias,
@@ -334,6 +341,8 @@ pub fn analyse(settings: &[Setting], results: &BTreeMap<String, Vec<RunResult>>,
                 finished: rs.len(),
                 replicas: used,
                 failed: rs.len() - ok.len(),
+                steady_legs: ok.iter().map(|r| r.legs.iter().filter(|l| l.steady).count()).sum(),
+                legs: ok.iter().map(|r| r.legs.len()).sum(),
                 cpu_s: mean_se(&ok.iter().map(|r| r.cpu_s).collect::<Vec<_>>()),
                 a_norm: a_norm(&quantities),
                 quantities,
@@ -345,7 +354,7 @@ pub fn analyse(settings: &[Setting], results: &BTreeMap<String, Vec<RunResult>>,
 
 /// The columns of `accuracy.csv` after the setting's own.
 fn csv_header() -> String {
-    let mut h = String::from("setting,axis,label,steps_per_contact,finished,replicas,failed,cpu_s,cpu_s_se,A_norm,A_norm_se,A_norm_resolved");
+    let mut h = String::from("setting,axis,label,steps_per_contact,finished,replicas,failed,steady_legs,legs,cpu_s,cpu_s_se,A_norm,A_norm_se,A_norm_resolved");
     for q in QUANTITIES {
         h.push_str(&format!(",{q},{q}_se,{q}_bias,{q}_bias_se,{q}_resolved"));
     }
@@ -355,7 +364,7 @@ fn csv_header() -> String {
 pub fn to_csv(r: &Report) -> String {
     let mut out = csv_header() + "\n";
     for s in &r.settings {
-        out.push_str(&format!("{},{},\"{}\",{},{},{},{},{},{},{},{},{}", s.name, s.axis, s.label.replace('"', "'"), s.steps_per_contact, s.finished, s.replicas, s.failed, s.cpu_s.mean, s.cpu_s.se, s.a_norm.norm, s.a_norm.se, s.a_norm.resolved));
+        out.push_str(&format!("{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{}", s.name, s.axis, s.label.replace('"', "'"), s.steps_per_contact, s.finished, s.replicas, s.failed, s.steady_legs, s.legs, s.cpu_s.mean, s.cpu_s.se, s.a_norm.norm, s.a_norm.se, s.a_norm.resolved));
         for q in QUANTITIES {
             let b = s.quantities[q];
             out.push_str(&format!(",{},{},{},{},{}", b.mean, b.se, b.bias, b.bias_se, b.resolved));
@@ -450,13 +459,21 @@ pub fn run_list(settings: &[Setting], replicas: u64) -> Vec<RunId> {
     out
 }
 
+/// The result of a run that failed with `e`.
+fn failed_run(id: &RunId, e: String) -> Failure<RunResult> {
+    Failure::Failed(RunResult { setting: id.setting.clone(), seed: id.replica, dt: 0.0, contact_time: 0.0, grains: 0, cpu_s: 0.0, wall_s: 0.0, legs: vec![], error: Some(e.clone()) }, e)
+}
+
 /// Run one run of the study into `dir`.
-fn run_one(scene_text: &str, id: &RunId, dir: &Path, keep_series: bool) -> Result<RunResult, (RunResult, String)> {
-    let failed = |e: String| (RunResult { setting: id.setting.clone(), seed: id.replica, dt: 0.0, contact_time: 0.0, grains: 0, cpu_s: 0.0, wall_s: 0.0, legs: vec![], error: Some(e.clone()) }, e);
+fn run_one(scene_text: &str, id: &RunId, dir: &Path, keep_series: bool) -> Result<RunResult, Failure<RunResult>> {
+    let failed = |e: String| failed_run(id, e);
     std::fs::write(dir.join("scene.toml"), scene_text).map_err(|e| failed(format!("writing {}: {e}", dir.join("scene.toml").display())))?;
     let scene = Scene::from_toml(scene_text).map_err(|e| failed(e.0))?;
     let c0 = ensemble::thread_cpu_seconds().map_err(failed)?;
-    let summary = crate::shear_run::run_shear(&scene, dir, true).map_err(|e| failed(e.to_string()))?;
+    let summary = crate::shear_run::run_shear(&scene, dir, true).map_err(|e| match e {
+        RunError::Interrupted { .. } => Failure::Aborted(e.to_string()),
+        other => failed(other.to_string()),
+    })?;
     let cpu = ensemble::thread_cpu_seconds().map_err(failed)? - c0;
     if !keep_series {
         for f in ["timeseries.csv", "profile.csv"] {
@@ -530,10 +547,7 @@ pub fn run(args: &AccuracyArgs) -> Result<(), RunError> {
             args.jobs,
             |id, dir| {
                 let s = by_name[id.setting.as_str()];
-                let text = edited_scene(&base, &s.edits, id.replica).map_err(|e| {
-                    let m = e.0;
-                    (RunResult { setting: id.setting.clone(), seed: id.replica, dt: 0.0, contact_time: 0.0, grains: 0, cpu_s: 0.0, wall_s: 0.0, legs: vec![], error: Some(m.clone()) }, m)
-                })?;
+                let text = edited_scene(&base, &s.edits, id.replica).map_err(|e| failed_run(id, e.0))?;
                 run_one(&text, id, dir, args.keep_series)
             },
             |id, r, p| {
@@ -542,7 +556,7 @@ pub fn run(args: &AccuracyArgs) -> Result<(), RunError> {
                 }
                 let done = p.ran + p.skipped;
                 match r {
-                    Ok(r) => eprintln!("granalign: accuracy: [{done}/{total}] {}/{}: {:.1} s CPU, zeta {}", id.setting, id.replica, r.cpu_s, r.value("zeta").map(|z| format!("{z:.4}")).unwrap_or("(no steady leg)".into())),
+                    Ok(r) => eprintln!("granalign: accuracy: [{done}/{total}] {}/{}: {:.1} s CPU, zeta {}", id.setting, id.replica, r.cpu_s, r.value("zeta").map(|z| format!("{z:.4}")).unwrap_or("(none)".into())),
                     Err(e) => eprintln!("granalign: accuracy: [{done}/{total}] {}/{}: failed: {e}", id.setting, id.replica),
                 }
             },

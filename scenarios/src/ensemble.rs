@@ -29,6 +29,18 @@ impl RunId {
     }
 }
 
+/// How a run did not give its result.
+#[derive(Debug)]
+pub enum Failure<T> {
+    /// The run failed for a reason that running it again would not change (a setting past a
+    /// limit, an unstable run): its result, holding the error, is written, so it counts as
+    /// finished.
+    Failed(T, String),
+    /// The run was stopped from outside (a signal): no result is written, the list stops, and
+    /// the next invocation runs it again.
+    Aborted(String),
+}
+
 /// What [`run_all`] did with the list.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Progress {
@@ -67,13 +79,13 @@ pub fn read_result<T: DeserializeOwned>(root: &Path, id: &RunId) -> Result<Optio
 /// Run every unfinished run of `list` on `jobs` worker threads, each with a one-thread rayon
 /// pool of its own (so a run's CPU time is its thread's, see [`thread_cpu_seconds`], and a run
 /// steps exactly as a one-thread `granalign run` does). `run` gets the run and its directory
-/// (created) and returns its result, or `Err((result, message))` for a failed run whose result
-/// is still written. Runs start in list order. A result that cannot be written stops the whole
-/// list (returned as the error) after the runs in flight end.
+/// (created) and returns its result, or a [`Failure`]. Runs start in list order. An aborted run
+/// or a result that cannot be written stops the whole list (returned as the error) after the
+/// runs in flight end.
 pub fn run_all<T, F>(root: &Path, list: &[RunId], jobs: usize, run: F, mut report: impl FnMut(&RunId, &Result<&T, &str>, &Progress) + Send) -> Result<Progress, String>
 where
     T: Serialize + Send,
-    F: Fn(&RunId, &Path) -> Result<T, (T, String)> + Sync,
+    F: Fn(&RunId, &Path) -> Result<T, Failure<T>> + Sync,
 {
     let todo: Vec<&RunId> = list.iter().filter(|id| !finished(root, id)).collect();
     let progress = Mutex::new(Progress { skipped: list.len() - todo.len(), ..Progress::default() });
@@ -97,7 +109,11 @@ where
             let outcome = pool.install(|| run(id, &dir));
             let (value, msg) = match outcome {
                 Ok(v) => (v, None),
-                Err((v, m)) => (v, Some(m)),
+                Err(Failure::Failed(v, m)) => (v, Some(m)),
+                Err(Failure::Aborted(m)) => {
+                    *stop.lock().map_err(|_| "a worker panicked")? = Some(format!("{}/{}: {m}", id.setting, id.replica));
+                    return Ok(());
+                }
             };
             if let Err(e) = write_result(&dir, &value) {
                 *stop.lock().map_err(|_| "a worker panicked")? = Some(e);

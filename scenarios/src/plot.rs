@@ -22,13 +22,18 @@ pub fn load_font() -> Result<(), RunError> {
     static LOADED: OnceLock<Result<(), String>> = OnceLock::new();
     LOADED
         .get_or_init(|| {
-            let bytes = std::fs::read(FONT_PATH).map_err(|e| format!("the figures' font {FONT_PATH}: {e}; install the package {FONT_PACKAGE} (apt-get install -y {FONT_PACKAGE})"))?;
+            let bytes = read_font(Path::new(FONT_PATH))?;
             // The font lives as long as the process (plotters keeps a 'static reference).
             let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
             plotters::style::register_font(FONT, FontStyle::Normal, bytes).map_err(|_| format!("the figures' font {FONT_PATH} is not a font plotters can read; reinstall {FONT_PACKAGE}"))
         })
         .clone()
         .map_err(RunError::Failed)
+}
+
+/// The bytes of the font file `path`, or the error that names [`FONT_PACKAGE`].
+pub fn read_font(path: &Path) -> Result<Vec<u8>, String> {
+    std::fs::read(path).map_err(|e| format!("the figures' font {}: {e}; install the package {FONT_PACKAGE} (apt-get install -y {FONT_PACKAGE})", path.display()))
 }
 
 /// A figure that draws on any plotters backend.
@@ -51,6 +56,20 @@ pub fn write_both(fig: &impl Figure, stem: &Path, size: (u32, u32)) -> Result<()
         area.present().map_err(|e| RunError::Failed(format!("writing {}: {e}", png.display())))?;
     }
     Ok(())
+}
+
+/// A tick label with two significant digits, no trailing zeros.
+pub fn tick(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (1 - v.abs().log10().floor() as i32).max(0) as usize;
+    let t = format!("{v:.digits$}");
+    if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        t
+    }
 }
 
 /// A plotters error as text.
@@ -102,7 +121,9 @@ impl Figure for AccuracyFigure {
             let pts: Vec<_> = panel.points.iter().filter(|p| p.2 > 0.0 && p.2.is_finite() && p.3.is_finite()).collect();
             let xs: Vec<f64> = pts.iter().map(|p| p.2).chain(std::iter::once(self.reference_cpu).filter(|c| c.is_finite() && *c > 0.0)).collect();
             let (x0, x1) = (xs.iter().cloned().fold(f64::INFINITY, f64::min), xs.iter().cloned().fold(0.0, f64::max));
-            let (x0, x1) = if x0.is_finite() && x1 > 0.0 { (x0 / 1.6, x1 * 1.6) } else { (1.0, 10.0) };
+            // Whole decades: plotters labels a log axis at 1, 2, 5 times its powers of ten only
+            // where they fall inside the range.
+            let (x0, x1) = if x0.is_finite() && x1 > 0.0 { (10f64.powf((x0 / 1.3).log10().floor()), 10f64.powf((x1 * 1.6).log10().ceil())) } else { (1.0, 10.0) };
             let ys: Vec<f64> = pts.iter().flat_map(|p| [p.3.abs(), p.3.abs() + p.4]).filter(|y| y.is_finite() && *y > 0.0).collect();
             let y1 = ys.iter().cloned().fold(0.0, f64::max) * 2.0;
             let y0 = ys.iter().cloned().fold(f64::INFINITY, f64::min) / 4.0;
@@ -120,8 +141,10 @@ impl Figure for AccuracyFigure {
                 .y_desc(panel.y_label.as_str())
                 .label_style((FONT, 13))
                 .axis_desc_style((FONT, 14))
-                .x_label_formatter(&|x| format!("{x:.0}"))
-                .y_label_formatter(&|y| format!("{y:.3}"))
+                .x_labels(12)
+                .y_labels(12)
+                .x_label_formatter(&|x| tick(*x))
+                .y_label_formatter(&|y| tick(*y))
                 .draw()
                 .map_err(err)?;
             if self.reference_cpu.is_finite() && self.reference_cpu > 0.0 {
@@ -136,11 +159,13 @@ impl Figure for AccuracyFigure {
             for (k, p) in pts.iter().enumerate() {
                 let col = COLOURS[p.1 % COLOURS.len()];
                 let (x, y, se) = (p.2, p.3.abs(), p.4);
-                chart.draw_series(std::iter::once(ErrorBar::new_vertical(x, clamp(y - se), clamp(y), clamp(y + se), col.stroke_width(1), 6))).map_err(err)?;
+                if se.is_finite() {
+                    chart.draw_series(std::iter::once(ErrorBar::new_vertical(x, clamp(y - se), clamp(y), clamp(y + se), col.stroke_width(1), 6))).map_err(err)?;
+                }
                 let style = if p.5 { col.filled() } else { col.stroke_width(2) };
                 chart.draw_series(std::iter::once(Circle::new((x, clamp(y)), 5, style))).map_err(err)?;
                 let tag = if f.contains(&k) { format!("{} (front)", p.0) } else { p.0.clone() };
-                chart.draw_series(std::iter::once(Text::new(tag, (x * 1.06, clamp(y)), (FONT, 12)))).map_err(err)?;
+                chart.draw_series(std::iter::once(Text::new(tag, (x * (x1 / x0).powf(0.02), clamp(y)), (FONT, 12)))).map_err(err)?;
             }
             for (a, name) in self.axes.iter().enumerate() {
                 let col = COLOURS[a % COLOURS.len()];
@@ -177,12 +202,31 @@ pub fn accuracy_plot(report: &crate::accuracy::Report, stem: &Path) -> Result<()
     let q = |k: &'static str| move |s: &crate::accuracy::SettingReport| (s.quantities[k].bias.abs(), s.quantities[k].bias_se, s.quantities[k].resolved);
     let fig = AccuracyFigure {
         panels: vec![
-            panel("|A - A_ref| (Frobenius), +-1 s.e.", "|A - A_ref|_F", &|s| (s.a_norm.norm, s.a_norm.se, s.a_norm.resolved)),
-            panel("|alpha - alpha_ref|, +-1 s.e.", "|bias of alpha| (deg)", &q("alpha_deg")),
-            panel("|zeta - zeta_ref|, +-1 s.e.", "|bias of zeta|", &q("zeta")),
+            panel("|A - A_ref| (Frobenius), ± 1 s.e.", "|A - A_ref|_F", &|s| (s.a_norm.norm, s.a_norm.se, s.a_norm.resolved)),
+            panel("|alpha - alpha_ref|, ± 1 s.e.", "|bias of alpha| (deg)", &q("alpha_deg")),
+            panel("|zeta - zeta_ref|, ± 1 s.e.", "|bias of zeta|", &q("zeta")),
         ],
         axes,
         reference_cpu: report.settings.iter().find(|s| s.name == report.reference).map(|s| s.cpu_s.mean).unwrap_or(f64::NAN),
     };
     write_both(&fig, stem, (1500, 520))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_missing_font_names_its_package() {
+        let e = read_font(Path::new("/nonexistent/DejaVuSans.ttf")).unwrap_err();
+        assert!(e.contains("fonts-dejavu-core") && e.contains("/nonexistent/DejaVuSans.ttf"), "{e}");
+    }
+
+    #[test]
+    fn the_front_keeps_the_points_no_other_beats_in_both() {
+        // (cost, error): (3, 1) is beaten by (2, 1)? no: equal error, cheaper wins; (4, 0.5) is
+        // on the front, (5, 2) is not.
+        let pts = [(2.0, 1.0), (3.0, 1.0), (4.0, 0.5), (5.0, 2.0), (1.0, 3.0), (f64::NAN, 0.1)];
+        assert_eq!(front(&pts), vec![4, 0, 2]);
+    }
 }
