@@ -385,16 +385,22 @@ pub fn to_markdown(r: &Report) -> String {
     out.push_str("\n|---|---|---|");
     out.push_str(&"---|".repeat(shown.len()));
     out.push('\n');
-    let f = |b: f64, se: f64, res: bool| if b.is_finite() { format!("{b:+.4} ± {se:.4}{}", if res { " **\\***" } else { "" }) } else { "–".into() };
+    // A value with its standard error, "(one run)" where there is none to give.
+    let pm = |v: String, se: f64| if se.is_finite() { format!("{v} ± {se:.4}") } else { format!("{v} (one run)") };
+    let f = |b: f64, se: f64, res: bool| if b.is_finite() { format!("{}{}", pm(format!("{b:+.4}"), se), if res { " **\\***" } else { "" }) } else { "–".into() };
     for s in &r.settings {
         let reference = s.name == r.reference;
-        let cpu = if s.cpu_s.mean.is_finite() { format!("{:.0} ± {:.0}", s.cpu_s.mean, s.cpu_s.se) } else { "–".into() };
+        let cpu = match (s.cpu_s.mean.is_finite(), s.cpu_s.se.is_finite()) {
+            (true, true) => format!("{:.0} ± {:.0}", s.cpu_s.mean, s.cpu_s.se),
+            (true, false) => format!("{:.0}", s.cpu_s.mean),
+            _ => "–".into(),
+        };
         out.push_str(&format!("| {} | {}{} | {cpu} |", s.label, s.replicas, if s.failed > 0 { format!(" ({} failed)", s.failed) } else { String::new() }));
         for (k, _) in shown {
             if reference {
                 let m = if k == "A_norm" { None } else { Some(s.quantities[k]) };
                 out.push_str(&match m {
-                    Some(b) if b.mean.is_finite() => format!(" {:.4} ± {:.4} |", b.mean, b.se),
+                    Some(b) if b.mean.is_finite() => format!(" {} |", pm(format!("{:.4}", b.mean), b.se)),
                     Some(_) => " – |".into(),
                     None => " 0 |".into(),
                 });
