@@ -219,3 +219,24 @@ fn torque_free_clump_energy_orders_by_scheme() {
         assert!(res.iter().all(|r| r.1 < 1e-14), "{scheme:?}: L changed: {res:?}");
     }
 }
+
+#[test]
+fn bad_options_are_input_errors_named_before_any_run() {
+    let dir = tmp("bad");
+    for (args, named) in [
+        (vec!["--quick", "--axes", "dt,bogus"], "unknown axis \"bogus\""),
+        (vec!["--quick", "--axes", "spheres"], "spheres per grain"),
+        (vec!["--quick", "--replicas", "1"], "--replicas 1"),
+        (vec!["--quick", "--jobs", "0"], "--jobs 0"),
+        (vec!["--quick", "--legs", "10"], "--legs \"10\""),
+        (vec!["--quick", "--legs=5,-2"], "--legs \"5,-2\""),
+        (vec![], "give --quick"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_granalign")).arg("accuracy").arg("--out").arg(&dir).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(named), "{args:?}: {err}");
+    }
+    assert!(!dir.join("runs").exists(), "a refused study ran something");
+    let _ = std::fs::remove_dir_all(&dir);
+}
