@@ -195,7 +195,9 @@ pub fn accuracy_plot(report: &crate::accuracy::Report, stem: &Path) -> Result<()
             .iter()
             .map(|s| {
                 let (e, se, res) = get(s);
-                (s.label.replace(", t_c/15", ""), axis_of(s), s.cpu_s.mean, e, se, res)
+                let label = s.label.replace(", t_c/15", "");
+                let label = if s.replicas < 2 { format!("{label}, one run") } else { label };
+                (label, axis_of(s), s.cpu_s.mean, e, se, res)
             })
             .collect(),
     };
