@@ -5,12 +5,9 @@
 use granalign::engine::glam::DVec3;
 use granalign::scenarios::scene::Scene;
 use granalign::scenarios::shear_run::run_shear;
+mod common;
+use common::tiny_shear_text;
 use std::path::PathBuf;
-
-/// The quick rod preset cut to about a second (`common::tiny_shear_text`).
-fn tiny_shear_text() -> String {
-    common::tiny_shear_text()
-}
 
 fn out_dir(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("granalign-guard-{name}-{}", std::process::id()))
@@ -147,8 +144,6 @@ fn a_state_that_blows_up_stops_the_run_at_that_step() {
     assert!(e.contains("non-finite position"), "{e}");
     assert!(cell.step <= at + 1, "the team ran on from step {at} to {}", cell.step);
 }
-
-mod common;
 
 #[test]
 fn a_failed_write_names_the_file() {

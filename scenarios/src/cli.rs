@@ -45,6 +45,8 @@ enum Command {
     Bench(crate::bench::BenchArgs),
     /// The stability map: sweep the step, speed, k_t/k_n, mu, mass and stiffness on small scenes; writes DIR/stability.csv, .svg and .png.
     Stress(crate::stress::StressArgs),
+    /// Run time against error, resolved: ensembles of shear runs per setting (time step, skin, ...), each setting's bias against a t_c/50 reference with its standard error; resumes where an earlier invocation stopped. With --deterministic, the errors against analytic results by time step.
+    Accuracy(crate::accuracy::AccuracyArgs),
 }
 
 /// The most threads a run may ask for through `RAYON_NUM_THREADS`, per hardware thread: the
@@ -115,6 +117,7 @@ pub fn main() -> ExitCode {
         }),
         Command::Bench(args) => crate::bench::run(&args),
         Command::Stress(args) => crate::stress::run(&args),
+        Command::Accuracy(args) => crate::accuracy::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,9 +1,12 @@
 //! Scene files, presets, scenario builders and the command line.
+pub mod accuracy;
 pub mod bench;
 pub mod bounds;
 pub mod child;
 pub mod checkpoint;
 pub mod cli;
+pub mod deterministic;
+pub mod ensemble;
 pub mod error;
 pub mod guard;
 pub mod input;
@@ -16,6 +19,7 @@ pub mod run;
 pub mod scene;
 pub mod shear;
 pub mod shear_run;
+pub mod stability_figure;
 pub mod steady;
 pub mod stress;
 pub mod validate;

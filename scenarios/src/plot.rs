@@ -1,171 +1,234 @@
-//! Figures: drawn once with plotters into both an SVG and a PNG file, text in DejaVu Sans read
-//! at run time from [`FONT_PATH`] (Debian's `fonts-dejavu-core`) through plotters' `ab_glyph`.
-pub use plotters;
-
+//! Figures: each drawn once with plotters into an SVG file and a PNG file of the same size.
+//!
+//! Text is drawn through plotters' `ab_glyph` feature with DejaVu Sans read at run time from
+//! [`FONT_PATH`] (Debian package [`FONT_PACKAGE`]); without it a figure fails with an error
+//! naming the package (exit 1), not a panic.
 use crate::error::RunError;
-use crate::stress::Point;
+pub use plotters;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
+use std::sync::OnceLock;
 
-/// Where the figures' font is read from.
+/// The font every figure's text uses.
 pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+/// The Debian package that installs [`FONT_PATH`].
+pub const FONT_PACKAGE: &str = "fonts-dejavu-core";
+/// The family name figures ask plotters for.
+pub const FONT: &str = "sans-serif";
 
-/// The figures' font, registered with plotters as "sans-serif" (once per process). A missing
-/// font is an error naming the package that installs it (exit 1), before any work.
-pub fn font() -> Result<&'static str, RunError> {
-    static FONT: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
-    FONT.get_or_init(|| {
-        let bytes = std::fs::read(FONT_PATH).map_err(|e| format!("the figures' font {FONT_PATH}: {e}; install it with `apt-get install fonts-dejavu-core`"))?;
-        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| format!("the figures' font {FONT_PATH} is not a font plotters can read; reinstall fonts-dejavu-core"))
-    })
-    .clone()
-    .map_err(RunError::Failed)?;
-    Ok("sans-serif")
+/// Read [`FONT_PATH`] and register it as [`FONT`] (once per process).
+pub fn load_font() -> Result<(), RunError> {
+    static LOADED: OnceLock<Result<(), String>> = OnceLock::new();
+    LOADED
+        .get_or_init(|| {
+            let bytes = read_font(Path::new(FONT_PATH))?;
+            // The font lives as long as the process (plotters keeps a 'static reference).
+            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+            plotters::style::register_font(FONT, FontStyle::Normal, bytes).map_err(|_| format!("the figures' font {FONT_PATH} is not a font plotters can read; reinstall {FONT_PACKAGE}"))
+        })
+        .clone()
+        .map_err(RunError::Failed)
 }
 
-/// Draw a figure into `stem.svg` (by `draw_svg`) and `stem.png` (by `draw_png`, the same
-/// drawing function on the bitmap backend), `size` pixels.
-pub fn svg_and_png(
-    stem: &Path,
-    size: (u32, u32),
-    draw_svg: impl FnOnce(DrawingArea<SVGBackend, Shift>) -> Result<(), String>,
-    draw_png: impl FnOnce(DrawingArea<BitMapBackend, Shift>) -> Result<(), String>,
-) -> Result<(), RunError> {
-    let svg = stem.with_extension("svg");
-    let png = stem.with_extension("png");
+/// The bytes of the font file `path`, or the error that names [`FONT_PACKAGE`].
+pub fn read_font(path: &Path) -> Result<Vec<u8>, String> {
+    std::fs::read(path).map_err(|e| format!("the figures' font {}: {e}; install the package {FONT_PACKAGE} (apt-get install -y {FONT_PACKAGE})", path.display()))
+}
+
+/// A figure that draws on any plotters backend.
+pub trait Figure {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+/// Draw `fig` into `stem.svg` and `stem.png`, `size` pixels.
+pub fn write_both(fig: &impl Figure, stem: &Path, size: (u32, u32)) -> Result<(), RunError> {
+    load_font()?;
+    let (svg, png) = (stem.with_extension("svg"), stem.with_extension("png"));
     {
-        let root = SVGBackend::new(&svg, size).into_drawing_area();
-        draw_svg(root).map_err(|e| RunError::Failed(format!("drawing {}: {e}", svg.display())))?;
+        let area = SVGBackend::new(&svg, size).into_drawing_area();
+        fig.draw(&area).map_err(|e| RunError::Failed(format!("drawing {}: {e}", svg.display())))?;
+        area.present().map_err(|e| RunError::Failed(format!("writing {}: {e}", svg.display())))?;
     }
     {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
-        draw_png(root).map_err(|e| RunError::Failed(format!("drawing {}: {e}", png.display())))?;
+        let area = BitMapBackend::new(&png, size).into_drawing_area();
+        fig.draw(&area).map_err(|e| RunError::Failed(format!("drawing {}: {e}", png.display())))?;
+        area.present().map_err(|e| RunError::Failed(format!("writing {}: {e}", png.display())))?;
     }
     Ok(())
 }
 
-/// The stability figure: four panels of the map (see [`crate::stress`]) with the engine's step
-/// rule drawn in.
-pub fn stability_figure(pts: &[Point], stem: &Path, font: &'static str) -> Result<(), RunError> {
-    svg_and_png(stem, (1400, 1100), |root| draw_stability(root, pts, font), |root| draw_stability(root, pts, font))
-}
-
-fn e<E: std::fmt::Display>(x: E) -> String {
-    x.to_string()
-}
-
-/// k_t/k_n at which the tangential limit omega_t dt = MAX_TANGENTIAL_PHASE meets dt/t_c = `f`
-/// for the paper law: omega_t dt = 4.03 sqrt((7/3) k_t/k_n) dt/t_c.
-fn tangential_rule_ratio(f: f64) -> f64 {
-    let x = granalign_engine::timestep::MAX_TANGENTIAL_PHASE / (crate::stress::NORMAL_PHASE * f);
-    x * x * 3.0 / 7.0
-}
-
-/// A panel with logarithmic axes over `x` and `y` (ranges), labelled; `exp_y` writes the y
-/// labels as powers of ten.
-fn log_chart<'a, DB: DrawingBackend>(
-    area: &'a DrawingArea<DB, Shift>,
-    caption: &str,
-    font: &'static str,
-    (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
-    (xlabel, ylabel): (&str, &str),
-    exp_y: bool,
-) -> Result<ChartContext<'a, DB, Cartesian2d<plotters::coord::combinators::LogCoord<f64>, plotters::coord::combinators::LogCoord<f64>>>, String> {
-    let mut c = ChartBuilder::on(area).caption(caption, (font, 18)).margin(12).x_label_area_size(40).y_label_area_size(70).build_cartesian_2d(x.log_scale(), y.log_scale()).map_err(e)?;
-    let mut mesh = c.configure_mesh();
-    mesh.x_desc(xlabel).y_desc(ylabel).label_style((font, 16)).axis_desc_style((font, 16));
-    let exp = |v: &f64| format!("{v:.0e}");
-    if exp_y {
-        mesh.y_label_formatter(&exp);
+/// A tick label with two significant digits, no trailing zeros.
+pub fn tick(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
     }
-    mesh.draw().map_err(e)?;
-    Ok(c)
+    let digits = (1 - v.abs().log10().floor() as i32).max(0) as usize;
+    let t = format!("{v:.digits$}");
+    if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        t
+    }
 }
 
-fn draw_stability<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, pts: &[Point], font: &'static str) -> Result<(), String> {
-    root.fill(&WHITE).map_err(e)?;
-    let (top, rest) = root.split_vertically(50);
-    top.draw(&Text::new("granalign stability map: green = stayed physical, red = did not (energy, overlap, crossing, non-finite); blue line = the step rule", (20, 15), (font, 20).into_font())).map_err(e)?;
-    let panels = rest.split_evenly((2, 2));
-    let good = RGBColor(0, 150, 60);
-    let bad = RGBColor(210, 30, 30);
-    let rule = RGBColor(30, 60, 220);
-    let mark = |p: &Point| if p.physical() { good.filled() } else { bad.filled() };
-    let xy_font = (font, 16);
+/// A plotters error as text.
+pub fn err<E: std::fmt::Debug>(e: E) -> String {
+    format!("{e:?}")
+}
 
-    // (a) dt/t_c against k_t/k_n, two-sphere impact, mu = 1e3 (no slip) as dots, mu = 0.5 as rings.
-    {
-        let mut c = log_chart(&panels[0], "(a) impact: step against k_t/k_n (dots mu = 1e3, rings mu = 0.5)", font, (1e-3f64..1.0f64, 0.05f64..2e3f64), ("dt / t_c", "k_t / k_n"), false)?;
-        for p in pts.iter().filter(|p| p.sweep == "dt-kt") {
-            let at = (p.dt_over_tc, p.kt_over_kn);
-            if p.mu > 1.0 {
-                c.draw_series(std::iter::once(Circle::new(at, 5, mark(p)))).map_err(e)?;
-            } else {
-                let col = if p.physical() { good } else { bad };
-                c.draw_series(std::iter::once(Circle::new((at.0, at.1 * 1.25), 8, col.stroke_width(2)))).map_err(e)?;
+/// The points of `pts` (x, y) on the lower-left front: none other has both a smaller or equal x
+/// and a smaller y. Returned as indices, by increasing x.
+pub fn front(pts: &[(f64, f64)]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..pts.len()).filter(|&k| pts[k].0.is_finite() && pts[k].1.is_finite()).collect();
+    idx.sort_by(|&a, &b| pts[a].0.total_cmp(&pts[b].0).then(pts[a].1.total_cmp(&pts[b].1)));
+    let mut out = Vec::new();
+    let mut best = f64::INFINITY;
+    for k in idx {
+        if pts[k].1 < best {
+            best = pts[k].1;
+            out.push(k);
+        }
+    }
+    out
+}
+
+/// One panel of the accuracy figure: a point per setting.
+struct Panel {
+    title: String,
+    y_label: String,
+    /// (label, axis index, CPU s, error, its standard error, resolved)
+    points: Vec<(String, usize, f64, f64, f64, bool)>,
+}
+
+/// Error against CPU seconds per run, one panel per error measure (see
+/// [`crate::accuracy`]): each setting's error with +-1 standard error, filled where the bias is
+/// resolved (|bias| > 2 se), the front (no other point both cheaper and more accurate) joined
+/// by a line, and the reference's CPU time as a dashed line.
+struct AccuracyFigure {
+    panels: Vec<Panel>,
+    axes: Vec<String>,
+    reference_cpu: f64,
+}
+
+const COLOURS: [RGBColor; 6] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189), RGBColor(255, 127, 14), RGBColor(140, 86, 75)];
+
+impl Figure for AccuracyFigure {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        area.fill(&WHITE).map_err(err)?;
+        let parts = area.split_evenly((1, self.panels.len().max(1)));
+        for (panel, part) in self.panels.iter().zip(parts.iter()) {
+            let pts: Vec<_> = panel.points.iter().filter(|p| p.2 > 0.0 && p.2.is_finite() && p.3.is_finite()).collect();
+            let xs: Vec<f64> = pts.iter().map(|p| p.2).chain(std::iter::once(self.reference_cpu).filter(|c| c.is_finite() && *c > 0.0)).collect();
+            let (x0, x1) = (xs.iter().cloned().fold(f64::INFINITY, f64::min), xs.iter().cloned().fold(0.0, f64::max));
+            // Whole decades: plotters labels a log axis at 1, 2, 5 times its powers of ten only
+            // where they fall inside the range.
+            let (x0, x1) = if x0.is_finite() && x1 > 0.0 { (10f64.powf((x0 / 1.3).log10().floor()), 10f64.powf((x1 * 1.6).log10().ceil())) } else { (1.0, 10.0) };
+            let ys: Vec<f64> = pts.iter().flat_map(|p| [p.3.abs(), p.3.abs() + p.4]).filter(|y| y.is_finite() && *y > 0.0).collect();
+            let y1 = ys.iter().cloned().fold(0.0, f64::max) * 2.0;
+            let y0 = ys.iter().cloned().fold(f64::INFINITY, f64::min) / 4.0;
+            let (y0, y1) = if y0.is_finite() && y1 > y0 { (y0, y1) } else { (1e-3, 1.0) };
+            let mut chart = ChartBuilder::on(part)
+                .caption(&panel.title, (FONT, 18))
+                .margin(12)
+                .x_label_area_size(42)
+                .y_label_area_size(64)
+                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("CPU seconds per run")
+                .y_desc(panel.y_label.as_str())
+                .label_style((FONT, 13))
+                .axis_desc_style((FONT, 14))
+                .x_labels(12)
+                .y_labels(12)
+                .x_label_formatter(&|x| tick(*x))
+                .y_label_formatter(&|y| tick(*y))
+                .draw()
+                .map_err(err)?;
+            if self.reference_cpu.is_finite() && self.reference_cpu > 0.0 {
+                let c = self.reference_cpu;
+                chart.draw_series(DashedLineSeries::new(vec![(c, y0), (c, y1)], 6, 4, BLACK.mix(0.5).stroke_width(1))).map_err(err)?;
+                chart.draw_series(std::iter::once(Text::new("reference", (c * 1.03, y1 / 1.5), (FONT, 12)))).map_err(err)?;
+            }
+            let clamp = |y: f64| y.max(y0 * 1.0001);
+            let xy: Vec<(f64, f64)> = pts.iter().map(|p| (p.2, p.3.abs())).collect();
+            let f = front(&xy);
+            chart.draw_series(LineSeries::new(f.iter().map(|&k| (xy[k].0, clamp(xy[k].1))), BLACK.mix(0.35).stroke_width(2))).map_err(err)?;
+            for (k, p) in pts.iter().enumerate() {
+                let col = COLOURS[p.1 % COLOURS.len()];
+                let (x, y, se) = (p.2, p.3.abs(), p.4);
+                if se.is_finite() {
+                    chart.draw_series(std::iter::once(ErrorBar::new_vertical(x, clamp(y - se), clamp(y), clamp(y + se), col.stroke_width(1), 6))).map_err(err)?;
+                }
+                let style = if p.5 { col.filled() } else { col.stroke_width(2) };
+                chart.draw_series(std::iter::once(Circle::new((x, clamp(y)), 5, style))).map_err(err)?;
+                let tag = if f.contains(&k) { format!("{} (front)", p.0) } else { p.0.clone() };
+                chart.draw_series(std::iter::once(Text::new(tag, (x * (x1 / x0).powf(0.02), clamp(y)), (FONT, 12)))).map_err(err)?;
+            }
+            for (a, name) in self.axes.iter().enumerate() {
+                let col = COLOURS[a % COLOURS.len()];
+                let (lx, ly) = (x0 * (x1 / x0).powf(0.04), y0 * (y1 / y0).powf(0.06 + 0.06 * a as f64));
+                chart.draw_series(std::iter::once(Circle::new((lx, ly), 5, col.filled()))).map_err(err)?;
+                chart.draw_series(std::iter::once(Text::new(format!("axis {name}"), (lx * (x1 / x0).powf(0.025), ly), (FONT, 12)))).map_err(err)?;
             }
         }
-        let line: Vec<(f64, f64)> = (0..200).map(|k| 1e-3 * 1000f64.powf(k as f64 / 199.0)).map(|f| (f, tangential_rule_ratio(f))).filter(|&(f, r)| f <= 0.1 && (0.05..2e3).contains(&r)).collect();
-        let last = line.last().copied().unwrap_or((0.1, 0.05));
-        c.draw_series(LineSeries::new(line, rule.stroke_width(3))).map_err(e)?.label("rule: accepted left of and below the line").legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rule));
-        c.draw_series(LineSeries::new(vec![(0.1, 0.05), (0.1, last.1.max(0.05))], rule.stroke_width(3))).map_err(e)?;
-        c.draw_series(LineSeries::new(vec![(0.02, 0.05), (0.02, 2e3)], rule.stroke_width(1))).map_err(e)?.label("t_c/50, the default").legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rule.stroke_width(1)));
-        c.configure_series_labels().label_font(xy_font).background_style(WHITE.mix(0.8)).border_style(BLACK).position(SeriesLabelPosition::LowerRight).draw().map_err(e)?;
+        Ok(())
     }
-    // (b) mu against k_t/k_n at the rule's step.
-    {
-        let mut c = log_chart(&panels[1], "(b) impact at the rule's step: friction against k_t/k_n", font, (5e-3f64..2e4f64, 0.05f64..2e3f64), ("mu", "k_t / k_n"), false)?;
-        for p in pts.iter().filter(|p| p.sweep == "mu-kt") {
-            let at = (p.mu, p.kt_over_kn);
-            c.draw_series(std::iter::once(Circle::new(at, 5, mark(p)))).map_err(e)?;
+}
+
+/// The accuracy figure of `report` into `stem.svg` and `stem.png`.
+pub fn accuracy_plot(report: &crate::accuracy::Report, stem: &Path) -> Result<(), RunError> {
+    let mut axes: Vec<String> = Vec::new();
+    for s in &report.settings {
+        if !axes.contains(&s.axis) {
+            axes.push(s.axis.clone());
         }
-        let (mu_max, kt_max) = (crate::scene::MAX_MU, crate::scene::MAX_KT_OVER_KN);
-        c.draw_series(LineSeries::new(vec![(5e-3, kt_max), (mu_max, kt_max), (mu_max, 0.05)], rule.stroke_width(3)))
-            .map_err(e)?
-            .label("the scene bounds on mu and k_t/k_n")
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rule));
-        c.configure_series_labels().label_font(xy_font).background_style(WHITE.mix(0.8)).border_style(BLACK).position(SeriesLabelPosition::LowerRight).draw().map_err(e)?;
     }
-    // (c) impact speed against stiffness at t_c/50 of that speed.
-    {
-        let mut c = log_chart(&panels[2], "(c) impact at t_c/50 of its speed: speed against k_n", font, (0.05f64..200.0f64, 30.0f64..2e8f64), ("impact speed (m/s)", "k_n (N m^-3/2)"), true)?;
-        for p in pts.iter().filter(|p| p.sweep == "v-kn") {
-            c.draw_series(std::iter::once(Circle::new((p.v, p.kn), 5, mark(p)))).map_err(e)?;
-        }
-        // The Hertz overlap at v equals the guard's limit where k_n = k(v): delta ~ (v^2/k)^(2/5).
-        let limit = crate::guard::MAX_OVERLAP;
-        let k_at = |v: f64, frac: f64| 81e3 * (crate::stress::hertz_overlap_ratio(v, 81e3) / frac).powf(2.5);
-        let line: Vec<(f64, f64)> = (0..100).map(|k| 0.05 * 4000f64.powf(k as f64 / 99.0)).map(|v| (v, k_at(v, limit))).filter(|p| (30.0..2e8).contains(&p.1)).collect();
-        c.draw_series(LineSeries::new(line, rule.stroke_width(3)))
-            .map_err(e)?
-            .label(format!("Hertz overlap = {limit} r (the overlap guard): stops below"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rule));
-        c.configure_series_labels().label_font(xy_font).background_style(WHITE.mix(0.8)).border_style(BLACK).position(SeriesLabelPosition::UpperLeft).draw().map_err(e)?;
+    let others: Vec<&crate::accuracy::SettingReport> = report.settings.iter().filter(|s| s.name != report.reference).collect();
+    let axis_of = |s: &crate::accuracy::SettingReport| axes.iter().position(|a| *a == s.axis).unwrap_or(0);
+    let panel = |title: &str, y: &str, get: &dyn Fn(&crate::accuracy::SettingReport) -> (f64, f64, bool)| Panel {
+        title: title.into(),
+        y_label: y.into(),
+        points: others
+            .iter()
+            .map(|s| {
+                let (e, se, res) = get(s);
+                let label = s.label.replace(", t_c/15", "");
+                let label = if s.replicas < 2 { format!("{label}, one run") } else { label };
+                (label, axis_of(s), s.cpu_s.mean, e, se, res)
+            })
+            .collect(),
+    };
+    let q = |k: &'static str| move |s: &crate::accuracy::SettingReport| (s.quantities[k].bias.abs(), s.quantities[k].bias_se, s.quantities[k].resolved);
+    let fig = AccuracyFigure {
+        panels: vec![
+            panel("|A - A_ref| (Frobenius), ± 1 s.e.", "|A - A_ref|_F", &|s| (s.a_norm.norm, s.a_norm.se, s.a_norm.resolved)),
+            panel("|alpha - alpha_ref|, ± 1 s.e.", "|bias of alpha| (deg)", &q("alpha_deg")),
+            panel("|zeta - zeta_ref|, ± 1 s.e.", "|bias of zeta|", &q("zeta")),
+        ],
+        axes,
+        reference_cpu: report.settings.iter().find(|s| s.name == report.reference).map(|s| s.cpu_s.mean).unwrap_or(f64::NAN),
+    };
+    write_both(&fig, stem, (1500, 520))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_missing_font_names_its_package() {
+        let e = read_font(Path::new("/nonexistent/DejaVuSans.ttf")).unwrap_err();
+        assert!(e.contains("fonts-dejavu-core") && e.contains("/nonexistent/DejaVuSans.ttf"), "{e}");
     }
-    // (d) the packing: step against pressure.
-    {
-        let mut c = log_chart(&panels[3], "(d) rod packing held: step against pressure (dots k_t/k_n 1.06, rings 100)", font, (5e-3f64..1.0f64, 30.0f64..1e5f64), ("dt / t_c", "pressure (Pa)"), false)?;
-        for p in pts.iter().filter(|p| p.sweep == "dt-p") {
-            if p.kt_over_kn < 10.0 {
-                c.draw_series(std::iter::once(Circle::new((p.dt_over_tc, p.pressure), 5, mark(p)))).map_err(e)?;
-            } else {
-                let col = if p.physical() { good } else { bad };
-                c.draw_series(std::iter::once(Circle::new((p.dt_over_tc, p.pressure * 1.3), 8, col.stroke_width(2)))).map_err(e)?;
-            }
-        }
-        c.draw_series(LineSeries::new(vec![(0.1, 30.0), (0.1, 1e5)], rule.stroke_width(3)))
-            .map_err(e)?
-            .label("t_c/10 (rule, k_t/k_n 1.06)")
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rule));
-        let f100 = granalign_engine::timestep::MAX_TANGENTIAL_PHASE / (crate::stress::NORMAL_PHASE * (7.0 / 3.0 * 100.0f64).sqrt());
-        c.draw_series(LineSeries::new(vec![(f100, 30.0), (f100, 1e5)], rule.stroke_width(1)))
-            .map_err(e)?
-            .label("tangential limit at k_t/k_n = 100")
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rule.stroke_width(1)));
-        c.configure_series_labels().label_font(xy_font).background_style(WHITE.mix(0.8)).border_style(BLACK).position(SeriesLabelPosition::UpperRight).draw().map_err(e)?;
+
+    #[test]
+    fn the_front_keeps_the_points_no_other_beats_in_both() {
+        // (cost, error): (3, 1) is beaten by (2, 1)? no: equal error, cheaper wins; (4, 0.5) is
+        // on the front, (5, 2) is not.
+        let pts = [(2.0, 1.0), (3.0, 1.0), (4.0, 0.5), (5.0, 2.0), (1.0, 3.0), (f64::NAN, 0.1)];
+        assert_eq!(front(&pts), vec![4, 0, 2]);
     }
-    root.present().map_err(e)?;
-    Ok(())
 }

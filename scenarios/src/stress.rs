@@ -412,7 +412,7 @@ pub fn sweep(quick: bool, impact_only: bool, tmp: &Path, mut progress: impl FnMu
 pub fn run(args: &StressArgs) -> Result<(), RunError> {
     crate::run::ensure_out_dir(&args.out)?;
     // The font first: a missing font fails before minutes of sweep.
-    let font = crate::plot::font()?;
+    crate::plot::load_font()?;
     let tmp = args.out.join(".stress-runs");
     let t0 = std::time::Instant::now();
     let mut n = 0;
@@ -431,7 +431,7 @@ pub fn run(args: &StressArgs) -> Result<(), RunError> {
     }
     let path = args.out.join("stability.csv");
     std::fs::write(&path, csv).map_err(crate::error::writing(&path))?;
-    crate::plot::stability_figure(&pts, &args.out.join("stability"), &font)?;
+    crate::stability_figure::stability_figure(&pts, &args.out.join("stability"))?;
     let physical = pts.iter().filter(|p| p.physical()).count();
     let accepted_unphysical = pts.iter().filter(|p| p.rule_accepts && !p.physical() && p.scene == "impact").count();
     eprintln!(
