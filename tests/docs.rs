@@ -187,11 +187,27 @@ fn command_lines(text: &str) -> Vec<Vec<String>> {
         let c = c.split_whitespace().skip_while(|w| w.contains('=') && !w.starts_with('-')).collect::<Vec<_>>().join(" ");
         let Some(rest) = PREFIXES.iter().find_map(|p| c.strip_prefix(p)) else { continue };
         let rest = rest.split(" #").next().unwrap_or("");
-        let words: Vec<String> = rest
-            .split_whitespace()
-            .map(|w| w.trim_matches(['[', ']']).to_string())
-            .filter(|w| !w.is_empty() && w != "|")
-            .collect();
+        // The command ends at a shell operator (`| head -0`, `> /dev/full`); a `|` inside
+        // brackets separates alternatives (`[--quick | --paper]`) and is dropped.
+        let mut depth = 0i32;
+        let mut words: Vec<String> = Vec::new();
+        for w in rest.split_whitespace() {
+            let opens = w.starts_with('[');
+            if opens {
+                depth += 1;
+            }
+            let ends = (w == "|" && depth == 0) || [">", ">>", "2>", "<", "&&", ";"].contains(&w) || w.starts_with('>') || w.starts_with("2>");
+            if ends {
+                break;
+            }
+            if w.ends_with(']') {
+                depth -= 1;
+            }
+            let w = w.trim_matches(['[', ']']);
+            if !w.is_empty() && w != "|" {
+                words.push(w.to_string());
+            }
+        }
         if words.first().is_some_and(|w| w.chars().next().is_some_and(|c| c.is_ascii_lowercase())) {
             out.push(words);
         }
@@ -203,10 +219,18 @@ fn command_lines(text: &str) -> Vec<Vec<String>> {
 fn the_command_scan_sees_what_it_must() {
     let text = "    granalign model steady --rg 0.6 --json   # steady A\n\
                 Run `granalign validate [--quick]` or `cargo bench --bench scaling`.\n\
-                ```\nRAYON_NUM_THREADS=1 cargo run --release -- bench --tile 8\n```\n";
+                ```\nRAYON_NUM_THREADS=1 cargo run --release -- bench --tile 8\n```\n\
+                `granalign model steady --rg 0.6 | head -0` and `granalign validate > /dev/full` and `granalign reproduce [--quick | --paper] --out DIR`\n";
     assert_eq!(
         command_lines(text),
-        vec![vec!["model", "steady", "--rg", "0.6", "--json"], vec!["bench", "--tile", "8"], vec!["validate", "--quick"]]
+        vec![
+            vec!["model", "steady", "--rg", "0.6", "--json"],
+            vec!["bench", "--tile", "8"],
+            vec!["validate", "--quick"],
+            vec!["model", "steady", "--rg", "0.6"],
+            vec!["validate"],
+            vec!["reproduce", "--quick", "--paper", "--out", "DIR"],
+        ]
     );
 }
 
