@@ -234,7 +234,9 @@ fn signals_stop_a_child_run_and_resume_gives_the_same_bytes() {
     let kept = outputs(&dir);
     assert!(checkpoint::newest_checkpoint(&dir.join("checkpoint")).is_some() || kept == earlier, "the earlier results went before the new run had anything to replace them");
     wait_for_checkpoint(&dir, &mut child);
-    std::thread::sleep(Duration::from_millis(300));
+    // Early in the shear (a few rows of the ~160 kB the tiny run writes in about a second), so
+    // that the resume below still has most of the run ahead of it on a fast machine.
+    wait_for_rows(&dir.join("timeseries.csv"), 8192, &mut child);
     kill(&child, "TERM");
     let out = child.wait_with_output().unwrap();
     let e = String::from_utf8_lossy(&out.stderr);

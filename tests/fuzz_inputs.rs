@@ -365,3 +365,80 @@ fn a_timeseries_refuses_non_finite_values_and_bad_steps() {
     // An empty mu_eff is the writer's undefined one.
     assert!(granalign::scenarios::observe_shear::read_timeseries(&with(6, "")).unwrap()[0].mu_eff.is_nan());
 }
+
+/// A committed shear-box start (`state.json`, read by `validate` and the bench): mutated, it is
+/// read or refused with the file named, never a panic. (Whatever is read is finite: serde_json
+/// refuses `nan`, `inf` and overflowing numerals such as `1e999`, which the mutations insert.)
+#[test]
+fn mutated_box_states_are_read_or_refused() {
+    use granalign::scenarios::liggghts::shear_box::read_state;
+    let base = std::fs::read_to_string(root().join("validation/liggghts/shear_box/state.json")).unwrap();
+    let dir = std::env::temp_dir().join(format!("granalign-fuzz-state-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("state.json");
+    fuzz(&base, 11, 300, |text| {
+        std::fs::write(&file, text).unwrap();
+        match read_state(&file) {
+            Ok(_) => true,
+            Err(e) => {
+                assert!(e.contains("state.json"), "the error does not name the file: {e}");
+                false
+            }
+        }
+    });
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Checkpoints (`granalign resume`): a real one, mutated byte by byte, cut short, or padded,
+/// with and without its frame's hash made to match again (so the decoder behind the hash is
+/// exercised too), is read or refused with a message; never a panic or an allocation the size
+/// of a corrupt length.
+#[test]
+fn mutated_checkpoints_are_read_or_refused() {
+    use granalign::scenarios::checkpoint::{read, seal, unseal, RunOptions};
+    use granalign::scenarios::run::{run_plain_with, PlainState};
+    let dir = std::env::temp_dir().join(format!("granalign-fuzz-ckpt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let scene = Scene::from_toml(&std::fs::read_to_string(root().join("validation/cases/two_rods.toml")).unwrap()).unwrap();
+    let r = run_plain_with(&scene, &dir.join("run"), &RunOptions { quiet: true, stop_after_steps: Some(600) });
+    assert!(matches!(r, Err(granalign::scenarios::error::RunError::Interrupted { .. })), "the run should have stopped at a checkpoint");
+    let ckpt = std::fs::read_dir(dir.join("run/checkpoint")).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).find(|p| p.extension().is_some_and(|x| x == "ckpt")).expect("a checkpoint");
+    let good = std::fs::read(&ckpt).unwrap();
+    let payload = unseal(&good).unwrap().to_vec();
+    assert!(read::<PlainState>(&ckpt).is_ok(), "the checkpoint as written must read back");
+    let file = dir.join("mutated.ckpt");
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let (mut accepted, cases) = (0, 400);
+    for k in 0..cases {
+        let mut p = payload.clone();
+        for _ in 0..rng.random_range(1..=4) {
+            let at = rng.random_range(0..p.len());
+            match rng.random_range(0..4) {
+                0 => p[at] ^= 1 << rng.random_range(0..8),
+                1 => p[at] = [0x00, 0xff, 0x7f, 0x80][rng.random_range(0..4)],
+                2 => p.truncate(at),
+                _ => p.insert(at, rng.random::<u8>()),
+            }
+            if p.is_empty() {
+                p.push(0);
+            }
+        }
+        let mut bytes = seal(&p);
+        if k % 4 == 0 {
+            // The frame's hash left as it was: the damage itself must be caught.
+            bytes = seal(&payload);
+            let at = rng.random_range(0..bytes.len());
+            bytes[at] ^= 0x5a;
+        }
+        std::fs::write(&file, &bytes).unwrap();
+        match std::panic::catch_unwind(|| read::<PlainState>(&file)) {
+            Ok(Ok(_)) => accepted += 1,
+            Ok(Err(e)) => assert!(e.to_string().contains("checkpoint"), "case {k}: the refusal does not say what it read: {e}"),
+            Err(_) => panic!("case {k}: reading a mutated checkpoint panicked"),
+        }
+    }
+    // Most re-sealed damage must be refused by the decoder (a flipped bit inside a number can
+    // still decode); every unsealed one by the frame.
+    assert!(accepted < cases / 2, "{accepted} of {cases} mutated checkpoints accepted");
+    std::fs::remove_dir_all(&dir).ok();
+}
