@@ -13,7 +13,7 @@
 //! | energy growth | kinetic energy past (1 + [`ENERGY_GROWTH`]) times the start's kinetic plus elastic energy | load-free plain scenes: no gravity, no moving prescribed sphere, no wall (there damping and friction only remove energy, damped law or not; under a load an undamped scene trades potential energy for kinetic) |
 //!
 //! The cadence: a contact at v_ref lasts steps_per_contact steps, and one at [`SPEED_FACTOR`]
-//! v_ref still 0.63 of that (t_c ~ v^(-1/5)). A Hertz contact's overlap stays above 0.85 of its
+//! v_ref still 0.55 of that (t_c ~ v^(-1/5)). A Hertz contact's overlap stays above 0.85 of its
 //! deepest for about a third of the contact, so a check every
 //! steps_per_contact/[`CHECKS_PER_CONTACT`] steps sees every contact near its deepest. The
 //! interval is also cut so that two spheres at the fastest speed seen at the last check (at
@@ -33,9 +33,13 @@ use granalign_engine::Simulation;
 pub const MAX_OVERLAP: f64 = 0.35;
 
 /// The fastest surface speed a run may reach, in units of the v_ref its step was checked at.
-/// The contact time falls as v^(-1/5): at 10 v_ref a contact is 0.63 times as long, so a step
-/// chosen at t_c/15 is still at t_c/9.5 of it; past that the step no longer resolves the contacts.
-pub const SPEED_FACTOR: f64 = 10.0;
+/// The contact time falls as v^(-1/5): at 20 v_ref a contact is 0.55 times as long, so a step
+/// chosen at t_c/15 is still at t_c/8.2 of it, inside the stable region of the map
+/// (docs/stability.md; a rebound there is off by well under a per cent); past that the step no
+/// longer resolves the contacts. 10 v_ref was too tight for a shear cell, whose v_ref is the wall
+/// speed: one quick-cell packing of 32 (docs/accuracy, t_c/15, seed 7) threw a rod's tip to
+/// 3.85 m/s, 10.1 times the wall speed, with every overlap below 0.2 radii.
+pub const SPEED_FACTOR: f64 = 20.0;
 
 /// The energy growth allowed in a scene that neither dissipates nor takes work from outside:
 /// velocity Verlet's energy error at 10 steps per contact is a few percent during a contact and
